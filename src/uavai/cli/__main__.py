@@ -1,0 +1,5 @@
+import sys
+
+from uavai.cli import main
+
+sys.exit(main())

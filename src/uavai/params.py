@@ -1,0 +1,166 @@
+"""Validated parameter dataclasses (SPEC §1, §2). Ranges are checked at construction.
+
+Every default reproduces the paper's setting as fixed by SPEC.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from uavai.errors import ParameterError
+
+#: Al-Hourani sigmoid presets (a, b) for the LoS probability (SPEC §1).
+AL_HOURANI_PRESETS: dict[str, tuple[float, float]] = {
+    "suburban": (4.88, 0.43),
+    "urban": (9.61, 0.16),
+    "dense-urban": (12.08, 0.11),
+    "high-rise": (27.23, 0.08),
+}
+LOS_MODELS = ("mozaffari", *AL_HOURANI_PRESETS)
+
+
+def check_range(
+    owner: str, name: str, value: Any, lo: float | None = None, hi: float | None = None,
+    *, lo_open: bool = False, hi_open: bool = False,
+) -> None:
+    """Raise :class:`ParameterError` naming ``owner.name``, the expected range and the value."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and lo is not None:
+        ok = value > lo if lo_open else value >= lo
+    if ok and hi is not None:
+        ok = value < hi if hi_open else value <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        hi_s = "inf" if hi is None else f"{hi:g}"
+        raise ParameterError(
+            f"{owner}.{name}: expected a finite number in {left}{lo_s}, {hi_s}{right}, got {value!r}"
+        )
+
+
+class _Params:
+    """Mixin: construction from a partial mapping, with unknown keys rejected by name."""
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any] | None, where: str | None = None):
+        data = dict(data or {})
+        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ParameterError(
+                f"{where or cls.__name__}: unknown key(s) {', '.join(unknown)};"
+                f" expected some of {', '.join(sorted(names))}"
+            )
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class UAVParams(_Params):
+    """The UAV: flight altitude h (m) and constant speed v (m/s)."""
+
+    altitude_m: float = 200.0
+    speed_mps: float = 10.0
+
+    def __post_init__(self) -> None:
+        check_range("UAVParams", "altitude_m", self.altitude_m, 0.0, None, lo_open=True)
+        check_range("UAVParams", "speed_mps", self.speed_mps, 0.0, None, lo_open=True)
+
+
+@dataclass(frozen=True)
+class ChannelParams(_Params):
+    """Air-to-ground channel and OFDMA uplink (paper eq. 1 and the gain after it; SPEC §1)."""
+
+    carrier_hz: float = 2e9
+    light_mps: float = 3e8
+    path_loss_exp: float = 2.0
+    mu_los_db: float = 3.0
+    mu_nlos_db: float = 23.0
+    los_model: str = "mozaffari"
+    b1: float = 0.36
+    b2: float = 0.21
+    power_w: float = 1.0
+    rb_hz: float = 180e3
+    noise_dbm: float = -104.0
+
+    def __post_init__(self) -> None:
+        own = "ChannelParams"
+        check_range(own, "carrier_hz", self.carrier_hz, 0.0, None, lo_open=True)
+        check_range(own, "light_mps", self.light_mps, 0.0, None, lo_open=True)
+        check_range(own, "path_loss_exp", self.path_loss_exp, 0.0, 10.0, lo_open=True)
+        check_range(own, "mu_los_db", self.mu_los_db, -100.0, 200.0)
+        check_range(own, "mu_nlos_db", self.mu_nlos_db, -100.0, 200.0)
+        if self.los_model not in LOS_MODELS:
+            raise ParameterError(
+                f"{own}.los_model: expected one of {', '.join(LOS_MODELS)}, got {self.los_model!r}"
+            )
+        check_range(own, "b1", self.b1, 0.0, None)
+        check_range(own, "b2", self.b2, 0.0, None)
+        check_range(own, "power_w", self.power_w, 0.0, None, lo_open=True)
+        check_range(own, "rb_hz", self.rb_hz, 0.0, None, lo_open=True)
+        check_range(own, "noise_dbm", self.noise_dbm, -300.0, 100.0)
+
+
+@dataclass(frozen=True)
+class ScenarioParams(_Params):
+    """The world and how scenarios are drawn (SPEC §1).
+
+    Hotspot centres are uniform in the area shrunk by ``user_radius_m`` on every side, so that every
+    user disk lies inside the area. ``map_seed`` fixes the training and test maps: a world model and
+    the test scenarios it is evaluated on must share it.
+    """
+
+    width_m: float = 2000.0
+    height_m: float = 2000.0
+    depot_x: float = 1000.0
+    depot_y: float = 1000.0
+    n_train_hotspots: int = 50
+    n_new_hotspots: int = 50
+    map_seed: int = 2024
+    users_mean: float = 25.0
+    user_radius_m: float = 100.0
+    requests_mean: float = 20.0
+    request_mbit: float = 20.0
+
+    def __post_init__(self) -> None:
+        own = "ScenarioParams"
+        check_range(own, "width_m", self.width_m, 0.0, None, lo_open=True)
+        check_range(own, "height_m", self.height_m, 0.0, None, lo_open=True)
+        check_range(own, "depot_x", self.depot_x, 0.0, self.width_m)
+        check_range(own, "depot_y", self.depot_y, 0.0, self.height_m)
+        for name in ("n_train_hotspots", "n_new_hotspots", "map_seed"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ParameterError(f"{own}.{name}: expected an integer >= 0, got {value!r}")
+        check_range(own, "users_mean", self.users_mean, 0.0, None)
+        check_range(own, "user_radius_m", self.user_radius_m, 0.0,
+                    min(self.width_m, self.height_m) / 2, hi_open=True)
+        check_range(own, "requests_mean", self.requests_mean, 0.0, None)
+        check_range(own, "request_mbit", self.request_mbit, 0.0, None)
+
+
+@dataclass(frozen=True)
+class TSPWPParams(_Params):
+    """Weights of the TSPWP objective (paper eq. 2; SPEC §2): alpha on km flown, beta on Mbit/s.
+
+    ``budget_s`` is an optional hard bound on the completion time (flight + service).
+    """
+
+    alpha: float = 0.9
+    beta: float = 0.1
+    budget_s: float | None = None
+
+    def __post_init__(self) -> None:
+        check_range("TSPWPParams", "alpha", self.alpha, 0.0, 1.0)
+        check_range("TSPWPParams", "beta", self.beta, 0.0, 1.0)
+        if abs(self.alpha + self.beta - 1.0) > 1e-9:
+            raise ParameterError(
+                f"TSPWPParams: expected alpha + beta = 1 (eq. 2), got {self.alpha} + {self.beta}"
+            )
+        if self.budget_s is not None:
+            check_range("TSPWPParams", "budget_s", self.budget_s, 0.0, None, lo_open=True)
