@@ -75,13 +75,19 @@ class Users:
 
 
 def draw_users(centres: np.ndarray, rng: np.random.Generator,
-               params: ScenarioParams | None = None) -> Users:
+               params: ScenarioParams | None = None, *, counts: np.ndarray | None = None) -> Users:
     """Users of every hotspot: K_n = max(1, Poisson(users_mean)), uniform in a disk of radius
     ``user_radius_m`` around the centre, each with Poisson(requests_mean) requests of
-    ``request_mbit`` Mbit."""
+    ``request_mbit`` Mbit.
+
+    ``counts`` (N,), when given, fixes K_n and no count is drawn from ``rng``; positions and
+    demands are then drawn as usual."""
     p = params or ScenarioParams()
     n = len(centres)
-    counts = np.maximum(1, rng.poisson(p.users_mean, n))
+    if counts is None:
+        counts = np.maximum(1, rng.poisson(p.users_mean, n))
+    else:
+        counts = np.asarray(counts, dtype=np.int64).reshape(n)
     hotspot = np.repeat(np.arange(n, dtype=np.int64), counts)
     u = len(hotspot)
     radius = p.user_radius_m * np.sqrt(rng.random(u))
