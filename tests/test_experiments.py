@@ -189,4 +189,4 @@ def test_config_validation() -> None:
         ExperimentConfig(methods=("nope",))
     assert ExperimentConfig(methods=("nearest",)).methods == ("optimizer", "nearest")
     with pytest.raises(ParameterError, match="workers"):
-        run_experiment(ExperimentConfig(hotspots=(3,), instances=1), "x.csv", workers=0)
+        run_experiment(ExperimentConfig(hotspots=(3,), instances=1, methods=()), "x.csv", workers=0)
