@@ -414,3 +414,30 @@ def run_experiment(config: ExperimentConfig, out_csv: str | os.PathLike, *,
     rows = sort_rows(rows, config.methods)
     write_results(out, rows)
     return rows
+
+
+# --------------------------------------------------------------------------- summaries
+
+@dataclass(frozen=True)
+class Stats:
+    """Mean and spread of one metric over the instances of one (method, N)."""
+
+    count: int
+    mean: float
+    std: float
+    median: float
+    p10: float
+    p90: float
+
+
+def summarise(rows: Iterable[Row], metric: str) -> dict[tuple[str, int], Stats]:
+    """``metric`` per (method, N): mean, standard deviation (ddof 1; 0 for one value), median, p10, p90."""
+    groups: dict[tuple[str, int], list[float]] = {}
+    for r in rows:
+        groups.setdefault((r["method"], r["n_hotspots"]), []).append(float(r[metric]))
+    out = {}
+    for key, values in groups.items():
+        v = np.asarray(values)
+        out[key] = Stats(len(v), float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                         float(np.median(v)), float(np.percentile(v, 10)), float(np.percentile(v, 90)))
+    return out
