@@ -29,13 +29,15 @@ ALPHA_WORDS = [w for k in (2, 3) for w in itertools.combinations("abcde", k)]
 CHAIN_WORDS = [tuple("abcde"[:k]) for k in range(1, 6)] + [("d", "e"), ("f", "e"), ("f", "c", "d")]
 
 
-def reference_training(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma, depot):
+def reference_training(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma, depot, both):
     """Plain-Python transcription of the algorithm in the module docstring (no numba, lists)."""
     q = q.copy()
     for e, m in enumerate(order):
         word = [int(x) for x in words[m, : lengths[m]]]
         tour = [depot, *word, depot]
         optimizer_edges = set(itertools.pairwise(tour))
+        if both:
+            optimizer_edges |= set(itertools.pairwise(tour[::-1]))
         avail = list(word)
         s = depot
         for t in range(len(word) + 1):
@@ -76,26 +78,44 @@ def test_single_letter_word_by_hand() -> None:
     np.testing.assert_allclose(table.curve, [[1.0, 1.0, 1.0], [0.0, 1.0, 1.0]])
 
 
-def test_wrong_action_gets_minus_one_by_hand() -> None:
-    # Word (a, b); epsilon 0 and Q(d, b) primed above Q(d, a) so the greedy agent first goes to b:
-    # step 1: (d -> b) is not the optimizer's: Q(d,b) = 2 + 0.1 * (-1 + 0.9 * Q(b,a) - 2) = 1.7
-    # step 2: (b -> a) is not the optimizer's (it is a -> b): Q(b,a) = 0.1 * (-1 + 0.9 * Q(a,d)) = -0.1
-    # step 3: (a -> d) is not the optimizer's (b -> d is): Q(a,d) = 0.1 * (-1) = -0.1
+def _reversed_episode(both: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Word (a, b); epsilon 0 and Q(d, b) primed above Q(d, a): the greedy agent flies d, b, a, d."""
     letters = (DEPOT_ID, "a", "b")
     words, lengths = encode_words([("a", "b")], letters)
     q = np.zeros((3, 3))
     q[0, 2] = 2.0
     curve = np.zeros((1, 3))
     _train_kernel(q, words, lengths, np.array([0]), np.array([0.0]), np.full((1, 3), 0.5),
-                  np.full((1, 3), 0.5), 0.1, 0.9, 0, curve)
+                  np.full((1, 3), 0.5), 0.1, 0.9, 0, both, curve)
+    return q, curve
+
+
+def test_wrong_action_gets_minus_one_by_hand() -> None:
+    # orientation "canonical": the reversed tour d, b, a, d earns -1 on every step
+    # step 1: Q(d,b) = 2 + 0.1 * (-1 + 0.9 * Q(b,a) - 2) = 1.7
+    # step 2: Q(b,a) = 0.1 * (-1 + 0.9 * Q(a,d)) = -0.1
+    # step 3: Q(a,d) = 0.1 * (-1) = -0.1  (terminal, no bootstrap)
+    q, curve = _reversed_episode(both=False)
     assert q[0, 2] == pytest.approx(1.7)
     assert q[2, 1] == pytest.approx(-0.1)
     assert q[1, 0] == pytest.approx(-0.1)
     np.testing.assert_allclose(curve, [[0.0, -1.0, 0.0]])
 
 
+def test_reversed_tour_earns_plus_one_by_default() -> None:
+    # orientation "both": d, b, a, d is the optimizer's tour reversed, +1 on every step
+    # Q(d,b) = 2 + 0.1 * (1 + 0 - 2) = 1.9; Q(b,a) = 0.1 * 1 = 0.1; Q(a,d) = 0.1
+    q, curve = _reversed_episode(both=True)
+    assert q[0, 2] == pytest.approx(1.9)
+    assert q[2, 1] == pytest.approx(0.1)
+    assert q[1, 0] == pytest.approx(0.1)
+    np.testing.assert_allclose(curve, [[0.0, 1.0, 1.0]])
+    assert QLearningParams().orientation == "both"
+
+
+@pytest.mark.parametrize("both", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_kernel_matches_python_transcription(seed: int) -> None:
+def test_kernel_matches_python_transcription(seed: int, both: bool) -> None:
     rng = np.random.default_rng(seed)
     letters = (DEPOT_ID, *[f"h{i}" for i in range(8)])
     words = [tuple(rng.choice(letters[1:], size=rng.integers(1, 6), replace=False)) for _ in range(60)]
@@ -107,8 +127,8 @@ def test_kernel_matches_python_transcription(seed: int) -> None:
     q0 = rng.normal(0.0, 0.01, (len(letters), len(letters)))
     q = q0.copy()
     curve = np.zeros((len(order), 3))
-    _train_kernel(q, enc, lengths, order, eps, u_explore, u_choice, 0.1, 0.9, 0, curve)
-    expected = reference_training(q0, enc, lengths, order, eps, u_explore, u_choice, 0.1, 0.9, 0)
+    _train_kernel(q, enc, lengths, order, eps, u_explore, u_choice, 0.1, 0.9, 0, both, curve)
+    expected = reference_training(q0, enc, lengths, order, eps, u_explore, u_choice, 0.1, 0.9, 0, both)
     np.testing.assert_allclose(q, expected, rtol=0, atol=1e-12)
     assert not np.allclose(q, q0)
 
@@ -127,18 +147,22 @@ def test_q_bounded_by_discounted_reward() -> None:
     assert np.abs(table.q).max() <= 1.0 / (1.0 - 0.9) + 1e-9
 
 
+@pytest.mark.parametrize("orientation", ["both", "canonical"])
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_greedy_policy_reproduces_tiny_dictionary(seed: int) -> None:
-    table = train_qtable(CHAIN_WORDS, np.random.default_rng(seed), QLearningParams(epochs=20))
+def test_greedy_policy_reproduces_tiny_dictionary(seed: int, orientation: str) -> None:
+    params = QLearningParams(epochs=20, orientation=orientation)
+    table = train_qtable(CHAIN_WORDS, np.random.default_rng(seed), params)
     for word in CHAIN_WORDS:
-        assert table.greedy_word(sorted(word, reverse=True)) == word
+        greedy = table.greedy_word(sorted(word, reverse=True))
+        assert greedy == word or (orientation == "both" and greedy == word[::-1])
     assert table.curve[-1, 0] == 0.0 and table.curve[0, 0] == 1.0
     first, last = table.curve[: len(CHAIN_WORDS), 2].mean(), table.curve[-len(CHAIN_WORDS):, 2].mean()
     assert last > first
 
 
 def test_learning_curve_rises_on_a_consistent_dictionary() -> None:
-    table = train_qtable(ALPHA_WORDS, np.random.default_rng(5), QLearningParams(epochs=40))
+    params = QLearningParams(epochs=40, orientation="canonical")
+    table = train_qtable(ALPHA_WORDS, np.random.default_rng(5), params)
     assert table.curve.shape == (40 * len(ALPHA_WORDS), len(CURVE_COLUMNS))
     blocks = table.curve_blocks(len(ALPHA_WORDS) * 10)
     assert blocks.shape == (4, 1 + len(CURVE_COLUMNS))
@@ -253,6 +277,7 @@ def test_given_letters_fix_the_table_and_empty_words_are_skipped() -> None:
     ({"shuffle": "yes"}, "shuffle"),
     ({"temperature": 0.0}, "temperature"),
     ({"initial_q": float("nan")}, "initial_q"),
+    ({"orientation": "forward"}, "orientation: expected one of both, canonical"),
 ])
 def test_params_are_validated(kwargs: dict, message: str) -> None:
     with pytest.raises(ParameterError, match=message):

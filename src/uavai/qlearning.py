@@ -7,8 +7,11 @@ next. One *episode* is one demonstration word ``w = (l_1, ..., l_k)`` flown from
 - allowed actions = the letters of ``w`` not visited yet in this episode; when none is left the only
   action is the return to the depot, which ends the episode;
 - the agent moves to the letter it chose (it is not pulled back onto the optimizer's word);
-- reward ``r = +1`` when ``(s, a)`` is a transition of the optimizer's word (depot at both ends, in
-  the word's canonical orientation), ``-1`` otherwise;
+- reward ``r = +1`` when ``(s, a)`` is a transition of the optimizer's tour (depot at both ends),
+  ``-1`` otherwise. A reversed tour is the same tour (SPEC §3), so by default
+  (``orientation="both"``) a transition of the reversed word earns +1 too; ``orientation="canonical"``
+  rewards only the stored orientation, which a table whose state is the current letter alone cannot
+  tell apart (measured: 12 % of the training words reproduced instead of 37 %, docs/qlearning.md);
 - update ``Q(s, a) += lr * (r + gamma * max_{a' allowed in s'} Q(s', a') - Q(s, a))``, with no
   bootstrap on the final return to the depot;
 - epsilon-greedy behaviour: with probability ``eps_e`` a uniformly random allowed action, otherwise
@@ -40,6 +43,9 @@ from uavai.scenario import DEPOT_ID
 QTABLE_VERSION = 1
 QTABLE_KIND = "uavai-qtable"
 
+#: Which transitions earn +1: those of the word and of the reversed word, or the stored orientation only.
+ORIENTATIONS = ("both", "canonical")
+
 #: Columns of :attr:`QTable.curve`, one row per episode.
 CURVE_COLUMNS = ("epsilon", "mean_reward", "match_share")
 
@@ -62,6 +68,7 @@ class QLearningParams(_Params):
     shuffle: bool = True
     initial_q: float = 0.0
     temperature: float = 1.0
+    orientation: str = "both"
 
     def __post_init__(self) -> None:
         own = "QLearningParams"
@@ -75,6 +82,9 @@ class QLearningParams(_Params):
             raise ParameterError(f"{own}.shuffle: expected true or false, got {self.shuffle!r}")
         check_range(own, "initial_q", self.initial_q, -100.0, 100.0)
         check_range(own, "temperature", self.temperature, 0.0, None, lo_open=True)
+        if self.orientation not in ORIENTATIONS:
+            raise ParameterError(f"{own}.orientation: expected one of {', '.join(ORIENTATIONS)}, "
+                                 f"got {self.orientation!r}")
 
 
 def epsilon_schedule(n_episodes: int, start: float, end: float) -> np.ndarray:
@@ -87,12 +97,14 @@ def epsilon_schedule(n_episodes: int, start: float, end: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _train_kernel(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma, depot, curve):
+def _train_kernel(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma, depot, both, curve):
     """Q-learning episodes over ``words[order[e]]`` (see the module docstring); updates ``q`` in
-    place and writes (epsilon, mean reward, match share) of episode ``e`` into ``curve[e]``."""
+    place and writes (epsilon, mean reward, match share) of episode ``e`` into ``curve[e]``. With
+    ``both``, a transition of the reversed word also earns +1."""
     n_letters = q.shape[0]
     width = words.shape[1]
     succ = np.empty(n_letters, dtype=np.int64)
+    pred = np.empty(n_letters, dtype=np.int64)
     avail = np.empty(max(width, 1), dtype=np.int64)
     for e in range(order.shape[0]):
         m = order[e]
@@ -101,6 +113,10 @@ def _train_kernel(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma,
         for i in range(k - 1):
             succ[words[m, i]] = words[m, i + 1]
         succ[words[m, k - 1]] = depot
+        pred[depot] = words[m, k - 1]
+        for i in range(1, k):
+            pred[words[m, i]] = words[m, i - 1]
+        pred[words[m, 0]] = depot
         for i in range(k):
             avail[i] = words[m, i]
         n_avail = k
@@ -132,7 +148,7 @@ def _train_kernel(q, words, lengths, order, eps, u_explore, u_choice, lr, gamma,
                             break
                         pick -= 1
                 a = avail[j]
-            r = 1.0 if a == succ[s] else -1.0
+            r = 1.0 if a == succ[s] or (both and a == pred[s]) else -1.0
             total += r
             if j >= 0:
                 n_avail -= 1
@@ -359,7 +375,8 @@ def train_qtable(words: Sequence[Sequence[str]], rng: np.random.Generator,
     eps = epsilon_schedule(n_episodes, p.epsilon_start, p.epsilon_end)
     curve = np.zeros((n_episodes, len(CURVE_COLUMNS)))
     _train_kernel(q, enc, lengths, order.astype(np.int64), eps, u_explore, u_choice,
-                  float(p.learning_rate), float(p.discount), letters.index(DEPOT_ID), curve)
+                  float(p.learning_rate), float(p.discount), letters.index(DEPOT_ID),
+                  p.orientation == "both", curve)
     return QTable(letters, q, p, curve)
 
 
