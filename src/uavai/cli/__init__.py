@@ -13,6 +13,7 @@ from uavai.errors import UavaiError
 #: Modules that each add one command to :data:`cli` (``uavai.cli.<name>``).
 COMMAND_MODULES = [
     "mission",
+    "reproduce",
 ]
 
 

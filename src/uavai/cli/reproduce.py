@@ -1,0 +1,60 @@
+"""``uavai reproduce``: the paper's evaluation (§4, Figs. 4-6) into one folder."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import click
+
+from uavai.cli import cli
+from uavai.errors import ParameterError
+
+
+def _int_list(text: str | None, name: str) -> tuple[int, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(int(x) for x in text.replace(" ", "").split(",") if x)
+    except ValueError:
+        raise ParameterError(f"{name}: expected comma-separated integers, got {text!r}") from None
+    if not values:
+        raise ParameterError(f"{name}: expected at least one integer, got {text!r}")
+    return values
+
+
+@cli.command("reproduce")
+@click.option("--quick", is_flag=True,
+              help="Small configuration (500 examples, N in 10,20,50, 5 instances): under a minute.")
+@click.option("--out", "out_dir", default="reproduction", show_default=True,
+              type=click.Path(file_okay=False), help="Folder for results.csv, the figures and report.md.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: every core].")
+@click.option("--examples", type=click.IntRange(min=1), default=None,
+              help="Training demonstrations M [default: 5000; 500 with --quick].")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Root seed of the demonstrations, the model and the test instances.")
+@click.option("--hotspots", default=None, metavar="N,N,...",
+              help="Numbers of hotspots to test [default: 10,20,...,100; 10,20,50 with --quick].")
+@click.option("--instances", type=click.IntRange(min=1), default=None,
+              help="Test instances per N [default: 50; 5 with --quick].")
+@click.option("--methods", default=None, metavar="M,M,...",
+              help="Methods to compare [default: optimizer,ain,ain-paper,ql].")
+@click.option("--cache", "cache_dir", default=None, type=click.Path(file_okay=False),
+              help="Model cache folder [default: $UAVAI_CACHE_DIR or ~/.cache/uavai].")
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: int | None, seed: int,
+                      hotspots: str | None, instances: int | None, methods: str | None,
+                      cache_dir: str | None, no_progress: bool) -> None:
+    """Train (or load the cached model), run every method on the test instances, write the results,
+    the figures and the report. A stopped run resumes when rerun with the same options."""
+    from uavai.reproduce import ReproduceConfig, reproduce
+
+    overrides = {"examples": examples, "seed": seed, "hotspots": _int_list(hotspots, "--hotspots"),
+                 "instances": instances,
+                 "methods": tuple(m for m in methods.split(",") if m) if methods else None}
+    config = ReproduceConfig.quick(**overrides) if quick else ReproduceConfig.full(**overrides)
+    command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai reproduce"
+    report = reproduce(out_dir, config, workers=workers, cache_dir=cache_dir, progress=not no_progress,
+                       command=command, log=lambda s: click.echo(s, err=True))
+    click.echo(f"wrote {report}")

@@ -1,0 +1,298 @@
+"""The whole evaluation of the paper (§4, Figs. 4-6) in one call: train or load the model, run every
+method on the SPEC §6 test instances, draw the figures from the results, write the report.
+
+Outputs in ``out_dir``: ``results.csv`` (one row per instance and method), ``run.json`` (every
+parameter of the run; a rerun with other parameters into the same folder is refused, a rerun with
+the same ones resumes), ``trajectories.png`` (Fig. 4), ``sum_rate_completion.png`` (Fig. 5),
+``similarity.png`` (Fig. 6), ``ql_learning_curve.csv`` / ``.png``, and ``report.md``.
+
+The model (demonstrations, world model, Q-table) is cached in ``cache_dir`` under a key made of
+every parameter that shapes it, so a second run, or another ``out_dir``, reuses it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavai import __version__
+from uavai.errors import ParameterError, UavaiError
+from uavai.experiments import PAPER_METHODS, REFERENCE, ExperimentConfig, read_results, run_experiment
+from uavai.fileio import atomic_write, write_json
+from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams
+
+#: The paper's configuration (SPEC §3, §6).
+FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
+#: ``--quick``: a small configuration that finishes in under a minute on 2 cores.
+QUICK = {"examples": 500, "hotspots": (10, 20, 50), "instances": 5}
+#: Methods that need the trained model.
+_MODEL_METHODS = frozenset(PAPER_METHODS) - {REFERENCE}
+
+
+def default_cache_dir() -> Path:
+    """``$UAVAI_CACHE_DIR``, else ``$XDG_CACHE_HOME/uavai``, else ``~/.cache/uavai``."""
+    if os.environ.get("UAVAI_CACHE_DIR"):
+        return Path(os.environ["UAVAI_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "uavai"
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """Every parameter of a reproduction (the defaults are the paper's; :meth:`quick` the small one)."""
+
+    examples: int = FULL["examples"]
+    hotspots: tuple[int, ...] = FULL["hotspots"]
+    instances: int = FULL["instances"]
+    seed: int = 0
+    methods: tuple[str, ...] = PAPER_METHODS
+    scenario: ScenarioParams = field(default_factory=ScenarioParams)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.examples, int) or isinstance(self.examples, bool) or self.examples < 1:
+            raise ParameterError(f"examples: expected an integer >= 1, got {self.examples!r}")
+        object.__setattr__(self, "hotspots", tuple(self.hotspots))
+        object.__setattr__(self, "methods", tuple(self.methods))
+        self.experiment  # noqa: B018 - validates N, instances, seed and methods
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> ReproduceConfig:
+        return cls(**{**QUICK, **{k: v for k, v in overrides.items() if v is not None}})
+
+    @classmethod
+    def full(cls, **overrides: Any) -> ReproduceConfig:
+        return cls(**{**FULL, **{k: v for k, v in overrides.items() if v is not None}})
+
+    @property
+    def experiment(self) -> ExperimentConfig:
+        return ExperimentConfig(self.hotspots, self.instances, self.seed, self.methods, self.scenario)
+
+    @property
+    def needs_model(self) -> bool:
+        return any(m != REFERENCE for m in self.experiment.methods)
+
+    def model_key(self) -> dict[str, Any]:
+        """Everything that shapes the trained model."""
+        return {"uavai": __version__, "examples": self.examples, "seed": self.seed,
+                "scenario": self.scenario.to_dict(), "uav": UAVParams().to_dict(),
+                "channel": ChannelParams().to_dict(), "weights": TSPWPParams().to_dict()}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"examples": self.examples, **self.experiment.to_dict()}
+
+
+# --------------------------------------------------------------------------- the model
+
+def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
+                cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
+                progress: bool = True) -> None:
+    """Demonstrations (paper §3.1) -> world model (eqs. 3a-3d) + modified-QL Q-table (SPEC §5) -> file."""
+    from uavai.demonstrations import make_demonstrations
+    from uavai.model_io import save_model
+    from uavai.qlearning import train_qtable
+    from uavai.world_model import learn_world_model
+
+    demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
+                                scenario=scenario)
+    world = learn_world_model(demos)
+    ql_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
+    qtable = train_qtable(demos.words, ql_rng, letters=world.letters)
+    save_model(path, world, extra={"qtable": qtable.to_arrays()},
+               meta={"trained_by": "uavai reproduce", "examples": examples, "seed": seed})
+
+
+def ensure_model(config: ReproduceConfig, cache_dir: str | os.PathLike, *, workers: int | None = None,
+                 progress: bool = True, log: Callable[[str], None] = lambda s: None) -> tuple[Path, bool]:
+    """The cached model file of ``config`` (trained now when missing or unreadable); (path, trained)."""
+    from uavai.errors import ModelFileError
+    from uavai.model_io import load_model
+
+    key = config.model_key()
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    path = Path(cache_dir) / f"model-{digest}.npz"
+    if path.exists():
+        try:
+            load_model(path)
+            log(f"model: cached {path}")
+            return path, False
+        except ModelFileError as exc:
+            log(f"model: cache entry unreadable ({exc}); training again")
+    log(f"model: training on {config.examples} demonstrations (seed {config.seed}) -> {path}")
+    train_model(path, config.examples, config.seed, workers=workers, cache_dir=cache_dir,
+                scenario=config.scenario, progress=progress)
+    return path, True
+
+
+# --------------------------------------------------------------------------- outputs
+
+def _learning_curve(model_path: Path | None, out_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Write ``ql_learning_curve.csv`` from the model's Q-table section; return (episode, columns)."""
+    if model_path is None:
+        return None
+    from uavai.model_io import load_model
+    from uavai.qlearning import CURVE_COLUMNS, QTable
+
+    section = load_model(model_path).extra.get("qtable")
+    if section is None:
+        return None
+    curve = QTable.from_arrays(section).curve
+    episodes = np.arange(1, len(curve) + 1)
+    with atomic_write(out_dir / "ql_learning_curve.csv", "w", encoding="utf-8", newline="") as fh:
+        fh.write("episode," + ",".join(CURVE_COLUMNS) + "\n")
+        for e, row in zip(episodes, curve, strict=True):
+            fh.write(f"{e}," + ",".join(repr(float(x)) for x in row) + "\n")
+    return episodes, curve
+
+
+def read_learning_curve(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
+    """(column names, values) of ``ql_learning_curve.csv``."""
+    text = Path(path).read_text(encoding="utf-8").splitlines()
+    header = text[0].split(",")
+    data = np.array([[float(x) for x in line.split(",")] for line in text[1:] if line], dtype=float)
+    return header, data.reshape(-1, len(header))
+
+
+def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
+                  has_curve: bool) -> list[tuple[str, str]]:
+    """Draw every figure from ``rows`` (and the learning-curve CSV); return (caption, file name)."""
+    from uavai.figures import (
+        learning_curve_figure,
+        performance_figure,
+        save_png,
+        similarity_figure,
+        trajectory_figure,
+    )
+
+    exp = config.experiment
+    methods = exp.methods
+    figs = []
+    compare = [m for m in ("ain", "ql") if m in methods] or [m for m in methods if m != REFERENCE][:2]
+    save_png(trajectory_figure(rows, exp, methods=compare), out_dir / "trajectories.png")
+    figs.append(("Fig. 4: trajectories at 20 and 50 hotspots (instance 0), each method (solid) against "
+                 "the TSPWP optimizer (dashed)", "trajectories.png"))
+    save_png(performance_figure(rows, methods), out_dir / "sum_rate_completion.png")
+    figs.append(("Fig. 5: total sum-rate and completion time against N (mean ± one standard deviation)",
+                 "sum_rate_completion.png"))
+    if any(m != REFERENCE for m in methods):
+        save_png(similarity_figure(rows, methods), out_dir / "similarity.png")
+        figs.append(("Fig. 6: similarity of each method's word to the optimizer's (mean ± std)",
+                     "similarity.png"))
+    if has_curve:
+        header, data = read_learning_curve(out_dir / "ql_learning_curve.csv")
+        col = header.index("match_share") if "match_share" in header else 1
+        save_png(learning_curve_figure(data[:, 0], data[:, col], ylabel=f"{header[col]} per episode",
+                                       window=max(10, len(data) // 50)),
+                 out_dir / "ql_learning_curve.png")
+        figs.append(("modified-QL learning curve: share of the optimizer's transitions per training episode",
+                     "ql_learning_curve.png"))
+    return figs
+
+
+def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int,
+                    ) -> tuple[str, list[tuple[str, str]]] | None:
+    """The dynamic-mission experiment (issue 5) as (Markdown, figures), when ``uavai.dynamic`` has it.
+
+    Hook: ``uavai.dynamic.reproduce_section(out_dir, *, methods, seed, quick, model_path, workers)``
+    returning ``(markdown, [(caption, file name), ...])``. Without it the report says so.
+    """
+    try:
+        from uavai import dynamic
+    except ImportError:
+        return None
+    fn = getattr(dynamic, "reproduce_section", None)
+    if fn is None:
+        return None
+    return fn(out_dir, methods=config.experiment.methods, seed=config.seed,
+              quick=config.hotspots == QUICK["hotspots"], model_path=model_path, workers=workers)
+
+
+def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -> dict[str, Any]:
+    """Every parameter of the run, for ``run.json`` and the report."""
+    from uavai.qlearning import QLearningParams
+
+    return {
+        "run": config.to_dict(),
+        "scenario": config.scenario.to_dict(), "uav": UAVParams().to_dict(),
+        "channel": ChannelParams().to_dict(), "tspwp": TSPWPParams().to_dict(),
+        "optimizer": {"solver": "default", "seed": "per instance (planner seed)"},
+        "qlearning": QLearningParams().to_dict(),
+        "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
+        "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
+                    "numpy": np.__version__, "platform": platform.platform()},
+    }
+
+
+def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: int | None = None,
+              cache_dir: str | os.PathLike | None = None, progress: bool = True,
+              command: str = "uavai reproduce", log: Callable[[str], None] | None = None) -> Path:
+    """Run the whole evaluation into ``out_dir``; return the report's path. Resumes a stopped run."""
+    log = log or (lambda s: print(s, file=sys.stderr))
+    workers = workers or os.cpu_count() or 1
+    if not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"workers: expected an integer >= 1, got {workers!r}")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UavaiError(f"--out {out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    run_json = out / "run.json"
+    wanted = {"run": config.to_dict(), "model": config.model_key()}
+    if run_json.exists() and (out / "results.csv").exists():
+        try:
+            before = json.loads(run_json.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise UavaiError(f"{run_json}: unreadable ({exc}); remove it or use another --out") from None
+        if {k: before.get(k) for k in wanted} != wanted:
+            raise UavaiError(f"{out} holds a run with other parameters (see {run_json}); use another --out "
+                             "or remove that folder")
+    start = time.perf_counter()
+    model_path = None
+    if config.needs_model:
+        model_path, _ = ensure_model(config, cache, workers=workers, progress=progress, log=log)
+    params = parameters(config, model_path, workers)
+    write_json(run_json, {**wanted, "parameters": params})
+
+    from tqdm import tqdm
+
+    total_instances = len(config.hotspots) * config.instances
+    with tqdm(total=total_instances, desc="instances", unit="inst", disable=not progress or None,
+              file=sys.stderr) as bar:
+        def tick(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        rows = run_experiment(config.experiment, out / "results.csv", model_path=model_path,
+                              workers=workers, progress=tick)
+    rows = read_results(out / "results.csv")           # figures and report from the data on disk
+    wanted_keys = {(n, i) for n in config.hotspots for i in range(config.instances)}
+    rows = [r for r in rows if (r["n_hotspots"], r["instance"]) in wanted_keys
+            and r["method"] in config.experiment.methods]
+    has_curve = _learning_curve(model_path, out) is not None
+    figs = write_figures(rows, config, out, has_curve)
+    sections = []
+    dyn = dynamic_section(out, config, model_path, workers)
+    if dyn is None:
+        sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
+                         "(`uavai.dynamic.reproduce_section`, issue 5)."))
+    else:
+        body, dyn_figs = dyn
+        body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in dyn_figs)
+        sections.append(("Dynamic missions", body))
+    from uavai.report import build_report
+
+    text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,
+                        sections=sections, command=command, elapsed_s=time.perf_counter() - start,
+                        workers=workers)
+    with atomic_write(out / "report.md", "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return out / "report.md"
