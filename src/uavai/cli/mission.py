@@ -1,0 +1,104 @@
+"""``uavai mission``: fly a scenario (with its ``events``) with one method, replanning online."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import click
+
+from uavai.cli import cli
+from uavai.errors import ScenarioError
+
+
+def load_mission_file(path: str):
+    """The scenario of a file and the event schedule of its ``events`` list (checked against it)."""
+    from uavai.events import EventSchedule
+    from uavai.scenario_io import load_scenario_document
+
+    scenario, doc = load_scenario_document(path)
+    try:
+        schedule = EventSchedule.from_list(doc.get("events"), scenario.ids)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+    return scenario, schedule
+
+
+def write_trajectory_csv(path: str, result) -> int:
+    """q_u(t) of every slot as CSV rows ``slot,t_s,x_m,y_m`` (slot 1 = take-off); returns M."""
+    from uavai.fileio import atomic_write
+
+    q = result.trajectory()
+    with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["slot", "t_s", "x_m", "y_m"])
+        for k, (t, x, y) in enumerate(q, start=1):
+            out.writerow([k, repr(float(t)), repr(float(x)), repr(float(y))])
+    return len(q)
+
+
+def _summary(result, n_known: int) -> str:
+    d = result.to_dict()
+    lines = [
+        f"method            {d['method']}",
+        f"served            {len(d['served'])} of {n_known} hotspots",
+        f"distance          {d['distance_m']:.1f} m",
+        f"completion time   {d['completion_time_s']:.1f} s",
+        f"sum-rate          {d['sum_rate_mbps']:.1f} Mbit/s",
+        f"plan time         {d['plan_ms']:.2f} ms",
+    ]
+    n_replans = len(result.replan_ms)
+    if n_replans:
+        lines.append(f"replans           {n_replans}, p50 {d['replan_ms_p50']:.3f} ms,"
+                     f" max {d['replan_ms_max']:.3f} ms")
+    if d["deadline_s"] is not None:
+        lines.append(f"deadline          {d['deadline_s']:.1f} s, "
+                     f"{'met' if d['deadline_met'] else 'NOT met'}")
+    for m in d["missed"]:
+        lines.append(f"missed            {m['hotspot']}: {m['reason']}")
+    return "\n".join(lines)
+
+
+@cli.command("mission")
+@click.argument("scenario_file", metavar="SCENARIO", type=click.Path(dir_okay=False))
+@click.option("--model", "model_path", type=click.Path(dir_okay=False), default=None,
+              help="World-model file (uavai train); not needed for --method optimizer.")
+@click.option("--method", default="ain", show_default=True, help="Planner: ain, ain-paper, ql, optimizer.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the planner.")
+@click.option("--deadline", "deadline_s", type=float, default=None,
+              help="Mission deadline T in seconds: the UAV must be back at the depot by then.")
+@click.option("--slot", "slot_s", type=float, default=1.0, show_default=True,
+              help="Time-slot duration t (s) of the recorded trajectory.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--trajectory", "trajectory_path", type=click.Path(dir_okay=False), default=None,
+              help="Write q_u(t) of every slot to this CSV file.")
+@click.option("--animate", "gif_path", type=click.Path(dir_okay=False), default=None,
+              help="Write an animated GIF of the mission.")
+@click.option("--frames", type=int, default=40, show_default=True, help="Frames of the GIF.")
+def mission_command(scenario_file: str, model_path: str | None, method: str, seed: int,
+                    deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
+                    gif_path: str | None, frames: int) -> None:
+    """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
+    from uavai.mission import MissionParams, simulate_mission
+    from uavai.planners import make_planner
+
+    params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
+    scenario, schedule = load_mission_file(scenario_file)
+    model = None
+    if model_path is not None:
+        from uavai.model_io import load_model
+
+        model = load_model(model_path)
+    planner = make_planner(method, model, seed=seed)
+    result = simulate_mission(scenario, planner, schedule, params)
+    if trajectory_path is not None:
+        write_trajectory_csv(trajectory_path, result)
+    if gif_path is not None:
+        from uavai.animation import animate_mission
+
+        animate_mission(gif_path, scenario, result, schedule, frames=frames)
+    if as_json:
+        click.echo(json.dumps(result.to_dict(), allow_nan=False))
+    else:
+        n_known = scenario.n + sum(e.kind == "appear" for e in schedule)
+        click.echo(_summary(result, n_known))

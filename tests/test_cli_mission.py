@@ -1,0 +1,124 @@
+"""``uavai mission``: JSON keys, static figures, files written, one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from uavai.cli import main
+from uavai.events import events_rng, generate_events
+from uavai.optimizer import solve
+from uavai.scenario import make_maps, random_scenario
+from uavai.scenario_io import save_scenario
+from uavai.tspwp import Problem
+
+KEYS = {"served", "missed", "events", "distance_m", "completion_time_s", "sum_rate_mbps", "plan_ms",
+        "replan_ms_p50", "replan_ms_max", "deadline_s", "deadline_met", "method", "slot_s", "visits"}
+
+
+@pytest.fixture
+def scenario():
+    return random_scenario(8, seed=21)
+
+
+@pytest.fixture
+def dynamic_file(tmp_path, scenario):
+    sched = generate_events(scenario, make_maps()[1], events_rng(21), n_appear=2, n_disappear=2,
+                            n_users=1)
+    path = tmp_path / "dyn.json"
+    save_scenario(path, scenario, events=sched.to_list())
+    return path, sched
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_has_the_documented_keys(capsys, dynamic_file, scenario):
+    path, sched = dynamic_file
+    code, out, err = run(capsys, "mission", path, "--method", "optimizer", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert set(d) == KEYS
+    appeared = {e.hotspot for e in sched if e.kind == "appear"}
+    assert set(d["served"]) | {m["hotspot"] for m in d["missed"]} == set(scenario.ids) | appeared
+    assert all(set(m) == {"hotspot", "reason"} for m in d["missed"])
+    kinds = {e["kind"] for e in d["events"]}
+    assert {"arrive", "return", "appear", "disappear"} <= kinds
+    for e in d["events"]:
+        assert set(e) == {"time_s", "kind", "hotspot", "replan_ms"}
+    assert any(e["replan_ms"] is not None for e in d["events"] if e["kind"] == "appear")
+
+
+def test_without_events_the_figures_are_the_solvers(capsys, tmp_path, scenario):
+    path = tmp_path / "static.json"
+    save_scenario(path, scenario)
+    code, out, err = run(capsys, "mission", path, "--method", "optimizer", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    sol = solve(Problem.from_scenario(scenario), "default", seed=0)
+    assert d["served"] == [scenario.ids[i] for i in sol.route]
+    assert d["distance_m"] == sol.metrics.distance_m
+    assert d["completion_time_s"] == sol.metrics.completion_time_s
+    assert d["sum_rate_mbps"] == sol.metrics.sum_rate_mbps
+
+
+def test_trajectory_and_animation_files(capsys, tmp_path, dynamic_file, scenario):
+    path, _ = dynamic_file
+    traj, gif = tmp_path / "q.csv", tmp_path / "m.gif"
+    code, out, err = run(capsys, "mission", path, "--method", "optimizer", "--slot", "5",
+                         "--trajectory", traj, "--animate", gif, "--frames", "12")
+    assert code == 0, err
+    assert "completion time" in out
+    with open(traj, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    q = np.array([[float(r["x_m"]), float(r["y_m"])] for r in rows])
+    np.testing.assert_allclose(q[0], scenario.depot)
+    np.testing.assert_allclose(q[-1], scenario.depot, atol=1e-9)
+    assert [int(r["slot"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert np.hypot(*np.diff(q, axis=0).T).max() <= 10.0 * 5 * (1 + 1e-9)
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames == 12
+
+
+def test_deadline_is_reported(capsys, dynamic_file):
+    path, _ = dynamic_file
+    code, out, err = run(capsys, "mission", path, "--method", "optimizer", "--deadline", "600", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["deadline_s"] == 600 and d["deadline_met"] is True and d["completion_time_s"] <= 600
+    assert any(m["reason"] == "deadline" for m in d["missed"])
+
+
+@pytest.mark.parametrize(("events", "match"), [
+    ([{"time_s": 1, "kind": "explode", "id": "h001"}], r"events\[0\]\.kind: expected one of"),
+    ([{"time_s": 1, "kind": "disappear", "id": "h999"}], r"hotspot h999 disappears but is not active"),
+])
+def test_bad_events_are_one_error_line(capsys, tmp_path, scenario, events, match):
+    path = tmp_path / "bad.json"
+    save_scenario(path, scenario, events=events)
+    code, out, err = run(capsys, "mission", path, "--method", "optimizer")
+    assert code == 2 and out == ""
+    assert err.startswith(f"error: {path}: ") and err.count("\n") == 1
+    assert re.search(match, err)
+
+
+def test_other_errors_are_one_line(capsys, tmp_path, scenario):
+    path = tmp_path / "s.json"
+    save_scenario(path, scenario)
+    for args, match in [
+        (("mission", tmp_path / "nope.json", "--method", "optimizer"), "no such file"),
+        (("mission", path, "--method", "teleport"), "unknown method 'teleport'"),
+        (("mission", path, "--method", "optimizer", "--slot", "0"), r"MissionParams\.slot_s"),
+        (("mission", path, "--method", "optimizer", "--model", tmp_path / "none.npz"), "none.npz"),
+    ]:
+        code, out, err = run(capsys, *args)
+        assert code == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1, (args, err)
+        assert re.search(match, err), (args, err)
