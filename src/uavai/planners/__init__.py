@@ -14,6 +14,8 @@ from uavai.planners.base import Planner, PlannerError
 #: name -> "module:factory". A factory is called as ``factory(model, seed=seed, **options)``.
 PLANNERS: dict[str, str] = {
     "optimizer": "uavai.planners.optimizer:make_optimizer_planner",
+    "ain": "uavai.planners.ain:factory",
+    "ain-paper": "uavai.planners.ain_paper:factory",
 }
 
 
