@@ -478,14 +478,17 @@ def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[A
     Raises
     ------
     ScenarioError
-        When ``events`` cannot be written as JSON (e.g. it holds NaN).
+        When ``events`` cannot be written as JSON (e.g. it holds NaN) or ``path`` cannot be written.
     """
     try:
         text = _dumps(scenario_to_dict(scenario, events=events))
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{os.fspath(path)}: cannot write as JSON: {exc}") from None
-    with atomic_write(path, "w", encoding="utf-8") as fh:
-        fh.write(text)
+    try:
+        with atomic_write(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise ScenarioError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
 
 
 __all__ = [

@@ -12,6 +12,8 @@ from uavai.errors import UavaiError
 
 #: Modules that each add one command to :data:`cli` (``uavai.cli.<name>``).
 COMMAND_MODULES = [
+    "scenario",
+    "solve",
     "mission",
     "reproduce",
 ]

@@ -1,0 +1,87 @@
+"""Route results for the commands that print one (``solve``, ``plan``, ``mission``): SPEC §7 keys.
+
+:func:`route_result` turns a route into a plain dict of JSON types; :func:`print_result` prints it as
+exactly one JSON object on stdout (``--json``) or as a short readable summary.
+"""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from typing import TYPE_CHECKING, Any
+
+import click
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from uavai.scenario import Scenario
+    from uavai.tspwp import Problem
+
+#: Keys every route result has (SPEC §7), in the order they are printed.
+RESULT_KEYS = ("route", "skipped", "distance_m", "completion_time_s", "sum_rate_mbps", "objective",
+               "plan_time_ms", "n_hotspots")
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays turned into JSON types."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def route_result(scenario: Scenario, problem: Problem, route: np.ndarray | list[int],
+                 plan_time_s: float, **extra: Any) -> dict[str, Any]:
+    """The result of a planned route: ids in visit order (depot excluded), the skipped ids (in
+    scenario order), distance (m), completion time (s), total sum-rate (Mbit/s), eq. 2 objective,
+    planning time (ms), the number of hotspots, then ``extra`` (e.g. ``solver=`` or ``method=``).
+
+    The route is checked by :func:`uavai.tspwp.validate_route` (through ``route_metrics``).
+    """
+    from uavai.tspwp import route_metrics, validate_route
+
+    r = validate_route(route, problem.n, problem.required)
+    metrics = route_metrics(problem, r)
+    visited = set(r.tolist())
+    result: dict[str, Any] = {
+        "route": [scenario.ids[i] for i in r.tolist()],
+        "skipped": [h for i, h in enumerate(scenario.ids) if i not in visited],
+        "distance_m": float(metrics.distance_m),
+        "completion_time_s": float(metrics.completion_time_s),
+        "sum_rate_mbps": float(metrics.sum_rate_mbps),
+        "objective": float(metrics.objective),
+        "plan_time_ms": float(plan_time_s) * 1e3,
+        "n_hotspots": int(scenario.n),
+    }
+    result.update({k: _plain(v) for k, v in extra.items()})
+    return result
+
+
+def format_result(result: dict[str, Any]) -> str:
+    """A short human summary of a route result."""
+    who = result.get("method") or result.get("solver")
+    head = f"{result['n_hotspots']} hotspots: {len(result['route'])} served, {len(result['skipped'])} skipped"
+    lines = [head + (f" ({who})" if who else "")]
+    path = " -> ".join(["depot", *result["route"], "depot"])
+    lines.append(textwrap.fill(path, width=100, initial_indent="route: ", subsequent_indent="  ",
+                               break_on_hyphens=False))
+    if result["skipped"]:
+        lines.append(textwrap.fill(", ".join(result["skipped"]), width=100, initial_indent="skipped: ",
+                                   subsequent_indent="  ", break_on_hyphens=False))
+    lines.append(f"distance {result['distance_m']:,.1f} m,"
+                 f" completion time {result['completion_time_s']:,.1f} s,"
+                 f" sum-rate {result['sum_rate_mbps']:,.2f} Mbit/s, objective {result['objective']:.4f}")
+    lines.append(f"planned in {result['plan_time_ms']:.1f} ms")
+    return "\n".join(lines)
+
+
+def print_result(result: dict[str, Any], as_json: bool) -> None:
+    """Print ``result``: one JSON object on one line of stdout, or the human summary."""
+    if as_json:
+        click.echo(json.dumps(result, allow_nan=False))
+    else:
+        click.echo(format_result(result))

@@ -1,0 +1,27 @@
+"""``uavai scenario``: draw a scenario from the training or test map and write it to a file."""
+
+from __future__ import annotations
+
+import click
+
+from uavai.cli import cli
+
+
+@cli.command("scenario")
+@click.option("--hotspots", "n_hotspots", type=int, required=True,
+              help="Number of active hotspots (1..50 on the train map, 1..100 on the test map).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the hotspot choice and of the users.")
+@click.option("--map", "which", type=click.Choice(["train", "test"]), default="test", show_default=True,
+              help="Map to draw the hotspots from.")
+@click.option("--out", "out", required=True, metavar="FILE", help="Scenario file to write (JSON).")
+def scenario_command(n_hotspots: int, seed: int, which: str, out: str) -> None:
+    """Draw N hotspots of a map with their users and write them as a scenario file."""
+    from uavai.scenario import random_scenario
+    from uavai.scenario_io import save_scenario
+
+    scenario = random_scenario(n_hotspots, seed, which=which)
+    save_scenario(out, scenario)
+    click.echo(f"wrote {out}: {scenario.n} hotspots of the {which} map (seed {seed}),"
+               f" {len(scenario.users.hotspot)} users,"
+               f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s")
