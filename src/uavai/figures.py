@@ -101,7 +101,8 @@ def _vs_n(ax, rows: Sequence[Row], metric: str, methods: Sequence[str], scale: f
         mean = np.array([stats[(m, n)].mean for n in ns]) * scale
         std = np.array([stats[(m, n)].std for n in ns]) * scale
         st = _style(m, k)
-        ax.errorbar(ns, mean, yerr=std, capsize=3, lw=1.4, ms=5, label=label(m), **st)
+        dodge = (k - (len(methods) - 1) / 2) * 0.008 * (max(ns) - min(ns) or 1)   # error bars side by side
+        ax.errorbar(np.asarray(ns) + dodge, mean, yerr=std, capsize=3, lw=1.4, ms=5, label=label(m), **st)
     ax.set_xlabel("number of hotspots N")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
@@ -137,8 +138,9 @@ def similarity_figure(rows: Sequence[Row], methods: Sequence[str] | None = None)
 
 
 def learning_curve_figure(episodes: np.ndarray, values: np.ndarray, *, ylabel: str = "reward per episode",
-                          window: int = 50) -> Figure:
-    """The modified-QL learning curve: the recorded value per training episode and a moving mean."""
+                          window: int = 50, epsilon: np.ndarray | None = None) -> Figure:
+    """The modified-QL learning curve: the recorded value per training episode, a moving mean, and the
+    exploration rate epsilon (right axis) when given."""
     episodes = np.asarray(episodes, dtype=float)
     values = np.asarray(values, dtype=float)
     fig = Figure(figsize=(6, 3.6), layout="constrained")
@@ -148,6 +150,11 @@ def learning_curve_figure(episodes: np.ndarray, values: np.ndarray, *, ylabel: s
     if len(values) >= w > 1:
         smooth = np.convolve(values, np.ones(w) / w, mode="valid")
         ax.plot(episodes[w - 1:], smooth, lw=1.8, color="#8b0000", label=f"moving mean ({w})")
+    if epsilon is not None:
+        ax_eps = ax.twinx()
+        ax_eps.plot(episodes, np.asarray(epsilon, dtype=float), lw=1.0, ls=":", color="#555555")
+        ax_eps.set_ylabel("epsilon (dotted)")
+        ax_eps.set_ylim(-0.02, 1.02)
     ax.set_xlabel("training episode")
     ax.set_ylabel(ylabel)
     ax.set_title("modified-QL learning curve")

@@ -37,7 +37,8 @@ class Comparison:
     """Method ``a`` against ``b`` on one metric, paired by instance, per N.
 
     ``better_n``: the N where a's mean is better; ``rel``: (mean_a - mean_b) / |mean_b| per N;
-    ``share``: fraction of instances (all N) where a is strictly better.
+    ``diff``: mean_a - mean_b per N; ``share`` / ``ties``: fraction of instances (all N) where a is
+    strictly better / equal.
     """
 
     a: str
@@ -46,7 +47,9 @@ class Comparison:
     ns: tuple[int, ...]
     better_n: tuple[int, ...]
     rel: tuple[float, ...]
+    diff: tuple[float, ...]
     share: float
+    ties: float
 
 
 def _index(rows: Sequence[Row]) -> dict[tuple[int, int, str], Row]:
@@ -64,16 +67,18 @@ def compare(rows: Sequence[Row], a: str, b: str, metric: str, higher_is_better: 
         return None
     sign = 1.0 if higher_is_better else -1.0
     ns = tuple(sorted(pairs))
-    better, rel, wins, total = [], [], 0, 0
+    better, rel, diff, wins, ties, total = [], [], [], 0, 0, 0
     for n in ns:
         v = np.asarray(pairs[n])
         ma, mb = v[:, 0].mean(), v[:, 1].mean()
         if sign * (ma - mb) > 0:
             better.append(n)
         rel.append(float((ma - mb) / abs(mb)) if mb != 0 else float("inf") if ma != mb else 0.0)
+        diff.append(float(ma - mb))
         wins += int(np.sum(sign * (v[:, 0] - v[:, 1]) > 1e-12))
+        ties += int(np.sum(np.abs(v[:, 0] - v[:, 1]) <= 1e-12))
         total += len(v)
-    return Comparison(a, b, metric, ns, tuple(better), tuple(rel), wins / total)
+    return Comparison(a, b, metric, ns, tuple(better), tuple(rel), tuple(diff), wins / total, ties / total)
 
 
 def _pct(x: float) -> str:
@@ -89,14 +94,21 @@ def _ns(ns: Sequence[int]) -> str:
     return ", ".join(str(n) for n in ns)
 
 
-def describe(c: Comparison, what: str, better_word: str) -> str:
-    """One sentence: where ``a`` is better than ``b`` and by how much."""
+def _points(values: Sequence[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:+.1f} points" if abs(hi - lo) < 0.05 else f"{lo:+.1f} to {hi:+.1f} points"
+
+
+def describe(c: Comparison, what: str, better_word: str, *, points: bool = False) -> str:
+    """One sentence: where ``a`` is better than ``b`` and by how much (``points``: absolute, for %)."""
     k, total = len(c.better_n), len(c.ns)
     worse = [n for n in c.ns if n not in c.better_n]
     where = ("at every N" if k == total else "at no N" if k == 0
              else f"at {k} of {total} N ({_ns(c.better_n)}; not at {_ns(worse)})")
-    return (f"{label(c.a)} has a {better_word} {what} than {label(c.b)} {where}; mean difference "
-            f"{_range(c.rel)} of {label(c.b)}'s mean per N; better on {100 * c.share:.0f} % of instances.")
+    by = _points(c.diff) if points else f"{_range(c.rel)} of {label(c.b)}'s mean"
+    tied = f", tied on {100 * c.ties:.0f} %" if c.ties else ""
+    return (f"{label(c.a)} has a {better_word} {what} than {label(c.b)} {where}; mean difference per N "
+            f"{by}; strictly better on {100 * c.share:.0f} % of instances{tied}.")
 
 
 def _table(rows: Sequence[Row], metric: str, decimals: int, methods: Sequence[str],
@@ -133,6 +145,7 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
     if learned:
         sr = summarise(_ratio_rows(rows, "sum_rate_mbps"), "ratio")
         served = summarise([{**r, "all": float(r["skipped"] == 0)} for r in rows], "all")
+        parts = []
         for m in learned:
             keys = sorted(n for (mm, n) in sr if mm == m)
             if not keys:
@@ -140,10 +153,12 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
             lo = min(sr[(m, n)].mean for n in keys)
             hi = max(sr[(m, n)].mean for n in keys)
             every = min(served[(m, n)].mean for n in keys)
-            lines.append(f"- *Both learned methods approach the optimizer's sum-rate* (Fig. 5a): {label(m)} "
-                         f"collects {100 * lo:.1f} % to {100 * hi:.1f} % of the optimizer's sum-rate per N "
-                         f"(mean of per-instance ratios); it visits every hotspot on at least "
-                         f"{100 * every:.0f} % of instances at every N.")
+            parts.append(f"{label(m)} collects {100 * lo:.1f} % to {100 * hi:.1f} % of the optimizer's "
+                         f"sum-rate per N and visits every hotspot on at least {100 * every:.0f} % of "
+                         "instances at every N")
+        if parts:
+            lines.append("- *The learned methods approach the optimizer's sum-rate* (Fig. 5a; mean of "
+                         "per-instance ratios): " + "; ".join(parts) + ".")
     for a in ("ain", "ain-paper"):
         if a not in methods or "ql" not in methods:
             continue
@@ -151,13 +166,14 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
                 ("completion_time_s", "completion time", "shorter", False, "Fig. 5b"),
                 ("similarity_pct", "similarity to the optimizer's word", "higher", True, "Fig. 6"),
                 ("distance_m", "flight distance", "shorter", False, "Fig. 4")):
+            points = metric == "similarity_pct"
             c = compare(rows, a, "ql", metric, hib)
             if c is None:
                 continue
             verdict = ("holds" if len(c.better_n) == len(c.ns) else
                        "does not hold" if not c.better_n else "holds only in part")
             lines.append(f"- *{label(a)} beats modified-QL on {what}* ({fig}): {verdict}. "
-                         + describe(c, what, word))
+                         + describe(c, what, word, points=points))
     if "ain" in methods:
         ratio = summarise(_ratio_rows(rows, "distance_m"), "ratio")
         keys = sorted(n for (mm, n) in ratio if mm == "ain")

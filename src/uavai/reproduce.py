@@ -35,8 +35,8 @@ from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams
 FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
 #: ``--quick``: a small configuration that finishes in under a minute on 2 cores.
 QUICK = {"examples": 500, "hotspots": (10, 20, 50), "instances": 5}
-#: Methods that need the trained model.
-_MODEL_METHODS = frozenset(PAPER_METHODS) - {REFERENCE}
+#: Numbers of hotspots of the trajectory figure (paper Fig. 4); the nearest N run is used.
+TRAJECTORY_SIZES = (20, 50)
 
 
 def default_cache_dir() -> Path:
@@ -167,6 +167,7 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     """Draw every figure from ``rows`` (and the learning-curve CSV); return (caption, file name)."""
     from uavai.figures import (
         learning_curve_figure,
+        nearest_sizes,
         performance_figure,
         save_png,
         similarity_figure,
@@ -177,9 +178,10 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     methods = exp.methods
     figs = []
     compare = [m for m in ("ain", "ql") if m in methods] or [m for m in methods if m != REFERENCE][:2]
-    save_png(trajectory_figure(rows, exp, methods=compare), out_dir / "trajectories.png")
-    figs.append(("Fig. 4: trajectories at 20 and 50 hotspots (instance 0), each method (solid) against "
-                 "the TSPWP optimizer (dashed)", "trajectories.png"))
+    sizes = nearest_sizes([r["n_hotspots"] for r in rows], TRAJECTORY_SIZES)
+    save_png(trajectory_figure(rows, exp, sizes=sizes, methods=compare), out_dir / "trajectories.png")
+    figs.append((f"Fig. 4: trajectories at {' and '.join(map(str, sizes))} hotspots (instance 0), "
+                 "each method (solid) against the TSPWP optimizer (dashed)", "trajectories.png"))
     save_png(performance_figure(rows, methods), out_dir / "sum_rate_completion.png")
     figs.append(("Fig. 5: total sum-rate and completion time against N (mean ± one standard deviation)",
                  "sum_rate_completion.png"))
@@ -190,9 +192,10 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     if has_curve:
         header, data = read_learning_curve(out_dir / "ql_learning_curve.csv")
         col = header.index("match_share") if "match_share" in header else 1
-        save_png(learning_curve_figure(data[:, 0], data[:, col], ylabel=f"{header[col]} per episode",
-                                       window=max(10, len(data) // 50)),
-                 out_dir / "ql_learning_curve.png")
+        eps = data[:, header.index("epsilon")] if "epsilon" in header else None
+        fig = learning_curve_figure(data[:, 0], data[:, col], ylabel="share of the optimizer's transitions",
+                                    window=max(10, len(data) // 50), epsilon=eps)
+        save_png(fig, out_dir / "ql_learning_curve.png")
         figs.append(("modified-QL learning curve: share of the optimizer's transitions per training episode",
                      "ql_learning_curve.png"))
     return figs
