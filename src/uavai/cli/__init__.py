@@ -16,6 +16,8 @@ COMMAND_MODULES = [
     "solve",
     "mission",
     "reproduce",
+    "train",
+    "plan",
 ]
 
 

@@ -1,0 +1,39 @@
+"""``uavai plan SCENARIO --model MODEL --method ain|ain-paper|ql``: plan with a learned world model."""
+
+from __future__ import annotations
+
+import click
+
+from uavai.cli import cli
+
+
+@cli.command("plan")
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--model", "model_file", type=click.Path(dir_okay=False), required=True,
+              help="Model file written by `uavai train`.")
+@click.option("--method", default="ain", show_default=True,
+              help="Planner: ain (default), ain-paper, ql, or any registered planner.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the planner's randomness (probable words, kicks).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SPEC §7 keys).")
+def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as_json: bool) -> None:
+    """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics."""
+    import time
+
+    from uavai.cli._output import print_result, route_result
+    from uavai.model_io import load_model
+    from uavai.planners import make_planner
+    from uavai.scenario_io import load_scenario
+    from uavai.tspwp import Problem
+
+    scenario = load_scenario(scenario_file)
+    bundle = load_model(model_file)
+    planner = make_planner(method, bundle, seed=seed)
+    start = time.perf_counter()
+    route = planner.plan(scenario)
+    elapsed = time.perf_counter() - start
+    known = bundle.world.known(scenario.ids)
+    problem = Problem.from_scenario(scenario)
+    print_result(route_result(scenario, problem, route, elapsed, method=method,
+                              novel=[h for h, k in zip(scenario.ids, known, strict=True) if not k]),
+                 as_json)

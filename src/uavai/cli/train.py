@@ -1,0 +1,37 @@
+"""``uavai train --out MODEL``: demonstrations + world model, saved as a versioned model file."""
+
+from __future__ import annotations
+
+import click
+
+from uavai.cli import cli
+
+
+@cli.command("train")
+@click.option("--examples", "m", type=click.IntRange(min=1), default=5000, show_default=True,
+              help="Number M of training examples (demonstrations).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the examples (hotspots drawn, users drawn).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Processes solving the examples (default: every core); the model does not depend on it.")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder caching the solved demonstrations, keyed by every parameter.")
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="Model file to write.")
+def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None, no_progress: bool,
+                  out: str) -> None:
+    """Solve M training examples with the optimizer and learn the world model from them."""
+    import time
+
+    from uavai.demonstrations import make_demonstrations
+    from uavai.model_io import save_model
+    from uavai.world_model import learn_world_model
+
+    start = time.perf_counter()
+    demos = make_demonstrations(m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress)
+    world = learn_world_model(demos)
+    extra: dict = {}
+    save_model(out, world, extra)
+    click.echo(f"world model: {world.n_letters - 1} letters, {len(world.words)} distinct words, "
+               f"{len(world.generalized_letters)} generalized letters from {demos.m} demonstrations "
+               f"(seed {seed}) in {time.perf_counter() - start:.1f} s -> {out}")
