@@ -16,6 +16,7 @@ PLANNERS: dict[str, str] = {
     "optimizer": "uavai.planners.optimizer:make_optimizer_planner",
     "ain": "uavai.planners.ain:factory",
     "ain-paper": "uavai.planners.ain_paper:factory",
+    "ql": "uavai.planners.ql:factory",
 }
 
 
