@@ -251,12 +251,28 @@ class InstanceTask:
     opt_route: str | None = None
 
 
+#: Sizes of the warm-up instances each process plans once per method before any timed plan (small
+#: and large: the default optimizer is exact up to 12 hotspots, a heuristic above).
+WARMUP_HOTSPOTS = (5, 20)
+
+
 class _Loaded:
-    """A run context made ready in one process: the model loaded once."""
+    """A run context made ready in one process: the model loaded once, every planner warmed up."""
 
     def __init__(self, context: RunContext) -> None:
         self.context = context
         self.model = load_model_file(context.model_path) if context.model_path else None
+        self._warm: set[str] = set()
+
+    def warm_up(self, method: str) -> None:
+        """Plan one small test instance (numba compilation, caches) so that timings measure planning."""
+        if method in self._warm:
+            return
+        self._warm.add(method)
+        p = self.context.scenario
+        for n in WARMUP_HOTSPOTS:
+            if n <= p.n_train_hotspots + p.n_new_hotspots:
+                self.planner(method, 0).plan(random_scenario(n, 0, which="test", params=p))
 
     def planner(self, method: str, seed: int):
         return make_planner(method, self.model, seed=seed, **self.context.options(method))
@@ -305,6 +321,7 @@ def run_instance(task: InstanceTask) -> list[Row]:
         methods.insert(0, REFERENCE)
         ref = None
     for method in methods:
+        ready.warm_up(method)
         planner = ready.planner(method, task.planner_seed)
         start = time.perf_counter()
         route = planner.plan(scenario)
