@@ -3,6 +3,10 @@
 A *route* is a 1-D integer array of hotspot indices (0..N-1) in visit order; the depot is implied at
 both ends and never appears in it. Hotspots not in the route are *skipped*. Every route is checked
 by :func:`validate_route` before it is scored.
+
+With ``Problem.start`` set (online replanning from where the UAV is), a route is the OPEN path
+start -> route -> depot instead: its length counts the leg from the start to the first hotspot (or,
+for an empty route, straight back to the depot) and never a leg from the depot.
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ from uavai.scenario import Scenario
 class Problem:
     """A TSPWP instance: depot, hotspot centres (m), prizes R_n (Mbit/s), service times (s).
 
-    ``required`` marks hotspots that every route must visit (none by default).
+    ``required`` marks hotspots that every route must visit (none by default). ``start`` (x, y) in
+    metres, default None (= the depot, a closed tour), is where the route begins: the route is then the
+    open path start -> route -> depot.
     """
 
     depot: np.ndarray
@@ -32,6 +38,7 @@ class Problem:
     speed_mps: float = 10.0
     weights: TSPWPParams = field(default_factory=TSPWPParams)
     required: np.ndarray | None = None
+    start: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
@@ -41,6 +48,11 @@ class Problem:
         n = len(self.centres)
         if self.prize_mbps.shape != (n,) or self.service_s.shape != (n,):
             raise RouteError(f"problem: prize and service arrays must have shape ({n},)")
+        if self.start is not None:
+            start = np.asarray(self.start, dtype=float).reshape(-1)
+            if start.shape != (2,) or not np.isfinite(start).all():
+                raise RouteError(f"problem: start must be a finite (x, y) pair, got {self.start!r}")
+            object.__setattr__(self, "start", start)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, weights: TSPWPParams | None = None) -> Problem:
@@ -61,6 +73,18 @@ class Problem:
         """(N + 1, N + 1) Euclidean distances c_ij in metres; node 0 is the depot."""
         diff = self.points[:, None, :] - self.points[None, :, :]
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+
+    @cached_property
+    def start_dist_m(self) -> np.ndarray | None:
+        """(N + 1,) distances from ``start`` to every node (node 0 = the depot); None without a start."""
+        if self.start is None:
+            return None
+        diff = self.points - self.start[None, :]
+        return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+    def length_m(self, route: np.ndarray) -> float:
+        """Flight distance of ``route``: closed depot tour, or the open path from ``start``."""
+        return route_length_m(self.dist_m, route, self.start_dist_m)
 
 
 def validate_route(route: Sequence[int] | np.ndarray, n: int,
@@ -91,18 +115,28 @@ def validate_route(route: Sequence[int] | np.ndarray, n: int,
     return arr
 
 
-def route_length_m(dist_m: np.ndarray, route: np.ndarray) -> float:
-    """Closed tour length depot -> route -> depot on a node distance matrix (node = index + 1)."""
+def route_length_m(dist_m: np.ndarray, route: np.ndarray, start_dist_m: np.ndarray | None = None) -> float:
+    """Closed tour length depot -> route -> depot on a node distance matrix (node = index + 1).
+
+    With ``start_dist_m`` ((N + 1,) distances from a start point to every node, see
+    :attr:`Problem.start_dist_m`), the open path start -> route -> depot instead.
+    """
+    route = np.asarray(route, dtype=np.int64)
+    if start_dist_m is not None:
+        if len(route) == 0:
+            return float(start_dist_m[0])
+        nodes = np.concatenate([route + 1, [0]])
+        return float(start_dist_m[nodes[0]] + dist_m[nodes[:-1], nodes[1:]].sum())
     if len(route) == 0:
         return 0.0
-    nodes = np.concatenate([[0], np.asarray(route) + 1, [0]])
+    nodes = np.concatenate([[0], route + 1, [0]])
     return float(dist_m[nodes[:-1], nodes[1:]].sum())
 
 
 def objective(problem: Problem, route: np.ndarray) -> float:
     """Eq. 2: alpha * (km flown) - beta * (sum of R_j over visited hotspots, Mbit/s)."""
     w = problem.weights
-    return (w.alpha * route_length_m(problem.dist_m, route) / 1000.0
+    return (w.alpha * problem.length_m(route) / 1000.0
             - w.beta * float(problem.prize_mbps[route].sum()))
 
 
@@ -120,7 +154,7 @@ class RouteMetrics:
 def route_metrics(problem: Problem, route: Sequence[int] | np.ndarray) -> RouteMetrics:
     """Distance, completion time (flight / v + service), total sum-rate and eq. 2 of a route."""
     r = validate_route(route, problem.n, problem.required)
-    dist = route_length_m(problem.dist_m, r)
+    dist = problem.length_m(r)
     return RouteMetrics(
         distance_m=dist,
         completion_time_s=dist / problem.speed_mps + float(problem.service_s[r].sum()),
@@ -135,5 +169,5 @@ def within_budget(problem: Problem, route: np.ndarray) -> bool:
     budget = problem.weights.budget_s
     if budget is None:
         return True
-    dist = route_length_m(problem.dist_m, route)
+    dist = problem.length_m(route)
     return dist / problem.speed_mps + float(problem.service_s[route].sum()) <= budget + 1e-9

@@ -2,7 +2,8 @@
 
 For every subset S of hotspots, the DP gives the shortest closed tour depot -> S -> depot; the best
 route is the subset (and its order) of least eq. 2 objective among those that hold every required
-hotspot and fit the completion-time budget. O(2^N N^2) time: limited to N <= 12.
+hotspot and fit the completion-time budget. O(2^N N^2) time: limited to N <= 12. With
+``Problem.start`` the paths begin at the start instead of the depot (open path start -> S -> depot).
 """
 
 from __future__ import annotations
@@ -15,15 +16,17 @@ from uavai.tspwp import Problem
 MAX_EXACT = 12
 
 
-def held_karp(dist_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def held_karp(dist_m: np.ndarray, first_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Shortest paths depot -> subset -> last hotspot.
 
     ``dist_m`` is the (N + 1)^2 node matrix with the depot at node 0. Returns ``cost`` (2^N, N):
     length of the best path from the depot through subset ``mask`` ending at hotspot ``j``
     (inf when j is not in the mask), and ``parent`` (2^N, N): the hotspot before ``j`` (-1 first).
+    ``first_m`` (N,), when given, replaces the depot's distances to the hotspots: the paths then begin
+    at another origin (the start of an open path).
     """
     n = len(dist_m) - 1
-    d0 = dist_m[0, 1:]
+    d0 = dist_m[0, 1:] if first_m is None else np.asarray(first_m, dtype=float)
     d = dist_m[1:, 1:]
     size = 1 << n
     cost = np.full((size, n), np.inf)
@@ -51,12 +54,13 @@ def solve_exact(problem: Problem, seed: int = 0) -> np.ndarray:
         raise SolverError(f"exact: at most {MAX_EXACT} hotspots, got {n}; use another solver")
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    cost, parent = held_karp(problem.dist_m)
+    start = problem.start_dist_m
+    cost, parent = held_karp(problem.dist_m, None if start is None else start[1:])
     size = 1 << n
     back = cost + problem.dist_m[1:, 0][None, :]
     last = np.argmin(back, axis=1)
     tour_m = back[np.arange(size), last]
-    tour_m[0] = 0.0
+    tour_m[0] = 0.0 if start is None else float(start[0])
     masks = np.arange(size)
     bits = ((masks[:, None] >> np.arange(n)[None, :]) & 1).astype(float)
     prize = bits @ problem.prize_mbps
