@@ -82,8 +82,9 @@ class ReproduceConfig:
         return any(m != REFERENCE for m in self.experiment.methods)
 
     def model_key(self) -> dict[str, Any]:
-        """Everything that shapes the trained model."""
-        return {"uavai": __version__, "examples": self.examples, "seed": self.seed,
+        """Everything that shapes the trained model (the training code's own digest included)."""
+        return {"uavai": __version__, "code": training_code_digest(), "examples": self.examples,
+                "seed": self.seed,
                 "scenario": self.scenario.to_dict(), "uav": UAVParams().to_dict(),
                 "channel": ChannelParams().to_dict(), "weights": TSPWPParams().to_dict()}
 
@@ -92,6 +93,25 @@ class ReproduceConfig:
 
 
 # --------------------------------------------------------------------------- the model
+
+#: Modules whose code shapes a trained model: a change in any of them makes a new cache entry.
+TRAINING_MODULES = ("uavai.channel", "uavai.scenario", "uavai.tspwp", "uavai.optimizer.exact",
+                    "uavai.demonstrations", "uavai.dictionary", "uavai.world_model", "uavai.kalman",
+                    "uavai.qlearning", "uavai.model_io", "uavai.reproduce")
+
+
+def training_code_digest() -> str:
+    """SHA-256 (16 hex digits) of the source of :data:`TRAINING_MODULES` (missing ones skipped)."""
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in TRAINING_MODULES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            continue
+        h.update(name.encode())
+        h.update(Path(spec.origin).read_bytes())
+    return h.hexdigest()[:16]
 
 def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
                 cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
@@ -256,8 +276,8 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
         except (OSError, ValueError) as exc:
             raise UavaiError(f"{run_json}: unreadable ({exc}); remove it or use another --out") from None
         if {k: before.get(k) for k in wanted} != wanted:
-            raise UavaiError(f"{out} holds a run with other parameters (see {run_json}); use another --out "
-                             "or remove that folder")
+            raise UavaiError(f"{out} holds a run with other parameters or training code (see {run_json}); "
+                             "use another --out or remove that folder")
     start = time.perf_counter()
     model_path = None
     if config.needs_model:
