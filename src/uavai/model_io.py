@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -89,7 +88,7 @@ def read_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarr
             arrays = {name: npz[name] for name in names if name != HEADER_KEY}
     except ModelFileError:
         raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, zipfile.LargeZipFile) as exc:
+    except Exception as exc:  # zipfile, zlib, numpy header parsing: any failure here is a damaged file
         raise ModelFileError(f"{p}: truncated or corrupt file ({type(exc).__name__})") from exc
     try:
         header = json.loads(raw_header.tobytes().decode("utf-8"))

@@ -29,6 +29,9 @@ def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as
     scenario = load_scenario(scenario_file)
     bundle = load_model(model_file)
     planner = make_planner(method, bundle, seed=seed)
+    if scenario.n:
+        # one warm-up plan on a few hotspots, so that plan_time_ms excludes one-off JIT loading
+        planner.plan(scenario.subset(range(min(scenario.n, 12))))
     start = time.perf_counter()
     route = planner.plan(scenario)
     elapsed = time.perf_counter() - start

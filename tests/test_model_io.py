@@ -1,0 +1,121 @@
+"""Model files: identical round trip; every broken file is one clear ModelFileError."""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+
+from uavai import model_io
+from uavai.demonstrations import make_demonstrations
+from uavai.errors import ModelFileError
+from uavai.world_model import learn_world_model
+
+
+@pytest.fixture(scope="module")
+def world():
+    return learn_world_model(make_demonstrations(200, 3, workers=1, progress=False))
+
+
+@pytest.fixture
+def model_file(tmp_path, world):
+    path = tmp_path / "model.npz"
+    model_io.save_model(path, world, {"qtable": {"q": np.arange(6.0).reshape(2, 3), "v": np.array(1)}})
+    return path
+
+
+def test_round_trip_identical(model_file, world):
+    bundle = model_io.load_model(model_file)
+    a, b = world.to_arrays(), bundle.world.to_arrays()
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name], b[name]), name
+        assert a[name].dtype.kind == b[name].dtype.kind, name
+    assert bundle.world.letters == world.letters
+    assert bundle.world.meta == world.meta
+    assert np.array_equal(bundle.world.pi, world.pi)
+    assert set(bundle.extra) == {"qtable"}
+    assert np.array_equal(bundle.extra["qtable"]["q"], np.arange(6.0).reshape(2, 3))
+
+
+def test_missing_and_directory(tmp_path):
+    with pytest.raises(ModelFileError, match="no such file"):
+        model_io.load_model(tmp_path / "none.npz")
+    with pytest.raises(ModelFileError, match="is a directory"):
+        model_io.load_model(tmp_path)
+
+
+def test_empty_file(tmp_path):
+    (tmp_path / "e.npz").write_bytes(b"")
+    with pytest.raises(ModelFileError, match="empty file"):
+        model_io.load_model(tmp_path / "e.npz")
+
+
+def test_truncated_file(tmp_path, model_file):
+    data = model_file.read_bytes()
+    for cut in (10, len(data) // 2, len(data) - 5):
+        bad = tmp_path / f"cut{cut}.npz"
+        bad.write_bytes(data[:cut])
+        with pytest.raises(ModelFileError, match="truncated or corrupt"):
+            model_io.load_model(bad)
+
+
+def test_corrupt_bytes(tmp_path, model_file):
+    data = bytearray(model_file.read_bytes())
+    rng = np.random.default_rng(0)
+    for k in rng.integers(100, len(data) - 100, 40):
+        data[k] ^= 0xFF
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(ModelFileError):
+        model_io.load_model(bad)
+
+
+def test_foreign_files(tmp_path):
+    text = tmp_path / "model.json"
+    text.write_text('{"not": "a model"}')
+    with pytest.raises(ModelFileError, match="unknown format"):
+        model_io.load_model(text)
+    plain = tmp_path / "plain.npz"
+    np.savez(plain, a=np.arange(3))
+    with pytest.raises(ModelFileError, match="no uavai header"):
+        model_io.load_model(plain)
+    other_zip = tmp_path / "other.npz"
+    with zipfile.ZipFile(other_zip, "w") as z:
+        z.writestr("readme.txt", "hello")
+    with pytest.raises(ModelFileError, match="no uavai header"):
+        model_io.load_model(other_zip)
+
+
+def test_wrong_kind_and_version(tmp_path, monkeypatch):
+    demos = tmp_path / "demos.npz"
+    model_io.write_archive(demos, "demonstrations", {"a": np.arange(2)})
+    with pytest.raises(ModelFileError, match="is a 'demonstrations' file, expected a 'world-model'"):
+        model_io.load_model(demos)
+    monkeypatch.setattr(model_io, "VERSION", 99)
+    future = tmp_path / "future.npz"
+    model_io.write_archive(future, "world-model", {"a": np.arange(2)})
+    monkeypatch.setattr(model_io, "VERSION", 1)
+    with pytest.raises(ModelFileError, match="version 99 is not supported"):
+        model_io.load_model(future)
+
+
+def test_missing_world_arrays(tmp_path):
+    path = tmp_path / "hollow.npz"
+    model_io.write_archive(path, "world-model", {"world/letters": np.array(["depot"])}, {"world": {}})
+    with pytest.raises(ModelFileError, match="corrupt world model"):
+        model_io.load_model(path)
+
+
+def test_cli_bad_model_is_one_line(tmp_path, capsys):
+    from uavai.cli import main
+
+    (tmp_path / "m.npz").write_bytes(b"PK\x03\x04garbage")
+    (tmp_path / "s.json").write_text(
+        '{"depot": {"x": 1000, "y": 1000}, "hotspots": [{"id": "a", "x": 500, "y": 500}]}')
+    rc = main(["plan", str(tmp_path / "s.json"), "--model", str(tmp_path / "m.npz")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith("error: ") and "m.npz" in err and "corrupt" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
