@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -255,3 +256,25 @@ def test_bad_options(world: WorldModel, qtable: QTable, options: dict, message: 
     bundle = SimpleNamespace(world=world, extra={"qtable": qtable.to_arrays()}, path=None)
     with pytest.raises((UavaiError, TypeError), match=message):
         factory(bundle, **options)
+
+
+def test_cli_train_stores_the_qtable_and_plan_ql(tmp_path, capsys) -> None:
+    from uavai.cli import main
+
+    model, bare, scen = tmp_path / "m.npz", tmp_path / "bare.npz", tmp_path / "s.json"
+    assert main(["train", "--examples", "60", "--workers", "1", "--no-progress", "--out", str(model)]) == 0
+    assert "Q-table (modified QL): 60 episodes" in capsys.readouterr().out
+    bundle = load_model(model)
+    table = QTable.from_arrays(bundle.extra["qtable"])
+    assert table.letters == bundle.world.letters and len(table.curve) == 60
+    assert main(["train", "--examples", "60", "--workers", "1", "--no-progress", "--no-ql",
+                 "--out", str(bare)]) == 0
+    assert "qtable" not in load_model(bare).extra
+    assert main(["scenario", "--hotspots", "15", "--seed", "2", "--out", str(scen)]) == 0
+    capsys.readouterr()
+    assert main(["plan", str(scen), "--model", str(model), "--method", "ql", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["route"]) == 15 and out["skipped"] == []
+    assert main(["plan", str(scen), "--model", str(bare), "--method", "ql"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ql: ") and "no Q-table" in err and err.count("\n") == 1

@@ -17,6 +17,7 @@ from uavai.qlearning import (
     _train_kernel,
     encode_words,
     epsilon_schedule,
+    qlearning_generator,
     train_qtable,
 )
 from uavai.scenario import DEPOT_ID
@@ -287,3 +288,14 @@ def test_params_are_validated(kwargs: dict, message: str) -> None:
 def test_rng_must_be_a_generator() -> None:
     with pytest.raises(ParameterError, match="Generator"):
         train_qtable(ALPHA_WORDS, 3)  # type: ignore[arg-type]
+
+
+def test_qlearning_generator_is_seeded_and_apart_from_the_demonstration_streams() -> None:
+    a = qlearning_generator(3).random(8)
+    np.testing.assert_array_equal(a, qlearning_generator(3).random(8))
+    assert not np.array_equal(a, qlearning_generator(4).random(8))
+    # the demonstrations draw chunk c from SeedSequence(seed).spawn(...)[c]: never the same stream
+    for child in [np.random.SeedSequence(3), *np.random.SeedSequence(3).spawn(40)]:
+        assert not np.array_equal(a, np.random.default_rng(child).random(8))
+    with pytest.raises(ParameterError, match="seed"):
+        qlearning_generator(-1)

@@ -87,6 +87,18 @@ class QLearningParams(_Params):
                                  f"got {self.orientation!r}")
 
 
+#: Entropy tag of the Q-learning stream: ``SeedSequence([seed, QL_STREAM])`` is independent of
+#: ``SeedSequence(seed)`` and of all its spawned children (the demonstrations' chunks).
+QL_STREAM = 0x514C
+
+
+def qlearning_generator(seed: int) -> np.random.Generator:
+    """The generator the Q-learning of a model trained with ``seed`` draws from (``uavai train``)."""
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
+        raise ParameterError(f"seed: expected an integer >= 0, got {seed!r}")
+    return np.random.default_rng(np.random.SeedSequence([int(seed), QL_STREAM]))
+
+
 def epsilon_schedule(n_episodes: int, start: float, end: float) -> np.ndarray:
     """Linear decay ``eps_e = start + (end - start) * e / (E - 1)``, e = 0..E-1."""
     if n_episodes <= 0:
@@ -388,5 +400,6 @@ __all__ = [
     "QTable",
     "encode_words",
     "epsilon_schedule",
+    "qlearning_generator",
     "train_qtable",
 ]

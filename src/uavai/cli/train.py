@@ -17,9 +17,11 @@ from uavai.cli import cli
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), default=None,
               help="Folder caching the solved demonstrations, keyed by every parameter.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--no-ql", is_flag=True,
+              help="Do not train the modified Q-learning baseline (the model cannot plan with `ql`).")
 @click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="Model file to write.")
 def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None, no_progress: bool,
-                  out: str) -> None:
+                  no_ql: bool, out: str) -> None:
     """Solve M training examples with the optimizer and learn the world model from them."""
     import time
 
@@ -31,7 +33,16 @@ def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None,
     demos = make_demonstrations(m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress)
     world = learn_world_model(demos)
     extra: dict = {}
+    if not no_ql:
+        from uavai.qlearning import qlearning_generator, train_qtable
+
+        qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
+        extra["qtable"] = qtable.to_arrays()
     save_model(out, world, extra)
     click.echo(f"world model: {world.n_letters - 1} letters, {len(world.words)} distinct words, "
                f"{len(world.generalized_letters)} generalized letters from {demos.m} demonstrations "
                f"(seed {seed}) in {time.perf_counter() - start:.1f} s -> {out}")
+    if not no_ql:
+        tail = qtable.curve[-max(1, len(qtable.curve) // 10):, 2].mean() if len(qtable.curve) else 0.0
+        click.echo(f"Q-table (modified QL): {len(qtable.curve)} episodes, last 10 % matching the optimizer "
+                   f"on {100 * tail:.0f} % of transitions")
