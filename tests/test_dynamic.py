@@ -33,8 +33,13 @@ def test_instances_are_the_static_ones_plus_events():
     assert seed == instance_seeds(0, 9, 1)[0]
     assert scenario.ids == random_scenario(9, seed).ids
     kinds = [e.kind for e in schedule]
-    assert (kinds.count("appear"), kinds.count("disappear"), kinds.count("users")) == CONFIG.counts(9) \
-        == (3, 3, 2)
+    assert CONFIG.counts(9) == (3, 0, 3, 2)
+    assert (kinds.count("appear"), kinds.count("disappear"), kinds.count("users")) == (3, 3, 2)
+    # at N = 100 every test-map hotspot is active: the appearing ones are fresh
+    assert DynamicConfig(appear_frac=0.1).counts(100) == (0, 10, 10, 5)
+    assert DynamicConfig(appear_frac=0.1).counts(95) == (5, 5, 10, 5)
+    _, schedule, _, _ = dynamic_instance(DynamicConfig(hotspots=(100,), methods=("optimizer",)), 100, 0)
+    assert sorted(e.hotspot for e in schedule if e.kind == "appear") == [f"new{k:03d}" for k in range(10)]
 
 
 def test_rows_are_complete_and_deterministic():

@@ -151,3 +151,17 @@ def test_generation_refuses_impossible_counts(scenario, test_map):
         generate_events(scenario, test_map, events_rng(0), n_appear=-1)
     with pytest.raises(ScenarioError, match=r"event window: expected 0 <= start <= end"):
         generate_events(scenario, test_map, events_rng(0), n_appear=1, window_s=(5.0, 1.0))
+
+
+def test_fresh_hotspots_are_on_no_map(test_map):
+    everything = random_scenario(100, seed=2)          # every test-map hotspot is active
+    with pytest.raises(ScenarioError, match=r"appear: 1 events asked for but only 0 inactive"):
+        generate_events(everything, test_map, events_rng(2), n_appear=1)
+    sched = generate_events(everything, test_map, events_rng(2), n_fresh=4, n_disappear=2)
+    fresh = [e for e in sched if e.kind == APPEAR]
+    assert sorted(e.hotspot for e in fresh) == ["new000", "new001", "new002", "new003"]
+    r, p = everything.params.user_radius_m, everything.params
+    for e in fresh:
+        assert r <= e.centre[0] <= p.width_m - r and r <= e.centre[1] <= p.height_m - r
+        assert len(e.user_xy) >= 1
+    assert EventSchedule.from_list(sched.to_list(), everything.ids).to_list() == sched.to_list()

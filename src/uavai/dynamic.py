@@ -5,7 +5,8 @@ online, and we compare completion time, hotspots served and replanning time per 
 Instances: for every N and instance i, the scenario of the static evaluation's instance (N, i)
 (:func:`uavai.experiments.instance_seeds`: same hotspots, same users) and an event schedule drawn from
 an independent stream of its scenario seed (:func:`uavai.events.events_rng`): ``round(appear_frac N)``
-hotspots of the test map appear, ``round(disappear_frac N)`` active ones disappear and
+hotspots appear (inactive ones of the test map while there are any, else fresh ones on no map, see
+:meth:`DynamicConfig.counts`), ``round(disappear_frac N)`` active ones disappear and
 ``round(users_frac N)`` change users, at times uniform over the default window of
 :func:`uavai.events.default_window_s`. Every method flies the same schedule.
 
@@ -88,11 +89,14 @@ class DynamicConfig:
         if self.deadline_s is not None:
             check_range(own, "deadline_s", self.deadline_s, 0.0, None, lo_open=True)
 
-    def counts(self, n: int) -> tuple[int, int, int]:
-        """(appearing, disappearing, users-changing) hotspots of an instance with N = ``n``."""
+    def counts(self, n: int) -> tuple[int, int, int, int]:
+        """(appearing from the test map, appearing fresh, disappearing, users-changing) hotspots of
+        an instance with N = ``n``: ``round(appear_frac N)`` appear, from the test map's inactive
+        hotspots as far as there are any, the rest fresh (on no map)."""
         test_map = self.scenario.n_train_hotspots + self.scenario.n_new_hotspots
-        return (min(round(self.appear_frac * n), test_map - n), round(self.disappear_frac * n),
-                round(self.users_frac * n))
+        appear = round(self.appear_frac * n)
+        from_map = max(0, min(appear, test_map - n))
+        return from_map, appear - from_map, round(self.disappear_frac * n), round(self.users_frac * n)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -104,9 +108,10 @@ def dynamic_instance(config: DynamicConfig, n: int, i: int) -> tuple[Scenario, E
     """(scenario, schedule, scenario seed, planner seed) of dynamic instance (N = ``n``, ``i``)."""
     seed, planner_seed = instance_seeds(config.seed, n, i)
     scenario = random_scenario(n, seed, which="test", params=config.scenario)
-    n_appear, n_disappear, n_users = config.counts(n)
+    n_appear, n_fresh, n_disappear, n_users = config.counts(n)
     schedule = generate_events(scenario, make_maps(config.scenario)[1], events_rng(seed),
-                               n_appear=n_appear, n_disappear=n_disappear, n_users=n_users)
+                               n_appear=n_appear, n_fresh=n_fresh, n_disappear=n_disappear,
+                               n_users=n_users)
     return scenario, schedule, seed, planner_seed
 
 

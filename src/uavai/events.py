@@ -216,26 +216,43 @@ def default_window_s(scenario: Scenario) -> tuple[float, float]:
     return 0.0, float(np.sum(scenario.service_s))
 
 
+def fresh_ids(taken: Iterable[str], k: int) -> list[str]:
+    """``k`` ids ``new000``, ``new001``, ... that are not in ``taken``."""
+    taken = set(taken)
+    out: list[str] = []
+    j = 0
+    while len(out) < k:
+        hid = f"new{j:03d}"
+        if hid not in taken:
+            out.append(hid)
+        j += 1
+    return out
+
+
 def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generator, *,
-                    n_appear: int = 0, n_disappear: int = 0, n_users: int = 0,
+                    n_appear: int = 0, n_disappear: int = 0, n_users: int = 0, n_fresh: int = 0,
                     window_s: tuple[float, float] | None = None,
                     params: ScenarioParams | None = None) -> EventSchedule:
     """A random schedule for ``scenario`` (paper Fig. 1: hotspots that appear or disappear).
 
     ``n_appear`` hotspots of ``hmap`` (the test map) not active in ``scenario`` appear, with users
-    drawn as in SPEC §1; ``n_disappear`` active hotspots disappear; ``n_users`` other active hotspots
-    get new users. Distinct hotspots are drawn without replacement; every time is uniform over
-    ``window_s`` (default :func:`default_window_s`).
+    drawn as in SPEC §1; ``n_fresh`` further hotspots appear that are on no map (ids ``new000``, ...,
+    centres uniform in the area shrunk by the user radius, as the maps' are: novel letters for any
+    world model; needed when the map has no inactive hotspot left, e.g. N = 100 on the test map);
+    ``n_disappear`` active hotspots disappear; ``n_users`` other active hotspots get new users.
+    Distinct hotspots are drawn without replacement; every time is uniform over ``window_s``
+    (default :func:`default_window_s`).
     """
     p = params or scenario.params
     active = set(scenario.ids)
     idle = [i for i, h in enumerate(hmap.ids) if h not in active]
     for name, k, limit, pool in (("appear", n_appear, len(idle), "inactive hotspots of the map"),
+                                 ("fresh", n_fresh, None, ""),
                                  ("disappear + users", n_disappear + n_users, scenario.n,
                                   "active hotspots")):
-        if not isinstance(k, int | np.integer) or k < 0:
+        if not isinstance(k, int | np.integer) or isinstance(k, bool) or k < 0:
             raise ScenarioError(f"{name}: expected an integer >= 0, got {k!r}")
-        if k > limit:
+        if limit is not None and k > limit:
             raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
     lo, hi = window_s if window_s is not None else default_window_s(scenario)
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
@@ -257,6 +274,16 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
         mine = redrawn.hotspot == k
         events.append(Event(times[n_appear + n_disappear + k], USERS, scenario.ids[i],
                             None, redrawn.xy[mine], redrawn.demand_mbit[mine]))
+    if n_fresh:
+        r = p.user_radius_m
+        centres = np.column_stack([rng.uniform(r, p.width_m - r, n_fresh),
+                                   rng.uniform(r, p.height_m - r, n_fresh)])
+        fresh_times = rng.uniform(lo, hi, n_fresh)
+        fresh_users = draw_users(centres, rng, p)
+        for k, hid in enumerate(fresh_ids(set(hmap.ids) | active, n_fresh)):
+            mine = fresh_users.hotspot == k
+            events.append(Event(fresh_times[k], APPEAR, hid, centres[k], fresh_users.xy[mine],
+                                fresh_users.demand_mbit[mine]))
     sched = EventSchedule(tuple(events))
     sched.check(scenario.ids)
     return sched
@@ -274,4 +301,4 @@ def schedule_ids(schedule: EventSchedule, kind: str | None = None) -> Sequence[s
 
 
 __all__ = ["APPEAR", "DISAPPEAR", "KINDS", "USERS", "Event", "EventSchedule", "default_window_s",
-           "events_rng", "generate_events", "schedule_ids"]
+           "events_rng", "fresh_ids", "generate_events", "schedule_ids"]

@@ -1,0 +1,89 @@
+"""Replanning time per event at N = 100 for every method (issue 5 target: ``ain`` <= 1 ms p50), with
+the optimizer's re-solve time beside it.
+
+Each instance is a dynamic instance of :mod:`uavai.dynamic` (the static evaluation's instance plus a
+seeded schedule: 10 hotspots appear, 10 disappear, 5 change users at N = 100). Every method flies
+every mission; ``replan_ms`` is the wall time of ``Planner.replan`` at each event that changed what
+was left to do, split by event kind (an appearance needs an insertion, a disappearance or a users
+change only a re-ordering, which some planners skip). One warm-up mission per method (numba
+compilation, caches) is not counted.
+
+    python benchmarks/replan.py [--model MODEL] [--instances 10] [--n 100] [--methods ...]
+
+Without ``--model`` a world model is trained first (5000 demonstrations, seed 0) into a temporary
+folder. Prints a Markdown table; timings are single-threaded, on whatever machine runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+
+import numpy as np
+
+from uavai.dynamic import DynamicConfig, dynamic_instance
+from uavai.mission import MissionParams, simulate_mission
+from uavai.planners import make_planner
+
+
+def _stats(ms: list[float]) -> str:
+    if not ms:
+        return "- | - | -"
+    a = np.asarray(ms)
+    return f"{np.median(a):.3f} | {np.percentile(a, 90):.3f} | {a.max():.3f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default=None, help="world-model file (default: train one now)")
+    ap.add_argument("--instances", type=int, default=10)
+    ap.add_argument("--n", type=int, default=100)
+    ap.add_argument("--methods", nargs="+", default=["ain", "ain-paper", "ql", "optimizer"])
+    args = ap.parse_args()
+
+    model_path = args.model
+    tmp = None
+    if model_path is None:
+        from uavai.reproduce import train_model
+
+        tmp = tempfile.TemporaryDirectory()
+        model_path = os.path.join(tmp.name, "model.npz")
+        t0 = time.perf_counter()
+        train_model(model_path, 5000, 0, cache_dir=tmp.name, progress=False)
+        print(f"trained a model in {time.perf_counter() - t0:.1f} s")
+    from uavai.model_io import load_model
+
+    bundle = load_model(model_path)
+    config = DynamicConfig(hotspots=(args.n,), instances=args.instances, methods=tuple(args.methods),
+                           appear_frac=0.1, disappear_frac=0.1, users_frac=0.05)
+    instances = [dynamic_instance(config, args.n, i) for i in range(args.instances)]
+    warm = dynamic_instance(config, args.n, args.instances)
+    print(f"# replanning per event, N = {args.n}, {args.instances} missions, "
+          f"{len(instances[0][1])} events each ({platform.machine()}, {os.cpu_count()} cores, "
+          f"{time.strftime('%Y-%m-%d')})\n")
+    print("| method | events | all p50 | all p90 | all max | appear p50 | appear p90 | appear max |"
+          " removal/users p50 | p90 | max | whole plan p50 (ms) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for method in args.methods:
+        simulate_mission(warm[0], make_planner(method, bundle, seed=warm[3]), warm[1], MissionParams())
+        by_kind: dict[str, list[float]] = {"appear": [], "other": []}
+        plans = []
+        for scenario, schedule, _, planner_seed in instances:
+            res = simulate_mission(scenario, make_planner(method, bundle, seed=planner_seed), schedule,
+                                   MissionParams())
+            plans.append(res.plan_ms)
+            for e in res.events:
+                if e.replan_ms is not None:
+                    by_kind["appear" if e.kind == "appear" else "other"].append(e.replan_ms)
+        every = by_kind["appear"] + by_kind["other"]
+        print(f"| {method} | {len(every)} | {_stats(every)} | {_stats(by_kind['appear'])} | "
+              f"{_stats(by_kind['other'])} | {np.median(plans):.2f} |")
+    if tmp is not None:
+        tmp.cleanup()
+
+
+if __name__ == "__main__":
+    main()
