@@ -116,17 +116,19 @@ def training_code_digest() -> str:
 def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
                 cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
                 progress: bool = True) -> None:
-    """Demonstrations (paper §3.1) -> world model (eqs. 3a-3d) + modified-QL Q-table (SPEC §5) -> file."""
+    """Demonstrations (paper §3.1) -> world model (eqs. 3a-3d) + modified-QL Q-table (SPEC §5) -> file.
+
+    The same steps and generators as ``uavai train --examples M --seed S``, so both give the same model.
+    """
     from uavai.demonstrations import make_demonstrations
     from uavai.model_io import save_model
-    from uavai.qlearning import train_qtable
+    from uavai.qlearning import qlearning_generator, train_qtable
     from uavai.world_model import learn_world_model
 
     demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
                                 scenario=scenario)
     world = learn_world_model(demos)
-    ql_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
-    qtable = train_qtable(demos.words, ql_rng, letters=world.letters)
+    qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
     save_model(path, world, extra={"qtable": qtable.to_arrays()},
                meta={"trained_by": "uavai reproduce", "examples": examples, "seed": seed})
 
