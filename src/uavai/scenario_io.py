@@ -194,9 +194,8 @@ def _find_non_finite(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, Any]
             yield from _find_non_finite(item, (*path, i))
 
 
-@cache
 def scenario_schema() -> dict[str, Any]:
-    """The JSON Schema shipped in the package (``uavai/schemas/scenario.schema.json``)."""
+    """The JSON Schema shipped in the package (``uavai/schemas/scenario.schema.json``), a fresh copy."""
     from importlib.resources import files
 
     text = files("uavai").joinpath("schemas", "scenario.schema.json").read_text(encoding="utf-8")
@@ -303,18 +302,8 @@ def _check_range(source: str, path: tuple, value: Any, lo: float, hi: float, not
     return number
 
 
-def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
-    """Build a scenario from a parsed document (the file format of docs/scenario.md).
-
-    Users of hotspots without explicit ``users`` are drawn with ``numpy.random.default_rng(seed)``
-    (``seed`` from the document, else :data:`DEFAULT_SEED`), in hotspot order, by
-    :func:`uavai.scenario.draw_users` (``n_users`` fixes K_n; otherwise K_n = max(1, Poisson)).
-
-    Raises
-    ------
-    ScenarioError
-        ``<source>: <field path>: <problem>`` for the first problem found.
-    """
+def _check_document(data: Any, source: str) -> None:
+    """Steps 3 and 4 of the validation: no non-finite number anywhere, then the JSON Schema."""
     area = _area(data)
     for path, value in _find_non_finite(data):
         rng = _coordinate_range(path, area)
@@ -327,6 +316,10 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     if error is not None:
         raise _fail(source, tuple(error.absolute_path), _schema_message(error, area))
 
+
+def _read_parameters(data: dict[str, Any], source: str
+                     ) -> tuple[np.ndarray, ScenarioParams, UAVParams, ChannelParams]:
+    """The depot (inside the area) and the three parameter sections, defaults filled in."""
     depot = data["depot"]
     for axis in "xy":
         given = data.get("params", {}).get(f"depot_{axis}")
@@ -334,68 +327,85 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
             raise _fail(source, ("params", f"depot_{axis}"),
                         f"{_show(given)} disagrees with depot.{axis} = {_show(depot[axis])};"
                         " omit it (the depot is given by depot)")
-    params = _params_section(data, "params", source, {"depot_x": 0.0, "depot_y": 0.0})
-    depot_xy = (_check_range(source, ("depot", "x"), depot["x"], 0.0, params.width_m),
-                _check_range(source, ("depot", "y"), depot["y"], 0.0, params.height_m))
-    params = _params_section(data, "params", source, {"depot_x": depot_xy[0], "depot_y": depot_xy[1]})
-    uav = _params_section(data, "uav", source, {})
-    channel = _params_section(data, "channel", source, {})
+    area = _params_section(data, "params", source, {"depot_x": 0.0, "depot_y": 0.0})
+    x = _check_range(source, ("depot", "x"), depot["x"], 0.0, area.width_m)
+    y = _check_range(source, ("depot", "y"), depot["y"], 0.0, area.height_m)
+    params = _params_section(data, "params", source, {"depot_x": x, "depot_y": y})
+    return (np.array([x, y]), params, _params_section(data, "uav", source, {}),
+            _params_section(data, "channel", source, {}))
 
-    hotspots = data["hotspots"]
-    n = len(hotspots)
-    centres = np.zeros((n, 2))
-    first_at: dict[str, int] = {}
+
+def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, source: str
+                   ) -> tuple[np.ndarray, dict[int, tuple[np.ndarray, np.ndarray]], dict[int, int]]:
+    """Centres (N, 2), explicit users {index: (xy, demand)} and fixed counts {index: n_users}."""
+    centres = np.zeros((len(hotspots), 2))
+    sizes = (("x", params.width_m), ("y", params.height_m))
     radius = params.user_radius_m
-    explicit: list[tuple[int, np.ndarray, np.ndarray]] = []
+    first_at: dict[str, int] = {}
+    explicit: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     fixed_counts: dict[int, int] = {}
     for i, h in enumerate(hotspots):
-        hid = h["id"]
-        if hid in first_at:
+        if h["id"] in first_at:
             raise _fail(source, ("hotspots", i, "id"),
-                        f"duplicate id {json.dumps(hid)} (first at hotspots[{first_at[hid]}])")
-        first_at[hid] = i
-        for j, (axis, size) in enumerate((("x", params.width_m), ("y", params.height_m))):
+                        f"duplicate id {json.dumps(h['id'])} (first at hotspots[{first_at[h['id']]}])")
+        first_at[h["id"]] = i
+        for j, (axis, size) in enumerate(sizes):
             centres[i, j] = _check_range(source, ("hotspots", i, axis), h[axis], 0.0, size)
         if "users" in h and "n_users" in h:
             raise _fail(source, ("hotspots", i), "give users or n_users, not both")
         if "users" in h:
-            xy = np.array([[_check_range(source, ("hotspots", i, "users", k, axis), u[axis],
-                                         -radius, size + radius, " (the area grown by params.user_radius_m)")
-                            for axis, size in (("x", params.width_m), ("y", params.height_m))]
-                           for k, u in enumerate(h["users"])]).reshape(-1, 2)
-            demand = np.array([float(u["demand_mbit"]) for u in h["users"]])
-            explicit.append((i, xy, demand))
+            xy = np.array([[_check_range(source, ("hotspots", i, "users", k, axis), u[axis], -radius,
+                                         size + radius, " (the area grown by params.user_radius_m)")
+                            for axis, size in sizes] for k, u in enumerate(h["users"])]).reshape(-1, 2)
+            explicit[i] = (xy, np.array([float(u["demand_mbit"]) for u in h["users"]]))
         elif "n_users" in h:
             fixed_counts[i] = int(h["n_users"])
+    return centres, explicit, fixed_counts
 
-    has_seed = "seed" in data
-    seed = int(data["seed"]) if has_seed else DEFAULT_SEED
-    drawn_idx = np.array([i for i in range(n) if "users" not in hotspots[i]], dtype=np.int64)
-    parts_xy, parts_hotspot, parts_demand = [], [], []
-    for i, xy, demand in explicit:
-        parts_xy.append(xy)
-        parts_hotspot.append(np.full(len(xy), i, dtype=np.int64))
-        parts_demand.append(demand)
+
+def _assemble_users(centres: np.ndarray, explicit: dict[int, tuple[np.ndarray, np.ndarray]],
+                    fixed_counts: dict[int, int], seed: int, params: ScenarioParams) -> Users:
+    """Explicit users plus users drawn for the other hotspots, grouped by hotspot (stable)."""
+    drawn_idx = np.array([i for i in range(len(centres)) if i not in explicit], dtype=np.int64)
+    parts = [(xy, np.full(len(xy), i, dtype=np.int64), demand) for i, (xy, demand) in explicit.items()]
     if len(drawn_idx):
         rng = np.random.default_rng(seed)
-        free = np.array([i not in fixed_counts for i in drawn_idx])
+        free = np.array([int(i) not in fixed_counts for i in drawn_idx])
         counts = np.array([fixed_counts.get(int(i), 0) for i in drawn_idx], dtype=np.int64)
         counts[free] = np.maximum(1, rng.poisson(params.users_mean, int(free.sum())))
         drawn = draw_users(centres[drawn_idx], rng, params, counts=counts)
-        parts_xy.append(drawn.xy)
-        parts_hotspot.append(drawn_idx[drawn.hotspot])
-        parts_demand.append(drawn.demand_mbit)
-    if parts_xy:
-        hotspot = np.concatenate(parts_hotspot)
-        order = np.argsort(hotspot, kind="stable")
-        users = Users(np.concatenate(parts_xy)[order], hotspot[order], np.concatenate(parts_demand)[order])
-    else:
-        users = Users.empty()
-    return Scenario(
-        depot=np.array(depot_xy), ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
-        params=params, uav=uav, channel=channel,
-        seed=seed if (has_seed or len(drawn_idx)) else None,
-    )
+        parts.append((drawn.xy, drawn_idx[drawn.hotspot], drawn.demand_mbit))
+    if not parts:
+        return Users.empty()
+    hotspot = np.concatenate([p[1] for p in parts])
+    order = np.argsort(hotspot, kind="stable")
+    return Users(np.concatenate([p[0] for p in parts])[order], hotspot[order],
+                 np.concatenate([p[2] for p in parts])[order])
+
+
+def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
+    """Build a scenario from a parsed document (the file format of docs/scenario.md).
+
+    Users of hotspots without explicit ``users`` are drawn with ``numpy.random.default_rng(seed)``
+    (``seed`` from the document, else :data:`DEFAULT_SEED`), in hotspot order, by
+    :func:`uavai.scenario.draw_users` (``n_users`` fixes K_n; otherwise K_n = max(1, Poisson)).
+    The scenario's ``seed`` is that seed, or None when nothing was drawn and the file gives none.
+
+    Raises
+    ------
+    ScenarioError
+        ``<source>: <field path>: <problem>`` for the first problem found.
+    """
+    _check_document(data, source)
+    depot, params, uav, channel = _read_parameters(data, source)
+    hotspots = data["hotspots"]
+    centres, explicit, fixed_counts = _read_hotspots(hotspots, params, source)
+    seed = int(data.get("seed", DEFAULT_SEED))
+    users = _assemble_users(centres, explicit, fixed_counts, seed, params)
+    drew = len(explicit) < len(hotspots)
+    return Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
+                    params=params, uav=uav, channel=channel,
+                    seed=seed if ("seed" in data or drew) else None)
 
 
 # ----------------------------------------------------------------------------------------- writing
