@@ -4,7 +4,8 @@ method on the SPEC §6 test instances, draw the figures from the results, write 
 Outputs in ``out_dir``: ``results.csv`` (one row per instance and method), ``run.json`` (every
 parameter of the run; a rerun with other parameters into the same folder is refused, a rerun with
 the same ones resumes), ``trajectories.png`` (Fig. 4), ``sum_rate_completion.png`` (Fig. 5),
-``similarity.png`` (Fig. 6), ``ql_learning_curve.csv`` / ``.png``, and ``report.md``.
+``similarity.png`` (Fig. 6), ``ql_learning_curve.csv`` / ``.png``, ``dynamic.csv`` / ``.png`` (the
+dynamic-mission experiment of :mod:`uavai.dynamic`), and ``report.md``.
 
 The model (demonstrations, world model, Q-table) is cached in ``cache_dir`` under a key made of
 every parameter that shapes it, so a second run, or another ``out_dir``, reuses it.
@@ -12,7 +13,9 @@ every parameter that shapes it, so a second run, or another ``out_dir``, reuses 
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import os
 import platform
@@ -223,22 +226,65 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     return figs
 
 
-def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int,
-                    ) -> tuple[str, list[tuple[str, str]]] | None:
-    """The dynamic-mission experiment (issue 5) as (Markdown, figures), when ``uavai.dynamic`` has it.
+#: The dynamic-mission experiment's sizes (issue 5): these N when the run has them, else its largest N,
+#: with at most this many instances per N.
+DYNAMIC_HOTSPOTS = (20, 50, 100)
+DYNAMIC_INSTANCES = 10
 
-    Hook: ``uavai.dynamic.reproduce_section(out_dir, *, methods, seed, quick, model_path, workers)``
-    returning ``(markdown, [(caption, file name), ...])``. Without it the report says so.
-    """
+
+def dynamic_config(config: ReproduceConfig) -> Any:
+    """The :class:`uavai.dynamic.DynamicConfig` of a reproduction (None without ``uavai.dynamic``)."""
     try:
-        from uavai import dynamic
+        from uavai.dynamic import DynamicConfig
     except ImportError:
         return None
-    fn = getattr(dynamic, "reproduce_section", None)
-    if fn is None:
+    ns = tuple(n for n in DYNAMIC_HOTSPOTS if n in config.hotspots) or (max(config.hotspots),)
+    return DynamicConfig(hotspots=ns, instances=min(config.instances, DYNAMIC_INSTANCES), seed=config.seed,
+                         methods=config.experiment.methods, scenario=config.scenario)
+
+
+def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int, *,
+                    progress: bool = True) -> tuple[str, list[tuple[str, str]]] | None:
+    """Run the dynamic-mission experiment (:mod:`uavai.dynamic`): ``dynamic.csv``, ``dynamic.png`` and
+    the report's Markdown; None when this version has no such experiment."""
+    dcfg = dynamic_config(config)
+    if dcfg is None:
         return None
-    return fn(out_dir, methods=config.experiment.methods, seed=config.seed,
-              quick=config.hotspots == QUICK["hotspots"], model_path=model_path, workers=workers)
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    from uavai import dynamic
+
+    total = len(dcfg.hotspots) * dcfg.instances
+    with tqdm(total=total, desc="dynamic missions", unit="inst", disable=not progress or None,
+              file=sys.stderr) as bar:
+        path = str(model_path) if model_path is not None else None
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                rows = dynamic.run_dynamic(dcfg, path, executor=pool, on_rows=lambda r: bar.update(1))
+        else:
+            rows = dynamic.run_dynamic(dcfg, path, on_rows=lambda r: bar.update(1))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(dynamic.COLUMNS)
+    for r in rows:
+        w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in dynamic.COLUMNS])
+    with atomic_write(out_dir / "dynamic.csv", "w", encoding="utf-8", newline="") as fh:
+        fh.write(buf.getvalue())
+    dynamic.save_dynamic_figure(rows, out_dir / "dynamic.png")
+    big = [r for r in rows if r["n_hotspots"] == dcfg.hotspots[-1]]
+    a, d, u = (float(np.mean([r[c] for r in big])) if big else 0.0
+               for c in ("n_appear", "n_disappear", "n_users"))
+    body = (f"Every method flies the same missions (the static instances' scenarios, N = "
+            f"{', '.join(map(str, dcfg.hotspots))}, {dcfg.instances} per N) while hotspots appear "
+            f"({100 * dcfg.appear_frac:.0f} % of N), disappear ({100 * dcfg.disappear_frac:.0f} %) or change "
+            f"users ({100 * dcfg.users_frac:.0f} %) during the flight (at N = {dcfg.hotspots[-1]}: {a:.1f}, "
+            f"{d:.1f} and {u:.1f} such events per mission), replanning at each event (`uavai.dynamic`, "
+            "issue 5). Rows: `dynamic.csv`.\n\n"
+            + dynamic.dynamic_table(rows))
+    return body, [("Dynamic missions: completion time, hotspots served and replanning time per event "
+                   "against N", "dynamic.png")]
 
 
 def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -> dict[str, Any]:
@@ -251,6 +297,7 @@ def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -
         "channel": ChannelParams().to_dict(), "tspwp": TSPWPParams().to_dict(),
         "optimizer": {"solver": "default", "seed": "per instance (planner seed)"},
         "qlearning": QLearningParams().to_dict(),
+        "dynamic": dyn.to_dict() if (dyn := dynamic_config(config)) is not None else None,
         "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
         "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
                     "numpy": np.__version__, "platform": platform.platform()},
@@ -305,10 +352,10 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     has_curve = _learning_curve(model_path, out) is not None
     figs = write_figures(rows, config, out, has_curve)
     sections = []
-    dyn = dynamic_section(out, config, model_path, workers)
+    dyn = dynamic_section(out, config, model_path, workers, progress=progress)
     if dyn is None:
         sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
-                         "(`uavai.dynamic.reproduce_section`, issue 5)."))
+                         "(`uavai.dynamic`, issue 5)."))
     else:
         body, dyn_figs = dyn
         body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in dyn_figs)
