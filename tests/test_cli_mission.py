@@ -122,3 +122,33 @@ def test_other_errors_are_one_line(capsys, tmp_path, scenario):
         code, out, err = run(capsys, *args)
         assert code == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1, (args, err)
         assert re.search(match, err), (args, err)
+
+
+def test_scenario_command_stores_a_schedule(capsys, tmp_path):
+    from uavai.events import EventSchedule
+    from uavai.scenario_io import load_scenario_document
+
+    out = tmp_path / "s.json"
+    code, text, err = run(capsys, "scenario", "--hotspots", 12, "--seed", 5, "--appear", 3,
+                          "--disappear", 2, "--out", out)
+    assert code == 0, err
+    assert "5 events" in text
+    scenario, doc = load_scenario_document(out)
+    assert scenario.ids == random_scenario(12, 5).ids            # the events do not change the draw
+    sched = EventSchedule.from_list(doc["events"], scenario.ids)
+    kinds = [e.kind for e in sched]
+    assert kinds.count("appear") == 3 and kinds.count("disappear") == 2
+    again = tmp_path / "again.json"
+    assert run(capsys, "scenario", "--hotspots", 12, "--seed", 5, "--appear", 3, "--disappear", 2,
+               "--out", again)[0] == 0
+    assert again.read_text() == out.read_text()
+    # without the options the file has no events
+    plain = tmp_path / "plain.json"
+    assert run(capsys, "scenario", "--hotspots", 12, "--seed", 5, "--out", plain)[0] == 0
+    assert "events" not in load_scenario_document(plain)[1]
+    # at N = 100 no test-map hotspot is left: the appearing ones are fresh
+    full = tmp_path / "full.json"
+    assert run(capsys, "scenario", "--hotspots", 100, "--seed", 5, "--appear", 2, "--out", full)[0] == 0
+    assert sorted(e["id"] for e in load_scenario_document(full)[1]["events"]) == ["new000", "new001"]
+    code, text, err = run(capsys, "scenario", "--hotspots", 4, "--disappear", 5, "--out", tmp_path / "x.json")
+    assert code == 2 and err == "error: disappear: 5 events asked for but only 4 active hotspots\n"

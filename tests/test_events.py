@@ -143,7 +143,7 @@ def test_generation_same_seed_same_schedule(scenario, test_map):
 
 
 def test_generation_refuses_impossible_counts(scenario, test_map):
-    with pytest.raises(ScenarioError, match=r"disappear \+ users: 11 events asked for but only 10"):
+    with pytest.raises(ScenarioError, match=r"disappear: 11 events asked for but only 10"):
         generate_events(scenario, test_map, events_rng(0), n_disappear=11)
     with pytest.raises(ScenarioError, match=r"appear: 91 events asked for but only 90 inactive"):
         generate_events(scenario, test_map, events_rng(0), n_appear=91)

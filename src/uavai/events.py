@@ -29,7 +29,7 @@ import numpy as np
 
 from uavai.errors import ScenarioError
 from uavai.params import ScenarioParams
-from uavai.scenario import DEPOT_ID, HotspotMap, Scenario, draw_users
+from uavai.scenario import DEPOT_ID, HotspotMap, Scenario, draw_users, make_maps
 
 APPEAR, DISAPPEAR, USERS = "appear", "disappear", "users"
 KINDS = (APPEAR, DISAPPEAR, USERS)
@@ -248,8 +248,8 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     idle = [i for i, h in enumerate(hmap.ids) if h not in active]
     for name, k, limit, pool in (("appear", n_appear, len(idle), "inactive hotspots of the map"),
                                  ("fresh", n_fresh, None, ""),
-                                 ("disappear + users", n_disappear + n_users, scenario.n,
-                                  "active hotspots")):
+                                 ("disappear + users" if n_users else "disappear", n_disappear + n_users,
+                                  scenario.n, "active hotspots")):
         if not isinstance(k, int | np.integer) or isinstance(k, bool) or k < 0:
             raise ScenarioError(f"{name}: expected an integer >= 0, got {k!r}")
         if limit is not None and k > limit:
@@ -289,6 +289,23 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     return sched
 
 
+def generate_events_for(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear: int = 0,
+                        n_users: int = 0, window_s: tuple[float, float] | None = None) -> EventSchedule:
+    """The schedule ``uavai scenario --appear K --disappear J`` stores for scenario seed ``seed``.
+
+    Drawn by :func:`generate_events` with :func:`events_rng` (``seed``): the K appearing hotspots are
+    the test map's inactive ones as far as there are any, the rest fresh ones (on no map).
+    """
+    test_map = make_maps(scenario.params)[1]
+    idle = sum(h not in set(scenario.ids) for h in test_map.ids)
+    if not isinstance(n_appear, int | np.integer) or isinstance(n_appear, bool) or n_appear < 0:
+        raise ScenarioError(f"appear: expected an integer >= 0, got {n_appear!r}")
+    from_map = min(n_appear, idle)
+    return generate_events(scenario, test_map, events_rng(seed), n_appear=from_map,
+                           n_fresh=n_appear - from_map, n_disappear=n_disappear, n_users=n_users,
+                           window_s=window_s)
+
+
 def events_rng(seed: int) -> np.random.Generator:
     """The generator of a schedule drawn for scenario seed ``seed``: an independent stream
     (``SeedSequence(seed).spawn``'s second child), so adding events never changes the scenario."""
@@ -301,4 +318,4 @@ def schedule_ids(schedule: EventSchedule, kind: str | None = None) -> Sequence[s
 
 
 __all__ = ["APPEAR", "DISAPPEAR", "KINDS", "USERS", "Event", "EventSchedule", "default_window_s",
-           "events_rng", "fresh_ids", "generate_events", "schedule_ids"]
+           "events_rng", "fresh_ids", "generate_events", "generate_events_for", "schedule_ids"]
