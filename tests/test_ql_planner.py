@@ -219,6 +219,14 @@ def test_replan_rejects_bad_indices(planner: QLPlanner, route, added, message) -
         planner.replan(scenario, scenario.depot, route, added)
 
 
+def test_replan_rejects_a_bad_start(planner: QLPlanner) -> None:
+    scenario = random_scenario(30, seed=9)
+    with pytest.raises(PlannerError, match="start_xy"):
+        planner.replan(scenario, np.array([1.0, np.nan]), np.array([1]), np.array([2]))
+    with pytest.raises(PlannerError, match="start_xy"):
+        planner.replan(scenario, np.zeros(3), np.array([1]), np.array([2]))
+
+
 def test_model_file_round_trip_and_missing_section(tmp_path, world: WorldModel, qtable: QTable) -> None:
     path = tmp_path / "model.npz"
     save_model(path, world, extra={"qtable": qtable.to_arrays()})

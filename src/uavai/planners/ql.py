@@ -178,7 +178,9 @@ class QLPlanner:
                          dtype=np.int64)
         if added.size == 0:
             return route.copy()
-        start = np.asarray(start_xy, dtype=float).reshape(2)
+        start = np.asarray(start_xy, dtype=float).reshape(-1)
+        if start.shape != (2,) or not np.all(np.isfinite(start)):
+            raise PlannerError(f"ql: replan start_xy: expected two finite coordinates, got {start_xy!r}")
         logp = mission_log_policy(self.qtable.q, self._proxies(scenario, start[None, :]), self.temperature)
         start_node = scenario.n + 1
         path = insert_letters(logp, [start_node, *(route + 1), 0], added + 1,
