@@ -59,7 +59,7 @@ def test_table_and_figure(tmp_path):
     table = dynamic_table(rows).splitlines()
     assert len(table) == 2 + 2 and table[2].startswith("| 6 | optimizer | 2 |")
     fig = plot_dynamic(rows)
-    assert len(fig.axes) == 3
+    assert len(fig.axes) == 4
     save_dynamic_figure(rows, tmp_path / "dyn.png")
     assert (tmp_path / "dyn.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -243,13 +243,14 @@ def summarise_dynamic(rows: Sequence[Row]) -> list[Row]:
 
 def dynamic_table(rows: Sequence[Row]) -> str:
     """A Markdown table of :func:`summarise_dynamic`: one line per (N, method)."""
-    head = ("| N | method | instances | completion time (s) | served / known | missed: skipped, vanished,"
-            " deadline, late | sum-rate (Mbit/s) | replans | replan p50 (ms) | replan p90 (ms) |")
-    lines = [head, "|" + "---|" * 10]
+    head = ("| N | method | instances | completion time (s) | distance (m) | served / known | missed:"
+            " skipped, vanished, deadline, late | sum-rate (Mbit/s) | replans | replan p50 (ms) |"
+            " replan p90 (ms) |")
+    lines = [head, "|" + "---|" * 11]
     for s in summarise_dynamic(rows):
         lines.append(
             f"| {s['n_hotspots']} | {s['method']} | {s['instances']} | {s['completion_time_s']:.0f}"
-            f" ± {s['completion_time_sd']:.0f} | {s['served']:.1f} / {s['known']:.1f}"
+            f" ± {s['completion_time_sd']:.0f} | {s['distance_m']:.0f} | {s['served']:.1f} / {s['known']:.1f}"
             f" ({s['served_pct']:.1f} %) | {s['missed_skipped']:.1f}, {s['missed_vanished']:.1f},"
             f" {s['missed_deadline']:.1f}, {s['missed_late']:.1f} | {s['sum_rate_mbps']:.0f}"
             f" | {s['replans']} | {s['replan_ms_p50']:.3g} | {s['replan_ms_p90']:.3g} |")
@@ -257,8 +258,8 @@ def dynamic_table(rows: Sequence[Row]) -> str:
 
 
 def plot_dynamic(rows: Sequence[Row]):
-    """A matplotlib Figure: completion time, % of hotspots served, replanning time per event (log),
-    each against N, one line per method."""
+    """A matplotlib Figure: completion time, flight distance, % of hotspots served (of all that were
+    ever active) and replanning time per event (log), each against N, one line per method."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -266,8 +267,9 @@ def plot_dynamic(rows: Sequence[Row]):
 
     summary = summarise_dynamic(rows)
     methods = list(dict.fromkeys(s["method"] for s in summary))
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), constrained_layout=True)
     panels = (("completion_time_s", "completion time (s)", False),
+              ("distance_m", "flight distance (m)", False),
               ("served_pct", "hotspots served (%)", False),
               ("replan_ms_p50", "replanning per event, p50 (ms)", True))
     for ax, (key, label, log) in zip(axes, panels, strict=True):
@@ -278,6 +280,8 @@ def plot_dynamic(rows: Sequence[Row]):
         ax.set_ylabel(label)
         if log:
             ax.set_yscale("log")
+        if key == "served_pct":
+            ax.set_ylim(min(90.0, min(s[key] for s in summary) - 1.0), 100.5)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("Dynamic missions: hotspots appear and disappear during the flight", fontsize=10)
