@@ -18,7 +18,8 @@ from uavai.scenario_io import save_scenario
 from uavai.tspwp import Problem
 
 KEYS = {"served", "missed", "events", "distance_m", "completion_time_s", "sum_rate_mbps", "plan_ms",
-        "replan_ms_p50", "replan_ms_max", "deadline_s", "deadline_met", "method", "slot_s", "visits"}
+        "replan_ms_p50", "replan_ms_max", "deadline_s", "deadline_met", "method", "slot_s", "visits",
+        "takeoff_s"}
 
 
 @pytest.fixture

@@ -19,7 +19,7 @@ from uavai.mission import (
     simulate_mission,
 )
 from uavai.planners import make_planner
-from uavai.scenario import make_maps, random_scenario
+from uavai.scenario import Scenario, Users, make_maps, random_scenario
 from uavai.tspwp import Problem, route_metrics
 
 
@@ -260,3 +260,22 @@ def test_a_planner_that_breaks_the_rules_is_reported(scenario):
 def test_schedule_must_fit_the_scenario(scenario):
     with pytest.raises(ScenarioError, match="disappears but is not active"):
         simulate_mission(scenario, CheapestInsertion(), EventSchedule((Event(1.0, DISAPPEAR, "h999"),)))
+
+
+def test_a_mission_whose_hotspots_all_appear_later_waits_for_them():
+    empty = Scenario(np.array([1000.0, 1000.0]), (), np.zeros((0, 2)), Users.empty())
+    user = (np.array([[1500.0, 1000.0]]), np.array([400.0]))
+    sched = EventSchedule((Event(50.0, APPEAR, "a", np.array([1500.0, 1000.0]), *user),
+                           Event(60.0, APPEAR, "b", np.array([1500.0, 1600.0]),
+                                 np.array([[1500.0, 1600.0]]), np.array([400.0]))))
+    res = simulate_mission(empty, CheapestInsertion(), sched)
+    assert res.takeoff_s == 50.0 and res.served == ("a", "b") and res.missed == ()
+    assert res.visits[0].arrive_s == pytest.approx(50.0 + 500.0 / 10.0)
+    hover = sum(v.depart_s - v.arrive_s for v in res.visits)
+    assert res.completion_time_s == pytest.approx(50.0 + res.distance_m / 10.0 + hover)
+    assert res.distance_m == pytest.approx(500.0 + 600.0 + np.hypot(500.0, 600.0))
+    q = res.trajectory(slot_s=10.0)
+    np.testing.assert_array_equal(q[q[:, 0] <= 50.0, 1:], [[1000.0, 1000.0]] * 6)   # on the ground
+    # nothing ever to do: it never takes off
+    res = simulate_mission(empty, CheapestInsertion(), EventSchedule())
+    assert res.completion_time_s == 0.0 and res.distance_m == 0.0 and res.served == ()

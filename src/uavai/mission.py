@@ -17,6 +17,9 @@ Rules (docs/mission.md):
   change of a hotspot being served or already served does not alter that service;
 - with a deadline T the UAV never leaves for a hotspot it could not reach, serve and return to the
   depot from by T; such hotspots are missed with the reason ``deadline``;
+- while its plan is empty at take-off the UAV waits on the ground at the depot, until an event gives
+  it something to do (``takeoff_s``; a mission whose hotspots all appear later); once airborne, its
+  return to the depot ends the mission and later appearances are missed;
 - every hotspot that was ever active ends in ``served`` or in ``missed`` with its reason.
 """
 
@@ -92,9 +95,10 @@ class Visit:
 class MissionResult:
     """What a mission achieved, in the SPEC §6 metrics, plus its path and events.
 
-    ``distance_m`` is the length flown, ``completion_time_s`` = distance / v + total hover time
-    (the UAV is always flying or hovering until it is back), ``sum_rate_mbps`` the sum of R_n over
-    the hotspots served (R_n with the users at arrival).
+    ``distance_m`` is the length flown, ``completion_time_s`` = ``takeoff_s`` + distance / v + total
+    hover time (once airborne the UAV is always flying or hovering until it is back; ``takeoff_s`` is
+    0 unless it had to wait on the ground for a first task; a UAV that never takes off completes at
+    0), ``sum_rate_mbps`` the sum of R_n over the hotspots served (R_n with the users at arrival).
     """
 
     method: str
@@ -109,6 +113,7 @@ class MissionResult:
     plan_ms: float
     speed_mps: float
     params: MissionParams = field(default_factory=MissionParams)
+    takeoff_s: float = 0.0
 
     @property
     def deadline_met(self) -> bool | None:
@@ -153,6 +158,7 @@ class MissionResult:
             "deadline_s": self.params.deadline_s,
             "deadline_met": self.deadline_met,
             "slot_s": self.params.slot_s,
+            "takeoff_s": self.takeoff_s,
             "visits": [{"hotspot": v.hotspot, "arrive_s": v.arrive_s, "depart_s": v.depart_s,
                         "sum_rate_mbps": v.sum_rate_mbps} for v in self.visits],
         }
@@ -197,6 +203,8 @@ class _Mission:
         self.hovering: str | None = None
         self.hover_start = self.hover_end = 0.0
         self.done = False
+        self.grounded = False                        # waiting at the depot for a first task
+        self.takeoff_s = 0.0
         self.legs: list[float] = []
         self.hovers: list[float] = []
         self.rates: list[float] = []
@@ -260,6 +268,9 @@ class _Mission:
         self.route = ids
         if self.hovering is None:
             self.next_target()
+        if self.grounded and self.target is not None:
+            self.grounded, self.takeoff_s = False, self.t
+            self.waypoints.append((self.t, *self.pos))
         return ms
 
     # --- motion --------------------------------------------------------------------------------
@@ -284,6 +295,12 @@ class _Mission:
     def advance(self, until: float) -> None:
         """Move the simulation to ``until`` (or to the return, if sooner), phase by phase."""
         while not self.done:
+            if self.grounded:
+                if math.isinf(until):         # no task ever came: the UAV never took off
+                    self.t, self.done = 0.0, True
+                else:
+                    self.t = until
+                return
             if self.hovering is not None:
                 if self.hover_end > until:
                     self.t = until
@@ -384,6 +401,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
     m = _Mission(scenario, planner, params)
     plan_ms = m.plan()
     m.next_target()
+    m.grounded = m.target is None and len(schedule) > 0
     for e in schedule:
         m.advance(e.time_s)
         m.apply(e)
@@ -392,7 +410,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
     missed = tuple((h, m.missed[h]) for h in dict.fromkeys(every) if h not in m.served)
     distance = float(np.sum(np.asarray(m.legs))) if m.legs else 0.0
     hover = float(np.sum(np.asarray(m.hovers))) if m.hovers else 0.0
-    completion = distance / m.v + hover
+    completion = m.takeoff_s + distance / m.v + hover if m.legs else 0.0
     if abs(completion - m.t) > 1e-6 * max(1.0, m.t):  # pragma: no cover - an invariant
         raise AssertionError(f"mission clock {m.t} != distance / v + hover {completion}")
     return MissionResult(
@@ -400,7 +418,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
         served=tuple(m.served), missed=missed, events=tuple(m.log), visits=tuple(m.visits),
         waypoints=np.array(m.waypoints, dtype=float), distance_m=distance, completion_time_s=completion,
         sum_rate_mbps=float(np.sum(np.asarray(m.rates))) if m.rates else 0.0, plan_ms=plan_ms,
-        speed_mps=m.v, params=params,
+        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s,
     )
 
 
