@@ -88,11 +88,13 @@ def trajectory_figure(rows: Sequence[Row], config: ExperimentConfig, *, sizes: S
             panel = letters[(a * len(shown) + b) % len(letters)]
             ax.set_title(f"({panel}) {label(method)} ({n} hotspots)", fontsize=10)
             ax.tick_params(labelsize=7)
-            ax.legend(fontsize=7, loc="upper right")
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=2, frameon=False)
     return fig
 
 
-def _vs_n(ax, rows: Sequence[Row], metric: str, methods: Sequence[str], scale: float = 1.0) -> None:
+def _vs_n(ax, rows: Sequence[Row], metric: str, methods: Sequence[str], scale: float = 1.0,
+          bounds: tuple[float, float] | None = None) -> None:
+    """Mean ± one standard deviation per N, one line per method; bars clipped to ``bounds``."""
     stats = summarise(rows, metric)
     for k, m in enumerate(methods):
         ns = sorted(n for (mm, n) in stats if mm == m)
@@ -102,7 +104,11 @@ def _vs_n(ax, rows: Sequence[Row], metric: str, methods: Sequence[str], scale: f
         std = np.array([stats[(m, n)].std for n in ns]) * scale
         st = _style(m, k)
         dodge = (k - (len(methods) - 1) / 2) * 0.008 * (max(ns) - min(ns) or 1)   # error bars side by side
-        ax.errorbar(np.asarray(ns) + dodge, mean, yerr=std, capsize=3, lw=1.4, ms=5, label=label(m), **st)
+        lo, hi = mean - std, mean + std
+        if bounds is not None:
+            lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
+        ax.errorbar(np.asarray(ns) + dodge, mean, yerr=np.vstack([mean - lo, hi - mean]), capsize=3, lw=1.4,
+                    ms=5, label=label(m), **st)
     ax.set_xlabel("number of hotspots N")
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
@@ -126,11 +132,12 @@ def performance_figure(rows: Sequence[Row], methods: Sequence[str] | None = None
 
 
 def similarity_figure(rows: Sequence[Row], methods: Sequence[str] | None = None) -> Figure:
-    """Paper Fig. 6: similarity (%) of each method's word to the optimizer's, against N."""
+    """Paper Fig. 6: similarity (%) of each method's word to the optimizer's, against N (the std bars
+    clipped to [0, 100])."""
     ms = [m for m in _methods(rows, methods) if m != REFERENCE]
     fig = Figure(figsize=(5.5, 4), layout="constrained")
     ax = fig.subplots()
-    _vs_n(ax, rows, "similarity_pct", ms)
+    _vs_n(ax, rows, "similarity_pct", ms, bounds=(0.0, 100.0))
     ax.set_ylabel("similarity to the optimizer's word (%)")
     ax.set_ylim(0, 105)
     ax.set_title("Similarity rate")
@@ -145,7 +152,7 @@ def learning_curve_figure(episodes: np.ndarray, values: np.ndarray, *, ylabel: s
     values = np.asarray(values, dtype=float)
     fig = Figure(figsize=(6, 3.6), layout="constrained")
     ax = fig.subplots()
-    ax.plot(episodes, values, lw=0.6, alpha=0.35, color="#d62728", label="per episode")
+    ax.plot(episodes, values, lw=0.4, alpha=0.12, color="#d62728", label="per episode")
     w = max(1, min(window, len(values)))
     if len(values) >= w > 1:
         smooth = np.convolve(values, np.ones(w) / w, mode="valid")

@@ -217,7 +217,8 @@ def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
 
 def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dict[str, Any],
                  figures: Sequence[tuple[str, str]] = (), sections: Sequence[tuple[str, str]] = (),
-                 command: str = "", elapsed_s: float | None = None, workers: int | None = None) -> str:
+                 command: str = "", elapsed_s: float | None = None, workers: int | None = None,
+                 test_map_size: int | None = None) -> str:
     """The Markdown report.
 
     ``figures``: (caption, relative path); ``sections``: extra (heading, Markdown) appended before
@@ -239,6 +240,9 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
     out += ["## Reading, beside the paper's claims", ""]
     out += _claims(rows, methods) or ["- Only the optimizer was run: nothing to compare."]
     out += ["", "Sanity anchor (SPEC §6):", "", *_anchor(rows, methods)]
+    if test_map_size is not None and test_map_size in ns:
+        out += ["", f"At N = {test_map_size} every hotspot of the test map is active: the instances differ "
+                "only in their users (hence the small spread of the flight distance there)."]
     pt = summarise(rows, "plan_time_ms")
     big = max(ns) if ns else None
     if big is not None:

@@ -364,7 +364,8 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
 
     text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,
                         sections=sections, command=command, elapsed_s=time.perf_counter() - start,
-                        workers=workers)
+                        workers=workers,
+                        test_map_size=config.scenario.n_train_hotspots + config.scenario.n_new_hotspots)
     with atomic_write(out / "report.md", "w", encoding="utf-8") as fh:
         fh.write(text)
     return out / "report.md"
