@@ -138,3 +138,12 @@ def test_cli_train_and_plan(tmp_path, capsys):
         assert result["method"] == method and sorted(result["novel"]) == sorted(result["route"])
     assert main(["plan", str(scenario), "--model", str(model)]) == 0
     assert "4 served" in capsys.readouterr().out
+
+
+def test_literal_switches_reproduce_ain_paper(world):
+    literal = {"reference": "levenshtein", "n_words": 50, "mode": "generalized", "insertion": "ordered",
+               "refine": False}
+    for n, seed in ((12, 1), (35, 2)):
+        sc = random_scenario(n, seed)
+        assert np.array_equal(make_planner("ain", world, seed=3, **literal).plan(sc),
+                              make_planner("ain-paper", world, seed=3).plan(sc))

@@ -125,3 +125,17 @@ def test_same_seed_same_model(world):
     assert all(np.array_equal(a[k], b[k]) for k in a)
     other = learn_world_model(make_demonstrations(200, 6, workers=1, progress=False))
     assert not np.array_equal(other.counts, world.counts)
+
+
+def test_a_known_id_elsewhere_is_a_novel_letter(world):
+    h = world.letters[4]
+    here, there = world.centres[4], world.centres[4] + [250.0, 0.0]
+    assert world.known([h, h, "zz"], np.vstack([here, there, here])).tolist() == [True, False, False]
+    assert world.known([h]).tolist() == [True]                      # without places: by id only
+    mean, _ = world.node_tables([h], [there], world.centres[0])
+    assert np.allclose(mean[1, 0, 0], world.prior_mean[0])          # treated as never seen
+    # a depot elsewhere: its edges are geometric, nothing served there
+    depot = np.array([300.0, 300.0])
+    mean, cov = world.node_tables([h], [here], depot)
+    flight = np.linalg.norm(here - depot) / world.speed_mps / world.scale[1]
+    assert np.allclose(mean[0, 1], [0.0, flight]) and np.allclose(cov[0, 1], 0.0)

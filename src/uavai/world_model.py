@@ -42,6 +42,8 @@ from uavai.scenario import DEPOT_ID
 
 #: A generalized letter's own covariance is used from this many observations on (else its letter's).
 MIN_COV_SAMPLES = 3
+#: A hotspot is the letter of the same id only within this distance (m) of the letter's centre.
+KNOWN_TOLERANCE_M = 1.0
 #: Modes of predicting increments: the literal per-generalized-letter means, or pooled per letter.
 MODES = ("generalized", "pooled")
 
@@ -115,9 +117,23 @@ class WorldModel:
         """A_m, D_m, Pi_m of dictionary word ``k`` (over all letters)."""
         return word_matrices(self.words[k], self.n_letters)
 
-    def known(self, ids: Sequence[str]) -> np.ndarray:
-        """Boolean mask: which ids are letters of the dictionary (normal letters)."""
-        return np.array([h in self.letter_index and h != DEPOT_ID for h in ids], dtype=bool)
+    def letter_indices(self, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
+        """Letter index of each id, -1 for a novel letter.
+
+        A letter is a hotspot: an id of the dictionary at (within KNOWN_TOLERANCE_M of) the place it had
+        in training. With ``centres`` given, a known id placed elsewhere is a novel letter.
+        """
+        idx = np.array([self.letter_index.get(h, -1) if h != DEPOT_ID else -1 for h in ids], dtype=np.int64)
+        if centres is not None and len(idx):
+            xy = np.asarray(centres, dtype=float).reshape(-1, 2)
+            ok = idx >= 0
+            moved = np.linalg.norm(xy[ok] - self.centres[idx[ok]], axis=1) > KNOWN_TOLERANCE_M
+            idx[np.flatnonzero(ok)[moved]] = -1
+        return idx
+
+    def known(self, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
+        """Boolean mask: which hotspots are letters of the dictionary (normal letters)."""
+        return self.letter_indices(ids, centres) >= 0
 
     def nearest_known_letter(self, xy: np.ndarray) -> np.ndarray:
         """Index of the known hotspot letter (never the depot) nearest to each point ``xy`` (..., 2)."""
@@ -132,7 +148,8 @@ class WorldModel:
         """Predicted increment mean (n, n, 2) and covariance (n, n, 2, 2) of every edge of a scenario.
 
         Nodes: 0 the depot, 1..N the hotspots ``ids`` at ``centres``, and N + 1 the UAV's current
-        position ``start_xy`` when given (nothing to serve there). Entry [a, b] is the generalized
+        position ``start_xy`` when given (nothing to serve there). Hotspots are matched to letters by
+        id and place (:meth:`letter_indices`). Entry [a, b] is the generalized
         letter (node a, edge a -> b): u = [R_a, tau_a + c_ab / v] / scale.
 
         ``mode="generalized"`` (literal, SPEC §3): a generalized letter seen in training gets its
@@ -144,10 +161,12 @@ class WorldModel:
         """
         if mode not in MODES:
             raise ParameterError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
-        idx = np.array([self.letter_index.get(h, -1) if h != DEPOT_ID else -1 for h in ids],
-                       dtype=np.int64)
-        pts = [np.asarray(depot_xy, dtype=float).reshape(1, 2), np.asarray(centres, float).reshape(-1, 2)]
-        node_letter = np.concatenate([[0], idx])
+        idx = self.letter_indices(ids, centres)
+        depot = np.asarray(depot_xy, dtype=float).reshape(1, 2)
+        pts = [depot, np.asarray(centres, float).reshape(-1, 2)]
+        # a depot elsewhere than in training: nothing to serve, and its learned edges do not apply
+        depot_letter = 0 if np.linalg.norm(depot[0] - self.centres[0]) <= KNOWN_TOLERANCE_M else -3
+        node_letter = np.concatenate([[depot_letter], idx])
         if start_xy is not None:
             pts.append(np.asarray(start_xy, dtype=float).reshape(1, 2))
             node_letter = np.concatenate([node_letter, [-2]])
@@ -161,7 +180,7 @@ class WorldModel:
         known = node_letter >= 0
         lm[known] = self.letter_mean[node_letter[known]]
         lc[known] = self.letter_cov[node_letter[known]]
-        start = node_letter == -2
+        start = node_letter <= -2
         lm[start] = 0.0
         lc[start] = 0.0
         mean = np.empty((n, n, 2))

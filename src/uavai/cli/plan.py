@@ -35,7 +35,7 @@ def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as
     start = time.perf_counter()
     route = planner.plan(scenario)
     elapsed = time.perf_counter() - start
-    known = bundle.world.known(scenario.ids)
+    known = bundle.world.known(scenario.ids, scenario.centres)
     problem = Problem.from_scenario(scenario)
     print_result(route_result(scenario, problem, route, elapsed, method=method,
                               novel=[h for h, k in zip(scenario.ids, known, strict=True) if not k]),

@@ -185,7 +185,7 @@ class AInPlanner:
 
     def _reference_seq(self, scenario: Scenario, mean: np.ndarray, cov: np.ndarray,
                        rng: np.random.Generator) -> np.ndarray:
-        known = split_letters(self.world, scenario.ids)
+        known = split_letters(self.world, scenario.ids, scenario.centres)
         known_ids = [h for h, k in zip(scenario.ids, known, strict=True) if k]
         pos = {h: i + 1 for i, h in enumerate(scenario.ids)}
         if self.reference == "none" or not known_ids:

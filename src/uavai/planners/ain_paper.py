@@ -32,9 +32,13 @@ from uavai.world_model import WorldModel
 N_WORDS = 50
 
 
-def split_letters(world: WorldModel, ids: Sequence[str]) -> np.ndarray:
-    """Step 1: boolean mask over ``ids``, True for normal letters (seen in training), False for novel."""
-    return world.known(ids)
+def split_letters(world: WorldModel, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
+    """Step 1: boolean mask over ``ids``, True for normal letters (seen in training), False for novel.
+
+    With ``centres``, a known id at another place than in training is novel (see
+    :meth:`~uavai.world_model.WorldModel.letter_indices`).
+    """
+    return world.known(ids, centres)
 
 
 def probable_words(world: WorldModel, known_ids: Sequence[str], n: int,
@@ -159,7 +163,7 @@ class AInPaperPlanner:
 
     def reference(self, scenario: Scenario, rng: np.random.Generator) -> tuple[str, ...]:
         """Steps 1-3: the reference word over the scenario's normal letters."""
-        known = split_letters(self.world, scenario.ids)
+        known = split_letters(self.world, scenario.ids, scenario.centres)
         known_ids = [h for h, k in zip(scenario.ids, known, strict=True) if k]
         if len(known_ids) <= 1:
             return tuple(known_ids)
