@@ -55,6 +55,11 @@ def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: 
                  "methods": tuple(m for m in methods.split(",") if m) if methods else None}
     config = ReproduceConfig.quick(**overrides) if quick else ReproduceConfig.full(**overrides)
     command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai reproduce"
-    report = reproduce(out_dir, config, workers=workers, cache_dir=cache_dir, progress=not no_progress,
-                       command=command, log=lambda s: click.echo(s, err=True))
+    try:
+        report = reproduce(out_dir, config, workers=workers, cache_dir=cache_dir, progress=not no_progress,
+                           command=command, log=lambda s: click.echo(s, err=True))
+    except KeyboardInterrupt:
+        click.echo(f"\nstopped: the rows done are in {out_dir}/results.csv; rerun the same command to resume",
+                   err=True)
+        raise
     click.echo(f"wrote {report}")
