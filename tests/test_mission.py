@@ -279,3 +279,40 @@ def test_a_mission_whose_hotspots_all_appear_later_waits_for_them():
     # nothing ever to do: it never takes off
     res = simulate_mission(empty, CheapestInsertion(), EventSchedule())
     assert res.completion_time_s == 0.0 and res.distance_m == 0.0 and res.served == ()
+
+
+@pytest.fixture(scope="module")
+def small_bundle():
+    """A world model and Q-table learned from 200 demonstrations (seconds)."""
+    from uavai.demonstrations import make_demonstrations
+    from uavai.model_io import ModelBundle
+    from uavai.qlearning import train_qtable
+    from uavai.world_model import learn_world_model
+
+    demos = make_demonstrations(200, 2, workers=1, progress=False)
+    world = learn_world_model(demos)
+    qtable = train_qtable(demos.words, np.random.default_rng(0), letters=world.letters)
+    return ModelBundle(world, {"qtable": qtable.to_arrays()})
+
+
+@pytest.mark.parametrize("method", ["ain", "ain-paper", "ql"])
+def test_learned_planners_fly_dynamic_missions(small_bundle, method):
+    scn = random_scenario(30, seed=12)
+    planner = make_planner(method, small_bundle, seed=3)
+    static_res = simulate_mission(scn, planner)
+    ref = static(scn, make_planner(method, small_bundle, seed=3).plan(scn))
+    assert (static_res.distance_m, static_res.completion_time_s, static_res.sum_rate_mbps) == \
+        (ref.distance_m, ref.completion_time_s, ref.sum_rate_mbps)
+    sched = generate_events(scn, make_maps()[1], events_rng(12), n_appear=4, n_fresh=2, n_disappear=4,
+                            n_users=2)
+
+    def fly():
+        return simulate_mission(scn, make_planner(method, small_bundle, seed=3), sched)
+
+    res = fly()
+    everyone = set(scn.ids) | {e.hotspot for e in sched if e.kind == APPEAR}
+    assert set(res.served) | {h for h, _ in res.missed} == everyone
+    assert not set(res.served) & {h for h, _ in res.missed}
+    assert len(res.replan_ms) >= sum(e.kind == APPEAR for e in sched)
+    again = fly()
+    assert (again.served, again.missed, again.distance_m) == (res.served, res.missed, res.distance_m)
