@@ -218,7 +218,7 @@ def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
 def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dict[str, Any],
                  figures: Sequence[tuple[str, str]] = (), sections: Sequence[tuple[str, str]] = (),
                  command: str = "", elapsed_s: float | None = None, workers: int | None = None,
-                 test_map_size: int | None = None) -> str:
+                 test_map_size: int | None = None, timings: dict[str, float] | None = None) -> str:
     """The Markdown report.
 
     ``figures``: (caption, relative path); ``sections``: extra (heading, Markdown) appended before
@@ -232,6 +232,8 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
     made = f"Made by `{command}`" if command else "Made by `uavai reproduce`"
     if elapsed_s is not None:
         made += f" in {elapsed_s:.0f} s"
+        if timings:
+            made += " (" + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ")"
     if workers is not None:
         made += f" with {workers} worker process(es)"
     out += [made + f": {len(rows)} rows (instance, method), N = {_ns(ns)}, "

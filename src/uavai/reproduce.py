@@ -328,9 +328,11 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
             raise UavaiError(f"{out} holds a run with other parameters or training code (see {run_json}); "
                              "use another --out or remove that folder")
     start = time.perf_counter()
+    timings: dict[str, float] = {}
     model_path = None
     if config.needs_model:
-        model_path, _ = ensure_model(config, cache, workers=workers, progress=progress, log=log)
+        model_path, trained = ensure_model(config, cache, workers=workers, progress=progress, log=log)
+        timings["model (trained)" if trained else "model (cached)"] = time.perf_counter() - start
     params = parameters(config, model_path, workers)
     write_json(run_json, {**wanted, "parameters": params})
 
@@ -343,8 +345,10 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
             bar.n = done
             bar.refresh()
 
+        t0 = time.perf_counter()
         rows = run_experiment(config.experiment, out / "results.csv", model_path=model_path,
                               workers=workers, progress=tick)
+        timings["static experiment"] = time.perf_counter() - t0
     rows = read_results(out / "results.csv")           # figures and report from the data on disk
     wanted_keys = {(n, i) for n in config.hotspots for i in range(config.instances)}
     rows = [r for r in rows if (r["n_hotspots"], r["instance"]) in wanted_keys
@@ -352,7 +356,9 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     has_curve = _learning_curve(model_path, out) is not None
     figs = write_figures(rows, config, out, has_curve)
     sections = []
+    t0 = time.perf_counter()
     dyn = dynamic_section(out, config, model_path, workers, progress=progress)
+    timings["dynamic experiment"] = time.perf_counter() - t0
     if dyn is None:
         sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
                          "(`uavai.dynamic`, issue 5)."))
@@ -364,7 +370,7 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
 
     text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,
                         sections=sections, command=command, elapsed_s=time.perf_counter() - start,
-                        workers=workers,
+                        workers=workers, timings=timings,
                         test_map_size=config.scenario.n_train_hotspots + config.scenario.n_new_hotspots)
     with atomic_write(out / "report.md", "w", encoding="utf-8") as fh:
         fh.write(text)
