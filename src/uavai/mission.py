@@ -225,8 +225,10 @@ class _Mission:
                       np.repeat(np.arange(len(hs), dtype=np.int64), counts),
                       np.concatenate([h.demand for h in hs]) if hs else np.zeros(0))
         b = self.base
-        return Scenario(self.depot, tuple(self.alive), np.array([h.centre for h in hs]).reshape(-1, 2),
-                        users, b.params, b.uav, b.channel, b.seed)
+        scn = Scenario(self.depot, tuple(self.alive), np.array([h.centre for h in hs]).reshape(-1, 2),
+                       users, b.params, b.uav, b.channel, b.seed)
+        scn.sum_rate_mbps, scn.service_s  # noqa: B018 - the channel model runs here, not in replan_ms
+        return scn
 
     def _check(self, route: np.ndarray, scenario: Scenario, allowed: set[str], what: str) -> list[str]:
         name = getattr(self.planner, "name", type(self.planner).__name__)
