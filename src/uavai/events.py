@@ -21,7 +21,7 @@ In a scenario file the schedule is the top-level ``events`` list, one object per
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -312,10 +312,5 @@ def events_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
 
 
-def schedule_ids(schedule: EventSchedule, kind: str | None = None) -> Sequence[str]:
-    """Hotspot ids of the events (of one ``kind``), in time order."""
-    return [e.hotspot for e in schedule if kind is None or e.kind == kind]
-
-
 __all__ = ["APPEAR", "DISAPPEAR", "KINDS", "USERS", "Event", "EventSchedule", "default_window_s",
-           "events_rng", "fresh_ids", "generate_events", "generate_events_for", "schedule_ids"]
+           "events_rng", "fresh_ids", "generate_events", "generate_events_for"]

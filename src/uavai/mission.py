@@ -34,7 +34,7 @@ import numpy as np
 
 from uavai.channel import hotspot_sum_rates, service_times_s
 from uavai.errors import RouteError
-from uavai.events import APPEAR, DISAPPEAR, EventSchedule
+from uavai.events import APPEAR, DISAPPEAR, Event, EventSchedule
 from uavai.params import check_range
 from uavai.planners.base import Planner
 from uavai.scenario import Scenario, Users
@@ -344,7 +344,8 @@ class _Mission:
         self.next_target()
 
     # --- scenario events -----------------------------------------------------------------------
-    def apply(self, e) -> None:
+    def apply(self, e: Event) -> None:
+        """Apply scenario event ``e`` at the current time and replan if it changes what is left."""
         h = e.hotspot
         if self.done:
             if e.kind == APPEAR:
