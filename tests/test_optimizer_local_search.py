@@ -123,3 +123,15 @@ def test_tiny_tours_and_bad_input() -> None:
         improve_tour(np.zeros((3, 4)), np.arange(3))
     with pytest.raises(SolverError, match="not an edge"):
         improve_tour(euclidean(6, 0), np.arange(6), fixed_edge=(0, 3))
+
+
+def test_threshold_acceptance_returns_the_best_tour_seen() -> None:
+    cost = euclidean(120, 8)
+    nn = nearest_neighbour_tour(cost)
+    ls = improve_tour(cost, nn)
+    a = improve_tour(cost, nn, max_kicks=3000, seed=2, accept=0.3)
+    assert is_permutation(a, 120)
+    assert tour_length(cost, a) < tour_length(cost, ls)
+    assert np.array_equal(a, improve_tour(cost, nn, max_kicks=3000, seed=2, accept=0.3))
+    with pytest.raises(SolverError, match="accept >= 0"):
+        improve_tour(cost, nn, accept=-1.0)

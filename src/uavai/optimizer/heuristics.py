@@ -17,14 +17,18 @@ from uavai.optimizer.local_search import improve_path, improve_tour, nearest_nei
 from uavai.optimizer.prize import extended_dist_m, prize_collect
 from uavai.tspwp import Problem
 
+ACCEPT = 0.3
+"""ILS acceptance: a kicked tour longer by at most 0.3 mean edge lengths becomes the current tour
+(measured better than 'only when not longer' from N = 200 up; docs/optimizer.md)."""
+
 
 def default_kicks(n: int) -> int:
     """ILS iteration budget for ``n`` hotspots (tuned with benchmarks/optimizer.py, docs/optimizer.md)."""
-    return 200 * n
+    return 100 * n
 
 
 def _order(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, neighbours: int,
-           or_opt: bool, has_start: bool) -> np.ndarray:
+           or_opt: bool, has_start: bool, accept: float = 0.0) -> np.ndarray:
     """Re-order the hotspots of ``route`` by local search on the extended distances ``d``.
 
     Closed tour depot -> route -> depot, or with a start the path start -> route -> depot with both
@@ -37,12 +41,12 @@ def _order(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, n
         nodes = np.concatenate([[n + 1], route + 1, [0]])
         sub = np.ascontiguousarray(d[np.ix_(nodes, nodes)])
         out = improve_path(sub, np.arange(len(nodes)), max_kicks=kicks, seed=seed,
-                           neighbours=neighbours, or_opt=or_opt)
+                           neighbours=neighbours, or_opt=or_opt, accept=accept)
         return nodes[out[1:-1]] - 1
     nodes = np.concatenate([[0], route + 1])
     sub = np.ascontiguousarray(d[np.ix_(nodes, nodes)])
     out = improve_tour(sub, np.arange(len(nodes)), max_kicks=kicks, seed=seed,
-                       neighbours=neighbours, or_opt=or_opt)
+                       neighbours=neighbours, or_opt=or_opt, accept=accept)
     out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
     return nodes[out[1:]] - 1
 
@@ -58,7 +62,7 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
 
 
 def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: bool,
-           time_limit_s: float | None = None) -> np.ndarray:
+           time_limit_s: float | None = None, accept: float = 0.0) -> np.ndarray:
     n = problem.n
     if n == 0:
         return np.zeros(0, dtype=np.int64)
@@ -67,7 +71,7 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
     route = nearest_neighbour_route(problem)
     if time_limit_s is None:
         route = _order(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
-                       has_start=has_start)
+                       has_start=has_start, accept=accept)
     else:
         # chunks of kicks until the iteration budget or the time limit: then not repeatable exactly
         deadline = time.perf_counter() + time_limit_s
@@ -78,14 +82,14 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
             step = min(chunk, kicks - done)
             sub_seed = int(seeds.spawn(1)[0].generate_state(1, np.uint64)[0])
             route = _order(d, route, n, kicks=step, seed=sub_seed, neighbours=neighbours,
-                           or_opt=or_opt, has_start=has_start)
+                           or_opt=or_opt, has_start=has_start, accept=accept)
             done += step
             if done >= kicks or time.perf_counter() >= deadline:
                 break
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
         return _order(d, r, n, kicks=kicks // 4, seed=seed, neighbours=neighbours, or_opt=or_opt,
-                      has_start=has_start)
+                      has_start=has_start, accept=accept)
 
     return prize_collect(problem, route, reoptimise)
 
@@ -115,4 +119,4 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"ils: expected time_limit_s > 0, got {time_limit_s}")
     return _solve(problem, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=True,
-                  time_limit_s=time_limit_s)
+                  time_limit_s=time_limit_s, accept=ACCEPT)

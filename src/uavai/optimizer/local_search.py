@@ -2,13 +2,15 @@
 
 The core used by the ``two-opt`` and ``ils`` solvers and reusable by planners:
 
-``improve_tour(cost, tour, *, max_kicks=0, seed=0, fixed_edge=None, neighbours=10, or_opt=True) -> tour``
+``improve_tour(cost, tour, *, max_kicks=0, seed=0, fixed_edge=None, neighbours=10, or_opt=True,
+accept=0.0) -> tour``
     ``cost`` float64[n, n] symmetric, ``tour`` int64[n] a permutation of 0..n-1 (a closed tour).
     Local search to a local optimum of 2-opt + Or-opt (segments of 1-3 nodes moved, either
     orientation) over the ``neighbours`` nearest nodes of each node, with don't-look bits kept as a
     queue of active nodes. Then ``max_kicks`` perturbations, each a segment double-bridge near a random
     position (two adjacent short blocks swapped) followed by local search from the touched nodes only;
-    a kick is kept when the tour is not longer, else undone. ``max_kicks=0`` means local search only.
+    a kick is kept when the tour is not longer (or longer by at most ``accept`` mean edge lengths),
+    else undone; the best tour seen is returned. ``max_kicks=0`` means local search only.
     Deterministic for a seed (own splitmix64 generator, no global state). ``fixed_edge=(a, b)`` is an
     edge that is in the input tour and that no move removes.
 
@@ -290,8 +292,12 @@ def _double_bridge(cost, tour, pos, state, fa, fb, max_block, queue, inq, ht) ->
 
 
 @njit(cache=True)
-def _ils(cost, neigh, tour, fa, fb, or_opt, max_kicks, state) -> np.ndarray:
-    """Local search, then ``max_kicks`` kicks each followed by local search; keep when not longer."""
+def _ils(cost, neigh, tour, fa, fb, or_opt, max_kicks, state, accept) -> np.ndarray:
+    """Local search, then ``max_kicks`` kicks each followed by local search.
+
+    A kicked tour replaces the current one when it is longer by at most ``accept`` times the mean
+    edge length of the best tour (0: only when not longer); the best tour seen is returned.
+    """
     n = len(tour)
     tour = tour.copy()
     pos = np.empty(n, dtype=np.int64)
@@ -308,19 +314,26 @@ def _ils(cost, neigh, tour, fa, fb, or_opt, max_kicks, state) -> np.ndarray:
     if n < 8 or max_kicks <= 0:
         return tour
     max_block = min(50, (n - 2) // 3)
+    cur = tour.copy()
+    cur_pos = pos.copy()
     best = tour.copy()
-    best_pos = pos.copy()
+    cur_len = _tour_length(cost, tour)
+    best_len = cur_len
     for _ in range(max_kicks):
         delta = _double_bridge(cost, tour, pos, state, fa, fb, max_block, queue, inq, ht)
         if delta == np.inf:
             continue
         delta -= _local_search(cost, neigh, tour, pos, fa, fb, or_opt, queue, inq, ht)
-        if delta <= 0.0:
-            best[:] = tour
-            best_pos[:] = pos
+        if delta <= 0.0 or delta <= accept * best_len / n:
+            cur[:] = tour
+            cur_pos[:] = pos
+            cur_len += delta
+            if cur_len < best_len - 1e-9 * abs(best_len):
+                best[:] = tour
+                best_len = cur_len
         else:
-            tour[:] = best
-            pos[:] = best_pos
+            tour[:] = cur
+            pos[:] = cur_pos
     return best
 
 
@@ -391,11 +404,11 @@ def _check_tour(tour: np.ndarray, n: int) -> np.ndarray:
 
 def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
                  fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
-                 or_opt: bool = True) -> np.ndarray:
+                 or_opt: bool = True, accept: float = 0.0) -> np.ndarray:
     """Improve a closed tour: 2-opt + Or-opt local search, then ``max_kicks`` double-bridge kicks.
 
     ``improve_tour(cost: float64[n, n], tour: int64[n], *, max_kicks=0, seed=0, fixed_edge=None,
-    neighbours=10, or_opt=True) -> int64[n]``
+    neighbours=10, or_opt=True, accept=0.0) -> int64[n]``
 
     Parameters
     ----------
@@ -407,6 +420,8 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
     neighbours : K, the candidate list size per node (``n - 1`` with ``or_opt=False`` is plain 2-opt
         to a true 2-opt local optimum).
     or_opt : also move segments of 1-3 nodes.
+    accept : a kicked tour becomes the current one when it is longer by at most ``accept`` mean edge
+        lengths (0: only when not longer); the best tour seen is returned either way.
 
     Raises
     ------
@@ -417,6 +432,8 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
     tour = _check_tour(tour, n)
     if max_kicks < 0:
         raise SolverError(f"local search: expected max_kicks >= 0, got {max_kicks}")
+    if not accept >= 0.0:
+        raise SolverError(f"local search: expected accept >= 0, got {accept}")
     if n <= 3:
         return tour.copy()
     fa, fb = -1, -1
@@ -427,16 +444,16 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
             raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not an edge of the tour")
     neigh = neighbour_lists(cost, neighbours)
     state = np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF)], dtype=np.uint64)
-    return _ils(cost, neigh, tour, fa, fb, bool(or_opt), int(max_kicks), state)
+    return _ils(cost, neigh, tour, fa, fb, bool(or_opt), int(max_kicks), state, float(accept))
 
 
 def improve_path(cost: np.ndarray, path: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
-                 neighbours: int = 10, or_opt: bool = True) -> np.ndarray:
+                 neighbours: int = 10, or_opt: bool = True, accept: float = 0.0) -> np.ndarray:
     """Improve an open path over all n nodes with fixed endpoints ``path[0]`` and ``path[-1]``.
 
     ``improve_path(cost: float64[n, n], path: int64[n], *, max_kicks=0, seed=0, neighbours=10,
-    or_opt=True) -> int64[n]``: same search as :func:`improve_tour` on the closed tour with the edge
-    (path[-1], path[0]) fixed; the result starts at path[0] and ends at path[-1].
+    or_opt=True, accept=0.0) -> int64[n]``: same search as :func:`improve_tour` on the closed tour
+    with the edge (path[-1], path[0]) fixed; the result starts at path[0] and ends at path[-1].
     """
     cost = _check_cost(cost)
     n = len(cost)
@@ -445,7 +462,7 @@ def improve_path(cost: np.ndarray, path: np.ndarray, *, max_kicks: int = 0, seed
         return path.copy()
     s, t = int(path[0]), int(path[-1])
     tour = improve_tour(cost, path, max_kicks=max_kicks, seed=seed, fixed_edge=(t, s),
-                        neighbours=neighbours, or_opt=or_opt)
+                        neighbours=neighbours, or_opt=or_opt, accept=accept)
     tour = np.roll(tour, -int(np.flatnonzero(tour == s)[0]))
     if tour[-1] != t:
         tour[1:] = tour[1:][::-1]
