@@ -190,3 +190,25 @@ def test_config_validation() -> None:
     assert ExperimentConfig(methods=("nearest",)).methods == ("optimizer", "nearest")
     with pytest.raises(ParameterError, match="workers"):
         run_experiment(ExperimentConfig(hotspots=(3,), instances=1, methods=()), "x.csv", workers=0)
+
+
+class Broken:
+    name = "broken"
+
+    def plan(self, scenario):
+        return np.array([0, 0])
+
+    def replan(self, scenario, start_xy, route, added):
+        return route
+
+
+def make_broken(model=None, *, seed=0):
+    return Broken()
+
+
+def test_a_bad_route_names_the_method_and_instance(tmp_path, monkeypatch) -> None:
+    monkeypatch.setitem(PLANNERS, "broken", f"{__name__}:make_broken")
+    cfg = ExperimentConfig(hotspots=(4,), instances=1, seed=2, methods=("broken",))
+    with pytest.raises(UavaiError, match=r"method 'broken', N = 4, instance 0 \(seed \d+\): .*visited twice"):
+        run_experiment(cfg, tmp_path / "r.csv")
+    assert [r["method"] for r in read_results(tmp_path / "r.csv")] == []

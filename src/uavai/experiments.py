@@ -12,8 +12,8 @@ then every other method. A task is a pure function of its description and the mo
 :class:`concurrent.futures.Executor` can run the tasks and the rows are those of a serial run (apart
 from the timing column). Each worker process loads the world model and makes its planners' shared
 parts once (per-process cache, filled by the pool's initializer or on first use); each task makes its
-planners with the instance's own seed, so a planner's randomness never depends on which tasks the
-same worker ran before.
+planners with the instance's own seed (a planner costs under 0.2 ms to make from a loaded model), so a
+planner's randomness never depends on which tasks the same worker ran before.
 
 Rows are appended to the CSV and flushed as each instance completes; a run that is stopped resumes by
 reading the CSV back (a truncated last line is dropped), skipping the (instance, method) pairs already
@@ -323,13 +323,14 @@ def run_instance(task: InstanceTask) -> list[Row]:
     for method in methods:
         ready.warm_up(method)
         planner = ready.planner(method, task.planner_seed)
-        start = time.perf_counter()
-        route = planner.plan(scenario)
-        elapsed_ms = 1e3 * (time.perf_counter() - start)
         try:
+            start = time.perf_counter()
+            route = planner.plan(scenario)
+            elapsed_ms = 1e3 * (time.perf_counter() - start)
             route = validate_route(route, scenario.n)
         except UavaiError as exc:
-            raise UavaiError(f"method {method!r}, N = {task.n}, instance {task.instance}: {exc}") from None
+            raise UavaiError(f"method {method!r}, N = {task.n}, instance {task.instance} "
+                             f"(seed {task.seed}): {exc}") from None
         planned[method] = (route, elapsed_ms)
         if method == REFERENCE:
             ref = route
