@@ -153,3 +153,34 @@ def test_scenario_command_stores_a_schedule(capsys, tmp_path):
     assert sorted(e["id"] for e in load_scenario_document(full)[1]["events"]) == ["new000", "new001"]
     code, text, err = run(capsys, "scenario", "--hotspots", 4, "--disappear", 5, "--out", tmp_path / "x.json")
     assert code == 2 and err == "error: disappear: 5 events asked for but only 4 active hotspots\n"
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory):
+    """A model file (world model + Q-table) from 200 demonstrations."""
+    from uavai.demonstrations import make_demonstrations
+    from uavai.model_io import save_model
+    from uavai.qlearning import train_qtable
+    from uavai.world_model import learn_world_model
+
+    demos = make_demonstrations(200, 2, workers=1, progress=False)
+    world = learn_world_model(demos)
+    qtable = train_qtable(demos.words, np.random.default_rng(0), letters=world.letters)
+    path = tmp_path_factory.mktemp("model") / "model.npz"
+    save_model(path, world, extra={"qtable": qtable.to_arrays()})
+    return path
+
+
+@pytest.mark.parametrize("method", ["ain", "ain-paper", "ql"])
+def test_learned_methods_from_a_model_file(capsys, dynamic_file, model_file, method):
+    path, sched = dynamic_file
+    code, out, err = run(capsys, "mission", path, "--model", model_file, "--method", method, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["method"] == method
+    appeared = [e for e in d["events"] if e["kind"] == "appear"]
+    assert len(appeared) == sum(e.kind == "appear" for e in sched) == 2
+    assert all(e["replan_ms"] is not None for e in appeared)
+    # without the model: one error line
+    code, out, err = run(capsys, "mission", path, "--method", method)
+    assert code == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1
