@@ -138,6 +138,16 @@ def test_cli_train_and_plan(tmp_path, capsys):
         assert result["method"] == method and sorted(result["novel"]) == sorted(result["route"])
     assert main(["plan", str(scenario), "--model", str(model)]) == 0
     assert "4 served" in capsys.readouterr().out
+    # a single known hotspot (no novel letter), and a whole training-map mission
+    for n in (1, 30):
+        path = tmp_path / f"train{n}.json"
+        args = ["scenario", "--hotspots", str(n), "--seed", "3", "--map", "train", "--out", str(path)]
+        assert main(args) == 0
+        capsys.readouterr()
+        for method in ("ain", "ain-paper"):
+            assert main(["plan", str(path), "--model", str(model), "--method", method, "--json"]) == 0
+            result = json.loads(capsys.readouterr().out)
+            assert len(result["route"]) == n and result["novel"] == [] and result["skipped"] == []
 
 
 def test_literal_switches_reproduce_ain_paper(world):
