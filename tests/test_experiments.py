@@ -12,7 +12,7 @@ from uavai.errors import ParameterError, UavaiError
 from uavai.experiments import COLUMNS, TIMING_COLUMNS, ExperimentConfig, read_results, run_experiment
 from uavai.metrics import similarity
 from uavai.optimizer import solve
-from uavai.planners import PLANNERS
+from uavai.planners import PLANNERS, make_planner
 from uavai.scenario import random_scenario
 from uavai.tspwp import Problem, route_metrics
 
@@ -108,6 +108,11 @@ def test_rows_are_the_metrics_of_each_route(tmp_path, config) -> None:
                 assert row["sum_rate_mbps"] == pytest.approx(m.sum_rate_mbps)
                 assert row["similarity_pct"] == pytest.approx(similarity(route, opt))
                 assert row["plan_time_ms"] >= 0
+            # a row replays from its seeds: the random planner made with planner_seed gives its route
+            rnd = by[(n, i, "random")]
+            assert rnd["planner_seed"] == config.instance_seeds(n, i)[1]
+            replay = make_planner("random", seed=rnd["planner_seed"]).plan(scen)
+            assert rnd["route"] == " ".join(scen.ids[k] for k in replay)
             # the optimizer is at least as good as the greedy tour on eq. 2
             assert by[(n, i, "optimizer")]["objective"] <= by[(n, i, "nearest")]["objective"] + 1e-9
     assert read_results(tmp_path / "r.csv") == rows       # the file reads back to the same values

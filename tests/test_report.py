@@ -10,7 +10,8 @@ from uavai.report import build_report, compare
 
 
 def row(n, i, method, time_s, sim=100.0, rate=100.0, dist=1000.0, skipped=0):
-    return {"n_hotspots": n, "instance": i, "seed": 1000 * n + i, "method": method, "sum_rate_mbps": rate,
+    return {"n_hotspots": n, "instance": i, "seed": 1000 * n + i, "planner_seed": 7, "method": method,
+            "sum_rate_mbps": rate,
             "completion_time_s": time_s, "distance_m": dist, "plan_time_ms": 1.0 + i,
             "similarity_pct": sim, "objective": 0.0, "served": n - skipped, "skipped": skipped, "route": ""}
 

@@ -49,11 +49,11 @@ REFERENCE = "optimizer"
 PAPER_METHODS = ("optimizer", "ain", "ain-paper", "ql")
 
 #: Columns of ``results.csv``, in order.
-COLUMNS = ("n_hotspots", "instance", "seed", "method", "sum_rate_mbps", "completion_time_s",
+COLUMNS = ("n_hotspots", "instance", "seed", "planner_seed", "method", "sum_rate_mbps", "completion_time_s",
            "distance_m", "plan_time_ms", "similarity_pct", "objective", "served", "skipped", "route")
 #: Columns that measure time and so differ between two runs of the same configuration.
 TIMING_COLUMNS = ("plan_time_ms",)
-_INT_COLUMNS = ("n_hotspots", "instance", "seed", "served", "skipped")
+_INT_COLUMNS = ("n_hotspots", "instance", "seed", "planner_seed", "served", "skipped")
 _FLOAT_COLUMNS = ("sum_rate_mbps", "completion_time_s", "distance_m", "plan_time_ms", "similarity_pct",
                   "objective")
 
@@ -339,7 +339,8 @@ def run_instance(task: InstanceTask) -> list[Row]:
         route, elapsed_ms = planned[method]
         s = score_route(problem, route, ref)
         rows.append({
-            "n_hotspots": task.n, "instance": task.instance, "seed": task.seed, "method": method,
+            "n_hotspots": task.n, "instance": task.instance, "seed": task.seed,
+            "planner_seed": task.planner_seed, "method": method,
             "sum_rate_mbps": s.sum_rate_mbps, "completion_time_s": s.completion_time_s,
             "distance_m": s.distance_m, "plan_time_ms": elapsed_ms, "similarity_pct": s.similarity_pct,
             "objective": s.objective, "served": s.served, "skipped": s.skipped,
