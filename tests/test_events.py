@@ -90,7 +90,7 @@ def test_impossible_sequences_are_rejected(scenario):
         # gone at 5 s, so it cannot change users at 9 s (given out of time order on purpose)
         ([{"time_s": 9, "kind": "users", "id": active, "users": [USER]},
           {"time_s": 5, "kind": "disappear", "id": active}],
-         rf"\[1\] at 9 s: hotspot {active} changes users but is not active"),
+         rf"events\[0\] at 9 s: hotspot {active} changes users but is not active"),
     ]
     for events, match in cases:
         with pytest.raises(ScenarioError, match=match):

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -153,9 +153,14 @@ class Event:
 
 @dataclass(frozen=True, eq=False)
 class EventSchedule:
-    """Scenario events in time order (ties keep their given order)."""
+    """Scenario events in time order (ties keep their given order).
+
+    ``given_index[k]`` is the position event ``k`` had in the sequence given (its index in the file's
+    ``events`` list), so that messages name the event as the file does.
+    """
 
     events: tuple[Event, ...] = ()
+    given_index: tuple[int, ...] = field(init=False, repr=False, default=())
 
     def __post_init__(self) -> None:
         events = tuple(self.events)
@@ -164,6 +169,7 @@ class EventSchedule:
                 raise ScenarioError(f"events: expected Event objects, got {type(e).__name__}")
         order = sorted(range(len(events)), key=lambda i: events[i].time_s)
         object.__setattr__(self, "events", tuple(events[i] for i in order))
+        object.__setattr__(self, "given_index", tuple(order))
 
     def __len__(self) -> int:
         return len(self.events)
@@ -176,7 +182,7 @@ class EventSchedule:
         take-off: appear only when not active, disappear or change users only while active."""
         active = set(active_ids)
         for i, e in enumerate(self.events):
-            where = f"events (in time order) [{i}] at {e.time_s:g} s"
+            where = f"events[{self.given_index[i]}] at {e.time_s:g} s"
             if e.kind == APPEAR:
                 if e.hotspot in active:
                     raise ScenarioError(f"{where}: hotspot {e.hotspot} appears but is already active")
