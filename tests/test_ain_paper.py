@@ -95,6 +95,9 @@ def test_probable_words_are_permutations_and_seeded(world):
 def test_split_letters(world):
     mask = split_letters(world, [world.letters[1], "nope", world.letters[5], "depot-like"])
     assert mask.tolist() == [True, False, True, False]
+    # a hotspot of the training map that no demonstration visited is not in the dictionary: novel
+    tiny = tiny_world([("a", "b", "c"), ("b", "d")])
+    assert split_letters(tiny, ["a", "b", "c", "d", "e"]).tolist() == [True, True, True, True, False]
 
 
 def test_insertion_is_the_argmin_of_eq7(world):

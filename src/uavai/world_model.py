@@ -120,10 +120,12 @@ class WorldModel:
     def letter_indices(self, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
         """Letter index of each id, -1 for a novel letter.
 
-        A letter is a hotspot: an id of the dictionary at (within KNOWN_TOLERANCE_M of) the place it had
-        in training. With ``centres`` given, a known id placed elsewhere is a novel letter.
+        A letter is a hotspot: an id that occurs in the dictionary's words, at (within
+        KNOWN_TOLERANCE_M of) the place it had in training. With ``centres`` given, a known id placed
+        elsewhere is a novel letter.
         """
         idx = np.array([self.letter_index.get(h, -1) if h != DEPOT_ID else -1 for h in ids], dtype=np.int64)
+        idx[(idx >= 0) & (self.letter_n[np.maximum(idx, 0)] == 0)] = -1   # on the map, in no word
         if centres is not None and len(idx):
             xy = np.asarray(centres, dtype=float).reshape(-1, 2)
             ok = idx >= 0
