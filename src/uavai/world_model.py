@@ -174,8 +174,8 @@ class WorldModel:
             node_letter = np.concatenate([node_letter, [-2]])
         pts_arr = np.vstack(pts)
         n = len(pts_arr)
-        diff = pts_arr[:, None, :] - pts_arr[None, :, :]
-        flight = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)) / self.speed_mps / self.scale[1]
+        x, y = pts_arr[:, 0], pts_arr[:, 1]
+        flight = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) / (self.speed_mps * self.scale[1])
         # per-node letter part [R, tau] and its covariance
         lm = np.tile(self.prior_mean, (n, 1))
         lc = np.tile(self.prior_cov, (n, 1, 1))
