@@ -47,6 +47,9 @@ def test_pipeline_writes_every_output(tmp_path) -> None:
     for name in pngs:
         assert f"]({name})" in report
     assert "## Parameters" in report and '"examples": 40' in report
+    if (out / "dynamic.csv").exists():
+        assert "](dynamic.png)" in report and (out / "dynamic.png").stat().st_size > 5000
+        assert "| 7 | ql |" in report or "ql" not in METHODS
     # the tables are the data's: the optimizer's mean completion time at N = 4 appears in the report
     opt4 = [r["completion_time_s"] for r in rows if r["method"] == "optimizer" and r["n_hotspots"] == 4]
     assert f"| 4 | {sum(opt4) / len(opt4):.0f} ± " in report
@@ -57,8 +60,12 @@ def test_pipeline_writes_every_output(tmp_path) -> None:
 def test_rerun_resumes_and_other_parameters_are_refused(tmp_path, capsys) -> None:
     assert run(tmp_path) == 0
     first = (tmp_path / "out" / "results.csv").read_text()
+    dynamic = tmp_path / "out" / "dynamic.csv"
+    dyn_first = dynamic.read_text() if dynamic.exists() else None
     assert run(tmp_path) == 0                                   # everything done: nothing recomputed
     assert (tmp_path / "out" / "results.csv").read_text() == first
+    if dyn_first is not None:                                   # its timing columns would differ if rerun
+        assert dynamic.read_text() == dyn_first
     capsys.readouterr()
     assert run(tmp_path, "--seed", "3") == 2
     err = capsys.readouterr().err

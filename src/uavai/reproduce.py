@@ -103,6 +103,16 @@ TRAINING_MODULES = ("uavai.channel", "uavai.scenario", "uavai.tspwp", "uavai.opt
                     "uavai.qlearning", "uavai.model_io", "uavai.reproduce")
 
 
+def package_digest() -> str:
+    """SHA-256 (16 hex digits) of every Python source file of the installed ``uavai`` package."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def training_code_digest() -> str:
     """SHA-256 (16 hex digits) of the source of :data:`TRAINING_MODULES` (missing ones skipped)."""
     import importlib.util
@@ -243,35 +253,65 @@ def dynamic_config(config: ReproduceConfig) -> Any:
                          methods=config.experiment.methods, scenario=config.scenario)
 
 
-def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int, *,
-                    progress: bool = True) -> tuple[str, list[tuple[str, str]]] | None:
-    """Run the dynamic-mission experiment (:mod:`uavai.dynamic`): ``dynamic.csv``, ``dynamic.png`` and
-    the report's Markdown; None when this version has no such experiment."""
-    dcfg = dynamic_config(config)
-    if dcfg is None:
+def _read_dynamic(path: Path, columns: Sequence[str], expected: int) -> list[dict] | None:
+    """The rows of a complete ``dynamic.csv`` of this run (numbers parsed), else None."""
+    if not path.exists():
         return None
+
+    def parse(text: str) -> Any:
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    with open(path, encoding="utf-8", newline="") as fh:
+        table = list(csv.reader(fh))
+    if not table or tuple(table[0]) != tuple(columns) or len(table) - 1 != expected:
+        return None
+    return [{c: (v if c == "replan_ms_events" or c == "method" else parse(v))
+             for c, v in zip(columns, line, strict=True)} for line in table[1:]]
+
+
+def _run_dynamic(dcfg: Any, model_path: Path | None, workers: int, progress: bool, total: int) -> list[dict]:
     from concurrent.futures import ProcessPoolExecutor
 
     from tqdm import tqdm
 
     from uavai import dynamic
 
-    total = len(dcfg.hotspots) * dcfg.instances
     with tqdm(total=total, desc="dynamic missions", unit="inst", disable=not progress or None,
               file=sys.stderr) as bar:
         path = str(model_path) if model_path is not None else None
         if workers > 1:
             with ProcessPoolExecutor(workers) as pool:
-                rows = dynamic.run_dynamic(dcfg, path, executor=pool, on_rows=lambda r: bar.update(1))
-        else:
-            rows = dynamic.run_dynamic(dcfg, path, on_rows=lambda r: bar.update(1))
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(dynamic.COLUMNS)
-    for r in rows:
-        w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in dynamic.COLUMNS])
-    with atomic_write(out_dir / "dynamic.csv", "w", encoding="utf-8", newline="") as fh:
-        fh.write(buf.getvalue())
+                return dynamic.run_dynamic(dcfg, path, executor=pool, on_rows=lambda r: bar.update(1))
+        return dynamic.run_dynamic(dcfg, path, on_rows=lambda r: bar.update(1))
+
+
+def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int, *,
+                    progress: bool = True, reuse: bool = False) -> tuple[str, list[tuple[str, str]]] | None:
+    """Run the dynamic-mission experiment (:mod:`uavai.dynamic`): ``dynamic.csv``, ``dynamic.png`` and
+    the report's Markdown; None when this version has no such experiment. ``reuse``: a complete
+    ``dynamic.csv`` of the same run (same parameters and code) is read back instead of recomputed."""
+    dcfg = dynamic_config(config)
+    if dcfg is None:
+        return None
+    from uavai import dynamic
+
+    total = len(dcfg.hotspots) * dcfg.instances
+    expected = total * len(dcfg.methods)
+    rows = _read_dynamic(out_dir / "dynamic.csv", dynamic.COLUMNS, expected) if reuse else None
+    if rows is None:
+        rows = _run_dynamic(dcfg, model_path, workers, progress, total)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(dynamic.COLUMNS)
+        for r in rows:
+            w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in dynamic.COLUMNS])
+        with atomic_write(out_dir / "dynamic.csv", "w", encoding="utf-8", newline="") as fh:
+            fh.write(buf.getvalue())
     dynamic.save_dynamic_figure(rows, out_dir / "dynamic.png")
     big = [r for r in rows if r["n_hotspots"] == dcfg.hotspots[-1]]
     a, d, u = (float(np.mean([r[c] for r in big])) if big else 0.0
@@ -318,15 +358,17 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     out.mkdir(parents=True, exist_ok=True)
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     run_json = out / "run.json"
-    wanted = {"run": config.to_dict(), "model": config.model_key()}
+    wanted = {"run": config.to_dict(), "model": config.model_key(), "code": package_digest()}
+    resumed = False
     if run_json.exists() and (out / "results.csv").exists():
         try:
             before = json.loads(run_json.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise UavaiError(f"{run_json}: unreadable ({exc}); remove it or use another --out") from None
         if {k: before.get(k) for k in wanted} != wanted:
-            raise UavaiError(f"{out} holds a run with other parameters or training code (see {run_json}); "
-                             "use another --out or remove that folder")
+            raise UavaiError(f"{out} holds a run with other parameters or another version of the code (see "
+                             f"{run_json}); use another --out or remove that folder")
+        resumed = True
     start = time.perf_counter()
     timings: dict[str, float] = {}
     model_path = None
@@ -357,7 +399,7 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     figs = write_figures(rows, config, out, has_curve)
     sections = []
     t0 = time.perf_counter()
-    dyn = dynamic_section(out, config, model_path, workers, progress=progress)
+    dyn = dynamic_section(out, config, model_path, workers, progress=progress, reuse=resumed)
     timings["dynamic experiment"] = time.perf_counter() - t0
     if dyn is None:
         sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
