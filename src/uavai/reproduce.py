@@ -327,6 +327,21 @@ def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | N
                    "against N", "dynamic.png")]
 
 
+def git_state() -> dict[str, Any] | None:
+    """The commit of the source tree and whether it has uncommitted changes (None outside git)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "."], cwd=root, capture_output=True,
+                               text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": head, "uncommitted_changes_in_package": bool(dirty)}
+
+
 def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -> dict[str, Any]:
     """Every parameter of the run, for ``run.json`` and the report."""
     from uavai.qlearning import QLearningParams
@@ -339,6 +354,7 @@ def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -
         "qlearning": QLearningParams().to_dict(),
         "dynamic": dyn.to_dict() if (dyn := dynamic_config(config)) is not None else None,
         "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
+        "code": {"package_digest": package_digest(), "git": git_state()},
         "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
                     "numpy": np.__version__, "platform": platform.platform()},
     }
