@@ -150,6 +150,26 @@ def expected_free_energy(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray) -> 
     return float(mu[1])
 
 
+_WARM = False
+
+
+def warm_up() -> None:
+    """Load the compiled numba kernels once per process (insertion, tour and path local search) on a
+    tiny problem, so that the first timed plan or replan measures planning, not loading (~0.3 s)."""
+    global _WARM
+    if _WARM:
+        return
+    rng = np.random.default_rng(0)
+    pts = rng.random((9, 2))
+    cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    mean = np.stack([np.zeros_like(cost), cost], axis=-1)
+    cov = np.broadcast_to(1e-3 * np.eye(2), (9, 9, 2, 2)).copy()
+    seq = insert_least_surprise(mean, cov, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
+    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
+    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
+    _WARM = True
+
+
 class AInPlanner:
     """The improved active-inference planner (``ain``). Options (each step can be switched off for the
     ablation in docs/planner.md): ``reference`` ("efe", "levenshtein", "none"), ``n_words``, ``mode``
@@ -178,6 +198,7 @@ class AInPlanner:
         self.refine = refine
         self.max_kicks = max_kicks
         self.replan_refine = replan_refine
+        warm_up()
 
     def kicks(self, n_nodes: int) -> int:
         """Kicks of the refinement: ``max_kicks`` if given, else 5 per node (about 6 ms at N = 100)."""
