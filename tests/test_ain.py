@@ -114,6 +114,12 @@ def test_bad_options(world):
         AInPlanner(world, reference="best")
     with pytest.raises(ParameterError, match="max_kicks"):
         AInPlanner(world, max_kicks=-1)
+    with pytest.raises(ParameterError, match="mode"):
+        make_planner("ain-paper", world, mode="exact")
+    from uavai.planners.base import PlannerError
+
+    with pytest.raises(PlannerError, match="world model"):
+        make_planner("ain", None)
 
 
 def test_cli_train_and_plan(tmp_path, capsys):

@@ -36,7 +36,7 @@ from uavai.planners.ain_paper import (
     word_prediction,
 )
 from uavai.scenario import Scenario
-from uavai.world_model import WorldModel
+from uavai.world_model import MODES, WorldModel
 
 REFERENCES = ("efe", "levenshtein", "none")
 INSERTIONS = ("global", "ordered")
@@ -185,6 +185,8 @@ class AInPlanner:
             raise ParameterError(f"ain: reference expected one of {', '.join(REFERENCES)}, got {reference!r}")
         if insertion not in INSERTIONS:
             raise ParameterError(f"ain: insertion expected one of {', '.join(INSERTIONS)}, got {insertion!r}")
+        if mode not in MODES:
+            raise ParameterError(f"ain: mode expected one of {', '.join(MODES)}, got {mode!r}")
         if not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1:
             raise ParameterError(f"ain: n_words expected an integer >= 1, got {n_words!r}")
         if max_kicks is not None and (not isinstance(max_kicks, int) or max_kicks < 0):

@@ -26,7 +26,7 @@ from uavai.errors import ParameterError
 from uavai.planners.base import PlannerError
 from uavai.scenario import Scenario
 from uavai.surprise import bhattacharyya_2d, least_surprise
-from uavai.world_model import WorldModel
+from uavai.world_model import MODES, WorldModel
 
 #: Default number n of probable words generated (paper eq. 5 leaves n open).
 N_WORDS = 50
@@ -156,6 +156,8 @@ class AInPaperPlanner:
                  mode: str = "generalized") -> None:
         if not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1:
             raise ParameterError(f"ain-paper: n_words expected an integer >= 1, got {n_words!r}")
+        if mode not in MODES:
+            raise ParameterError(f"ain-paper: mode expected one of {', '.join(MODES)}, got {mode!r}")
         self.world = world
         self.seed = seed
         self.n_words = n_words
