@@ -61,6 +61,8 @@ def test_report_text_is_computed_from_rows(rows) -> None:
     # ql skipped a hotspot on one of the two N = 100 instances
     assert "visits every hotspot on at least 50 % of instances" in text
     assert "every hotspot of the test map is active" in text
+    assert ("AIn's word is the optimizer's on 0 of 2 instances; on the other 2 its tour is 0.00 % longer "
+            "(median; at most 0.00 %) while its mean similarity is only 80.0 %") in text
     assert '"seed": 1' in text
 
 

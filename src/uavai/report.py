@@ -181,11 +181,38 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
             med = [ratio[("ain", n)].median for n in keys]
             lines.append("- *AIn's paths are comparable to the optimizer's* (Fig. 4): median flight-distance "
                          f"ratio to the optimizer {min(med):.3f} to {max(med):.3f} over N = {_ns(keys)}.")
+    if "ain" in methods:
+        line = _equal_but_different(rows, "ain")
+        if line:
+            lines.append(line)
     if "ain" in methods and "ain-paper" in methods:
         c = compare(rows, "ain", "ain-paper", "completion_time_s", False)
         if c is not None:
             lines.append("- *Improved against literal AIn*: " + describe(c, "completion time", "shorter"))
     return lines
+
+
+def _equal_but_different(rows: Sequence[Row], method: str) -> str | None:
+    """At the largest N: on how many instances ``method``'s word is the optimizer's, and how much longer
+    and how similar its tour is on the others."""
+    idx = _index(rows)
+    ns = sorted({n for (n, _, m) in idx if m == method})
+    if not ns:
+        return None
+    n = ns[-1]
+    pairs = [(r, idx[(n, i, REFERENCE)]) for (nn, i, m), r in idx.items()
+             if nn == n and m == method and (n, i, REFERENCE) in idx]
+    other = [(r, ref) for r, ref in pairs if r["similarity_pct"] < 100.0]
+    if not pairs or not other:
+        return None
+    worst = max(r["distance_m"] / ref["distance_m"] - 1.0 for r, ref in other)
+    median = float(np.median([r["distance_m"] / ref["distance_m"] - 1.0 for r, ref in other]))
+    sim = float(np.mean([r["similarity_pct"] for r, _ in other]))
+    return (f"- *Similarity is not quality*: at N = {n}, {label(method)}'s word is the optimizer's on "
+            f"{len(pairs) - len(other)} of {len(pairs)} instances; on the other {len(other)} its tour is "
+            f"{100 * median:.2f} % longer (median; at most {100 * worst:.2f} %) while its mean similarity is "
+            f"only {sim:.1f} %: nearly equal tours can be very different words, so the similarity measures "
+            "imitation more than quality.")
 
 
 def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
