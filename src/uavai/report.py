@@ -222,7 +222,7 @@ def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
     rate = summarise(rows, "sum_rate_mbps")
     time_ = summarise(rows, "completion_time_s")
     sim = summarise(rows, "similarity_pct")
-    out = []
+    out = ["- The ranges are the paper's plot axes, read by eye (SPEC §6), not reported values."]
 
     def check(value: float, bounds: tuple[float, float]) -> str:
         return "inside" if bounds[0] <= value <= bounds[1] else "OUTSIDE"
@@ -231,9 +231,12 @@ def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
         if (m, ANCHOR_N) not in rate:
             continue
         r, t = rate[(m, ANCHOR_N)].mean, time_[(m, ANCHOR_N)].mean
+        ratio = ""
+        if m != REFERENCE and (REFERENCE, ANCHOR_N) in time_:
+            ratio = f", {t / time_[(REFERENCE, ANCHOR_N)].mean:.3f} x the optimizer's"
         line = (f"- {label(m)} at N = {ANCHOR_N}: sum-rate {r:.0f} Mbit/s ({check(r, ANCHOR_SUM_RATE)} the "
                 f"paper's {ANCHOR_SUM_RATE[0]:.0f}-{ANCHOR_SUM_RATE[1]:.0f}); completion time {t:.0f} s "
-                f"({check(t, ANCHOR_COMPLETION)} {ANCHOR_COMPLETION[0]:.0f}-{ANCHOR_COMPLETION[1]:.0f})")
+                f"({check(t, ANCHOR_COMPLETION)} {ANCHOR_COMPLETION[0]:.0f}-{ANCHOR_COMPLETION[1]:.0f}{ratio})")
         if m in ("ain", "ain-paper"):
             s = sim[(m, ANCHOR_N)].mean
             line += (f"; similarity {s:.1f} % ({check(s, ANCHOR_SIMILARITY)} the paper's "
