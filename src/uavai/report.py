@@ -236,7 +236,8 @@ def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
             ratio = f", {t / time_[(REFERENCE, ANCHOR_N)].mean:.3f} x the optimizer's"
         line = (f"- {label(m)} at N = {ANCHOR_N}: sum-rate {r:.0f} Mbit/s ({check(r, ANCHOR_SUM_RATE)} the "
                 f"paper's {ANCHOR_SUM_RATE[0]:.0f}-{ANCHOR_SUM_RATE[1]:.0f}); completion time {t:.0f} s "
-                f"({check(t, ANCHOR_COMPLETION)} {ANCHOR_COMPLETION[0]:.0f}-{ANCHOR_COMPLETION[1]:.0f}{ratio})")
+                f"({check(t, ANCHOR_COMPLETION)} {ANCHOR_COMPLETION[0]:.0f}-{ANCHOR_COMPLETION[1]:.0f}"
+                f"{ratio})")
         if m in ("ain", "ain-paper"):
             s = sim[(m, ANCHOR_N)].mean
             line += (f"; similarity {s:.1f} % ({check(s, ANCHOR_SIMILARITY)} the paper's "
