@@ -112,7 +112,8 @@ def describe(c: Comparison, what: str, better_word: str, *, points: bool = False
 
 
 def _table(rows: Sequence[Row], metric: str, decimals: int, methods: Sequence[str],
-           ns: Sequence[int]) -> list[str]:
+           ns: Sequence[int], *, quantiles: bool = False) -> list[str]:
+    """One row per N, one column per method: mean ± std (median), or with ``quantiles`` median (p10-p90)."""
     stats = summarise(rows, metric)
     present = [m for m in methods if any((m, n) in stats for n in ns)]
     out = ["| N | " + " | ".join(label(m) for m in present) + " |",
@@ -121,8 +122,12 @@ def _table(rows: Sequence[Row], metric: str, decimals: int, methods: Sequence[st
         cells = []
         for m in present:
             s = stats.get((m, n))
-            cells.append("" if s is None else
-                         f"{s.mean:.{decimals}f} ± {s.std:.{decimals}f} ({s.median:.{decimals}f})")
+            if s is None:
+                cells.append("")
+            elif quantiles:
+                cells.append(f"{s.median:.{decimals}f} ({s.p10:.{decimals}f}-{s.p90:.{decimals}f})")
+            else:
+                cells.append(f"{s.mean:.{decimals}f} ± {s.std:.{decimals}f} ({s.median:.{decimals}f})")
         out.append(f"| {n} | " + " | ".join(cells) + " |")
     return out
 
@@ -286,12 +291,17 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
         out += ["", "## Figures", ""]
         for caption, path in figures:
             out += [f"![{caption}]({path})", "", f"*{caption}*", ""]
-    out += ["", "## Tables", "", "Mean ± standard deviation (median) over the instances of each N.", ""]
+    out += ["", "## Tables", "",
+            "Mean ± standard deviation (median) over the instances of each N, unless said otherwise.", ""]
     for metric, heading, unit, dec, _ in METRICS:
         ms = methods if metric != "similarity_pct" else [m for m in methods if m != REFERENCE]
         if not ms:
             continue
-        out += [f"### {heading} ({unit})", "", *_table(rows, metric, dec, ms, ns), ""]
+        if metric == "plan_time_ms":
+            out += [f"### {heading} ({unit}): median (p10-p90), wall time with the other workers running", "",
+                    *_table(rows, metric, dec, ms, ns, quantiles=True), ""]
+        else:
+            out += [f"### {heading} ({unit})", "", *_table(rows, metric, dec, ms, ns), ""]
     learned = [m for m in methods if m != REFERENCE]
     if learned:
         for metric, heading in (("completion_time_s", "Completion time"), ("distance_m", "Flight distance")):
