@@ -420,7 +420,8 @@ def run_experiment(config: ExperimentConfig, out_csv: str | os.PathLike, *,
                                                    initargs=(context,))
             futures: list[Future] = []
             try:
-                futures = [pool.submit(run_instance, t) for t in tasks]
+                # largest instances first: the last tasks to finish are then short ones
+                futures = [pool.submit(run_instance, t) for t in sorted(tasks, key=lambda t: -t.n)]
                 for fut in as_completed(futures):
                     record(fut.result())
             except BaseException:
