@@ -40,8 +40,16 @@ SIZES = (10, 20, 50, 100, 200, 500, 1000)
 TSPLIB_DEFAULT = Path("/work/shared/data/tsplib")
 
 
+ILS_OPTIONS: dict = {}       # --ils-kicks-per-n / --ils-accept (tuning runs); empty = the defaults
+
+
 def solver_options(name: str, n: int) -> dict:
     """Budgets of the time- or iteration-limited solvers at size n (documented in docs/optimizer.md)."""
+    if name == "ils":
+        opts = dict(ILS_OPTIONS)
+        if "kicks_per_n" in opts:
+            opts["kicks"] = opts.pop("kicks_per_n") * n
+        return opts
     if name == "ortools":
         return {"time_limit_s": 1.0 if n <= 100 else 2.0}
     if name == "fast-tsp":
@@ -180,7 +188,13 @@ def main() -> None:
     parser.add_argument("--tsplib", type=Path, default=TSPLIB_DEFAULT)
     parser.add_argument("--no-tsplib", action="store_true")
     parser.add_argument("--csv", type=Path, default=None, help="also write every measurement here")
+    parser.add_argument("--ils-kicks-per-n", type=int, default=None, help="tuning: ils kicks = this * N")
+    parser.add_argument("--ils-accept", type=float, default=None, help="tuning: ils acceptance threshold")
     args = parser.parse_args()
+    if args.ils_kicks_per_n is not None:
+        ILS_OPTIONS["kicks_per_n"] = args.ils_kicks_per_n
+    if args.ils_accept is not None:
+        ILS_OPTIONS["accept"] = args.ils_accept
     sizes = [int(s) for s in args.sizes.split(",")]
     seeds = args.seeds
     large = tuple(int(s) for s in args.seeds_large.split(","))

@@ -104,9 +104,10 @@ def solve_two_opt(problem: Problem, seed: int = 0) -> np.ndarray:
 
 
 def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neighbours: int = 10,
-              time_limit_s: float | None = None) -> np.ndarray:
+              time_limit_s: float | None = None, accept: float = ACCEPT) -> np.ndarray:
     """Iterated local search: 2-opt + Or-opt with K nearest neighbours, ``kicks`` double-bridge
-    perturbations (default :func:`default_kicks`), then prize collecting.
+    perturbations (default :func:`default_kicks`), then prize collecting. ``accept``: a kicked tour
+    longer by at most this many mean edge lengths still becomes the current tour (default 0.3).
 
     Stops after ``kicks`` iterations (same seed, same route); ``time_limit_s`` may stop it earlier,
     and then the route depends on the machine's speed.
@@ -116,7 +117,9 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
         raise SolverError(f"ils: expected kicks >= 0, got {kicks}")
     if neighbours < 1:
         raise SolverError(f"ils: expected neighbours >= 1, got {neighbours}")
+    if not accept >= 0:
+        raise SolverError(f"ils: expected accept >= 0, got {accept}")
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"ils: expected time_limit_s > 0, got {time_limit_s}")
     return _solve(problem, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=True,
-                  time_limit_s=time_limit_s, accept=ACCEPT)
+                  time_limit_s=time_limit_s, accept=float(accept))
