@@ -134,7 +134,10 @@ def route_length_m(dist_m: np.ndarray, route: np.ndarray, start_dist_m: np.ndarr
 
 
 def objective(problem: Problem, route: np.ndarray) -> float:
-    """Eq. 2: alpha * (km flown) - beta * (sum of R_j over visited hotspots, Mbit/s)."""
+    """Eq. 2: alpha * (km flown) - beta * (sum of R_j over visited hotspots, Mbit/s).
+
+    km flown: the closed tour from the depot, or the open path from ``problem.start``.
+    """
     w = problem.weights
     return (w.alpha * problem.length_m(route) / 1000.0
             - w.beta * float(problem.prize_mbps[route].sum()))

@@ -434,6 +434,8 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
         raise SolverError(f"local search: expected max_kicks >= 0, got {max_kicks}")
     if not accept >= 0.0:
         raise SolverError(f"local search: expected accept >= 0, got {accept}")
+    if neighbours < 1:
+        raise SolverError(f"local search: expected neighbours >= 1, got {neighbours}")
     if n <= 3:
         return tour.copy()
     fa, fb = -1, -1

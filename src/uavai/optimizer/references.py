@@ -113,11 +113,12 @@ def solve_elkai(problem: Problem, seed: int = 0, *, runs: int = 1) -> np.ndarray
         from uavai.optimizer.exact import solve_exact
         return solve_exact(problem)
     d = extended_dist_m(problem)
-    m = np.rint(d[: n + 1, : n + 1] / 0.01).astype(np.int64)            # centimetres
+    unit = max(0.01, float(d.max()) / 1e6)       # centimetres; coarser for huge areas (LKH: int costs)
+    m = np.rint(d[: n + 1, : n + 1] / unit).astype(np.int64)
     if has_start:
         # node 0 = start on the way out and the depot on the way back: an asymmetric TSP whose
         # closed tours are exactly the open paths start -> ... -> depot
-        m[0, 1:] = np.rint(d[n + 1, 1: n + 1] / 0.01)
+        m[0, 1:] = np.rint(d[n + 1, 1: n + 1] / unit)
     tour = np.array(elkai.DistanceMatrix(m.tolist()).solve_tsp(runs=int(runs))[:-1])
     tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
     return _with_prize_step(problem, tour[1:] - 1)
