@@ -27,8 +27,8 @@ def default_kicks(n: int) -> int:
     return 100 * n
 
 
-def _order(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, neighbours: int,
-           or_opt: bool, has_start: bool, accept: float = 0.0) -> np.ndarray:
+def reorder(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, neighbours: int,
+            or_opt: bool, has_start: bool, accept: float = 0.0) -> np.ndarray:
     """Re-order the hotspots of ``route`` by local search on the extended distances ``d``.
 
     Closed tour depot -> route -> depot, or with a start the path start -> route -> depot with both
@@ -70,7 +70,7 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
     has_start = problem.start is not None
     route = nearest_neighbour_route(problem)
     if time_limit_s is None:
-        route = _order(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
+        route = reorder(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
                        has_start=has_start, accept=accept)
     else:
         # chunks of kicks until the iteration budget or the time limit: then not repeatable exactly
@@ -81,14 +81,14 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
         while True:
             step = min(chunk, kicks - done)
             sub_seed = int(seeds.spawn(1)[0].generate_state(1, np.uint64)[0])
-            route = _order(d, route, n, kicks=step, seed=sub_seed, neighbours=neighbours,
+            route = reorder(d, route, n, kicks=step, seed=sub_seed, neighbours=neighbours,
                            or_opt=or_opt, has_start=has_start, accept=accept)
             done += step
             if done >= kicks or time.perf_counter() >= deadline:
                 break
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
-        return _order(d, r, n, kicks=kicks // 4, seed=seed, neighbours=neighbours, or_opt=or_opt,
+        return reorder(d, r, n, kicks=kicks // 4, seed=seed, neighbours=neighbours, or_opt=or_opt,
                       has_start=has_start, accept=accept)
 
     return prize_collect(problem, route, reoptimise)

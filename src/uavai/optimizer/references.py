@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.optimizer.heuristics import _order
+from uavai.optimizer.heuristics import reorder
 from uavai.optimizer.prize import extended_dist_m, prize_collect
 from uavai.tspwp import Problem
 
@@ -46,7 +46,7 @@ def _with_prize_step(problem: Problem, route: np.ndarray) -> np.ndarray:
     d = extended_dist_m(problem)
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
-        return _order(d, r, problem.n, kicks=0, seed=0, neighbours=10, or_opt=True,
+        return reorder(d, r, problem.n, kicks=0, seed=0, neighbours=10, or_opt=True,
                       has_start=problem.start is not None)
 
     return prize_collect(problem, route, reoptimise)
