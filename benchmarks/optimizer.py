@@ -13,7 +13,7 @@ with cost = alpha * km flown + beta * (prizes of skipped hotspots) = eq. 2 + bet
 (>= 0, equal to alpha * km when every hotspot is visited). For N <= 12 the best is the exact optimum.
 Time = ``Solution.time_s`` (solver call only); numba code is compiled before timing.
 
-TSPLIB (``--tsplib DIR``, default /work/shared/data/tsplib, skipped when absent): node 1 is the depot,
+TSPLIB (``--tsplib DIR``, default ../shared/data/tsplib, skipped when absent): node 1 is the depot,
 the other nodes hotspots, all coordinates shifted and scaled by one factor into the area; the returned
 order is evaluated with TSPLIB's rounding (nint of the Euclidean distance) on the original coordinates
 and compared with the known optimum.
@@ -37,7 +37,8 @@ from uavai.optimizer import available_solvers, solve
 from uavai.tspwp import Problem
 
 SIZES = (10, 20, 50, 100, 200, 500, 1000)
-TSPLIB_DEFAULT = Path("/work/shared/data/tsplib")
+#: ``shared/`` lies beside the clone (``../shared`` from the repository root).
+TSPLIB_DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "tsplib"
 
 
 ILS_OPTIONS: dict = {}       # --ils-kicks-per-n / --ils-accept (tuning runs); empty = the defaults
