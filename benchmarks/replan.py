@@ -47,7 +47,7 @@ def main() -> None:
     model_path = args.model
     tmp = None
     if model_path is None:
-        from uavai.reproduce import train_model
+        from uavai.training import train_model
 
         tmp = tempfile.TemporaryDirectory()
         model_path = os.path.join(tmp.name, "model.npz")

@@ -100,7 +100,7 @@ class ReproduceConfig:
 #: Modules whose code shapes a trained model: a change in any of them makes a new cache entry.
 TRAINING_MODULES = ("uavai.channel", "uavai.scenario", "uavai.tspwp", "uavai.optimizer.exact",
                     "uavai.demonstrations", "uavai.dictionary", "uavai.world_model", "uavai.kalman",
-                    "uavai.qlearning", "uavai.model_io", "uavai.reproduce")
+                    "uavai.qlearning", "uavai.model_io", "uavai.training", "uavai.reproduce")
 
 
 def package_digest() -> str:
@@ -126,26 +126,6 @@ def training_code_digest() -> str:
         h.update(Path(spec.origin).read_bytes())
     return h.hexdigest()[:16]
 
-def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
-                cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
-                progress: bool = True) -> None:
-    """Demonstrations (paper §3.1) -> world model (eqs. 3a-3d) + modified-QL Q-table (SPEC §5) -> file.
-
-    The same steps and generators as ``uavai train --examples M --seed S``, so both give the same model.
-    """
-    from uavai.demonstrations import make_demonstrations
-    from uavai.model_io import save_model
-    from uavai.qlearning import qlearning_generator, train_qtable
-    from uavai.world_model import learn_world_model
-
-    demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
-                                scenario=scenario)
-    world = learn_world_model(demos)
-    qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
-    save_model(path, world, extra={"qtable": qtable.to_arrays()},
-               meta={"trained_by": "uavai reproduce", "examples": examples, "seed": seed})
-
-
 def ensure_model(config: ReproduceConfig, cache_dir: str | os.PathLike, *, workers: int | None = None,
                  progress: bool = True, log: Callable[[str], None] = lambda s: None) -> tuple[Path, bool]:
     """The cached model file of ``config`` (trained now when missing or unreadable); (path, trained)."""
@@ -163,8 +143,10 @@ def ensure_model(config: ReproduceConfig, cache_dir: str | os.PathLike, *, worke
         except ModelFileError as exc:
             log(f"model: cache entry unreadable ({exc}); training again")
     log(f"model: training on {config.examples} demonstrations (seed {config.seed}) -> {path}")
+    from uavai.training import train_model
+
     train_model(path, config.examples, config.seed, workers=workers, cache_dir=cache_dir,
-                scenario=config.scenario, progress=progress)
+                scenario=config.scenario, progress=progress, meta={"trained_by": "uavai reproduce"})
     return path, True
 
 

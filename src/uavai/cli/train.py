@@ -25,24 +25,16 @@ def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None,
     """Solve M training examples with the optimizer and learn the world model from them."""
     import time
 
-    from uavai.demonstrations import make_demonstrations
-    from uavai.model_io import save_model
-    from uavai.world_model import learn_world_model
+    from uavai.training import train_model
 
     start = time.perf_counter()
-    demos = make_demonstrations(m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress)
-    world = learn_world_model(demos)
-    extra: dict = {}
-    if not no_ql:
-        from uavai.qlearning import qlearning_generator, train_qtable
-
-        qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
-        extra["qtable"] = qtable.to_arrays()
-    save_model(out, world, extra)
+    trained = train_model(out, m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress,
+                          ql=not no_ql, meta={"trained_by": "uavai train"})
+    world, qtable = trained.world, trained.qtable
     click.echo(f"world model: {world.n_letters - 1} letters, {len(world.words)} distinct words, "
-               f"{len(world.generalized_letters)} generalized letters from {demos.m} demonstrations "
-               f"(seed {seed}) in {time.perf_counter() - start:.1f} s -> {out}")
-    if not no_ql:
+               f"{len(world.generalized_letters)} generalized letters from {trained.demonstrations} "
+               f"demonstrations (seed {seed}) in {time.perf_counter() - start:.1f} s -> {out}")
+    if qtable is not None:
         tail = qtable.curve[-max(1, len(qtable.curve) // 10):, 2].mean() if len(qtable.curve) else 0.0
         click.echo(f"Q-table (modified QL): {len(qtable.curve)} episodes, last 10 % matching the optimizer "
                    f"on {100 * tail:.0f} % of transitions")
