@@ -184,3 +184,12 @@ def test_learned_methods_from_a_model_file(capsys, dynamic_file, model_file, met
     # without the model: one error line
     code, out, err = run(capsys, "mission", path, "--method", method)
     assert code == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("method", ["optimizer", "ain"])
+def test_negative_seed_is_a_usage_error(capsys, dynamic_file, model_file, method):
+    """--seed < 0 is refused by the option (as by solve and plan), not a numpy traceback."""
+    path, _ = dynamic_file
+    code, out, err = run(capsys, "mission", path, "--model", model_file, "--method", method, "--seed", -1)
+    assert code == 2 and out == ""
+    assert "Invalid value for '--seed'" in err

@@ -64,7 +64,8 @@ def _summary(result, n_known: int) -> str:
 @click.option("--model", "model_path", type=click.Path(dir_okay=False), default=None,
               help="World-model file (uavai train); not needed for --method optimizer.")
 @click.option("--method", default="ain", show_default=True, help="Planner: ain, ain-paper, ql, optimizer.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the planner.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the planner.")
 @click.option("--deadline", "deadline_s", type=float, default=None,
               help="Mission deadline T in seconds: the UAV must be back at the depot by then.")
 @click.option("--slot", "slot_s", type=float, default=1.0, show_default=True,
