@@ -118,6 +118,8 @@ def test_other_errors_are_one_line(capsys, tmp_path, scenario):
         (("mission", tmp_path / "nope.json", "--method", "optimizer"), "no such file"),
         (("mission", path, "--method", "teleport"), "unknown method 'teleport'"),
         (("mission", path, "--method", "optimizer", "--slot", "0"), r"MissionParams\.slot_s"),
+        (("mission", path, "--method", "optimizer", "--slot", "1e-7", "--trajectory", tmp_path / "q.csv"),
+         r"trajectory: slot_s 1e-07 s gives"),
         (("mission", path, "--method", "optimizer", "--model", tmp_path / "none.npz"), "none.npz"),
     ]:
         code, out, err = run(capsys, *args)

@@ -94,6 +94,16 @@ def test_trajectory_slots_obey_the_paper_constraints(scenario):
         MissionParams(slot_s=0)
 
 
+def test_trajectory_refuses_a_slot_too_short_for_memory(scenario):
+    """A tiny slot is a one-line ParameterError, not an out-of-memory traceback from numpy."""
+    res = simulate_mission(scenario, CheapestInsertion())
+    end = res.completion_time_s
+    with pytest.raises(ParameterError, match=r"trajectory: slot_s 1e-07 s gives .* at most 1,000,000"):
+        res.trajectory(slot_s=1e-7)
+    q = res.trajectory(slot_s=end / 1000)             # well under the cap: still sampled
+    assert len(q) in (1001, 1002) and q[-1, 0] == end
+
+
 def test_appear_mid_flight_replans_from_the_current_position(scenario):
     planner = Recording()
     route = planner.plan(scenario)

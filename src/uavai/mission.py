@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from uavai.channel import hotspot_sum_rates, service_times_s
-from uavai.errors import RouteError
+from uavai.errors import ParameterError, RouteError
 from uavai.events import APPEAR, DISAPPEAR, Event, EventSchedule
 from uavai.params import check_range
 from uavai.planners.base import Planner
@@ -49,6 +49,10 @@ DEADLINE = "deadline"
 
 ARRIVE, RETURN = "arrive", "return"
 _EPS = 1e-9
+
+#: Most time slots :meth:`MissionResult.trajectory` samples (a slot far too short for the mission is an
+#: error, not an out-of-memory traceback).
+MAX_SLOTS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -130,10 +134,15 @@ class MissionResult:
         """q_u(t) at every time slot: (M, 3) rows [t, x, y], t = 0, t, 2t, ... and the return time.
 
         q_u(1) = q_u(M) = the depot and ||q_u(k) - q_u(k-1)|| <= v t (the last slot may be shorter).
+        At most :data:`MAX_SLOTS` rows: a shorter slot raises :class:`ParameterError`.
         """
         slot = self.params.slot_s if slot_s is None else slot_s
         check_range("trajectory", "slot_s", slot, 0.0, None, lo_open=True)
         end = self.completion_time_s
+        if end / slot + 2 > MAX_SLOTS:
+            raise ParameterError(f"trajectory: slot_s {slot:g} s gives {end / slot + 2:.3g} slots over the"
+                                 f" {end:g} s mission; at most {MAX_SLOTS:,} (use a slot >= "
+                                 f"{end / (MAX_SLOTS - 2):.3g} s)")
         times = np.arange(math.floor(end / slot) + 1, dtype=float) * slot
         times = times[times < end - _EPS] if end > 0 else times[:1]
         if end > 0:
