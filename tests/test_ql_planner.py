@@ -152,6 +152,32 @@ def test_nearest_letters_and_proxies(planner: QLPlanner, world: WorldModel, qtab
         nearest_letters(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(0, dtype=np.int64))
 
 
+def test_a_known_id_elsewhere_is_novel_and_borrows_its_nearest_letter(planner: QLPlanner,
+                                                                     world: WorldModel,
+                                                                     qtable: QTable) -> None:
+    # h001 placed on h007 (beyond KNOWN_TOLERANCE_M of its training place): a novel letter for the
+    # world model (split_letters), so it borrows h007's Q-values, not those of h001's old place
+    target = world.letter_centres[world.letter_index["h007"]] + np.array([3.0, -2.0])
+    scenario = custom_scenario(["h001"], target[None, :])
+    assert not world.known(scenario.ids, scenario.centres)[0]
+    assert planner._proxies(scenario).tolist() == [qtable.depot, *qtable.index(["h007"])]
+
+
+def test_a_letter_in_no_word_is_never_a_proxy() -> None:
+    # 3 demonstrations cover at most 15 of the 50 training letters: the others are in the table
+    # (the world model's letters) with untrained Q-values and must be neither known nor borrowed
+    demos = make_demonstrations(3, 0, workers=1, progress=False)
+    small = learn_world_model(demos, prior_samples=50)
+    table = train_qtable(demos.words, np.random.default_rng(0), letters=small.letters)
+    p = QLPlanner(small, table, seed=0, n_words=4)
+    unseen = [h for h, n in zip(small.letters, small.letter_n, strict=True) if n == 0 and h != "depot"]
+    assert unseen
+    h = unseen[0]
+    scenario = custom_scenario([h], small.letter_centres[small.letter_index[h]][None, :])
+    prox = p._proxies(scenario)[1]
+    assert small.letter_n[small.letter_index[table.letters[prox]]] > 0
+
+
 def test_mission_log_policy_rows_and_shared_proxies() -> None:
     q = np.array([[0.0, 1.0, 2.0], [0.5, 0.0, -1.0], [3.0, 0.2, 0.0]])
     proxies = np.array([0, 1, 2, 2])  # nodes 2 and 3 share letter 2

@@ -126,20 +126,29 @@ class QLPlanner:
         self.temperature = float(t)
         self.insertion = insertion
         self._q_centres = _letter_centres(world, qtable)
-        self._known = np.array([i for i in range(len(qtable.letters)) if i != qtable.depot], dtype=np.int64)
+        # letters the Q-table has learned from: hotspot letters that occur in a training word
+        in_words = world.known(list(qtable.letters))
+        self._known = np.array([i for i in range(len(qtable.letters)) if i != qtable.depot and in_words[i]],
+                               dtype=np.int64)
         self._qpos = {h: i for i, h in enumerate(qtable.letters)}
 
     # --- mission nodes ------------------------------------------------------------------------
 
     def _proxies(self, scenario: Scenario, extra_points: np.ndarray | None = None) -> np.ndarray:
         """Proxy letter of node 0 (depot), of every hotspot node, then of each extra point (nearest
-        letter, depot included)."""
+        letter, depot included).
+
+        A hotspot is its own proxy only when it is a normal letter (``split_letters``: its id in a
+        training word, at its training place); a novel one (a new id, or a known id elsewhere)
+        borrows the nearest letter the table learned from.
+        """
         prox = np.empty(scenario.n + 1, dtype=np.int64)
         prox[0] = self.qtable.depot
+        normal = self.world.known(scenario.ids, scenario.centres)
         novel = []
         for i, h in enumerate(scenario.ids):
             j = self._qpos.get(h)
-            if j is None:
+            if j is None or not normal[i]:
                 novel.append(i)
             else:
                 prox[i + 1] = j
@@ -147,7 +156,7 @@ class QLPlanner:
             prox[np.asarray(novel) + 1] = nearest_letters(scenario.centres[novel], self._q_centres,
                                                           self._known)
         if extra_points is not None:
-            every = np.arange(len(self.qtable.letters), dtype=np.int64)
+            every = np.concatenate([[self.qtable.depot], self._known]).astype(np.int64)
             prox = np.concatenate([prox, nearest_letters(extra_points, self._q_centres, every)])
         return prox
 
