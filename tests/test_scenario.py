@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uavai.channel import hotspot_sum_rates
-from uavai.errors import ScenarioError
+from uavai.errors import ParameterError, ScenarioError
 from uavai.params import ScenarioParams
 from uavai.scenario import DEPOT_ID, Scenario, Users, draw_users, make_maps, random_scenario
 
@@ -106,3 +106,10 @@ def test_scenario_rejects_duplicate_and_reserved_ids() -> None:
         Scenario(np.zeros(2), ("a", "a"), np.zeros((2, 2)), Users.empty())
     with pytest.raises(ScenarioError, match="reserved for the depot"):
         Scenario(np.zeros(2), (DEPOT_ID,), np.zeros((1, 2)), Users.empty())
+
+
+@pytest.mark.parametrize(("field", "value"), [("users_mean", 1e12), ("requests_mean", 1e30)])
+def test_params_refuse_means_that_cannot_be_drawn(field, value):
+    """Absurd means are a ParameterError at construction, not a MemoryError/ValueError when drawing."""
+    with pytest.raises(ParameterError, match=rf"ScenarioParams\.{field}: expected a finite number in \[0, "):
+        ScenarioParams(**{field: value})

@@ -20,6 +20,11 @@ AL_HOURANI_PRESETS: dict[str, tuple[float, float]] = {
 }
 LOS_MODELS = ("mozaffari", *AL_HOURANI_PRESETS)
 
+#: Upper bounds that keep a drawn scenario within memory (the SPEC means are 25 users and 20 requests):
+#: users of one hotspot (``ScenarioParams.users_mean``, a file's ``n_users``) and mean requests per user.
+MAX_USERS_PER_HOTSPOT = 10_000
+MAX_REQUESTS_MEAN = 1e6
+
 
 def check_range(
     owner: str, name: str, value: Any, lo: float | None = None, hi: float | None = None,
@@ -137,10 +142,10 @@ class ScenarioParams(_Params):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ParameterError(f"{own}.{name}: expected an integer >= 0, got {value!r}")
-        check_range(own, "users_mean", self.users_mean, 0.0, None)
+        check_range(own, "users_mean", self.users_mean, 0.0, MAX_USERS_PER_HOTSPOT)
         check_range(own, "user_radius_m", self.user_radius_m, 0.0,
                     min(self.width_m, self.height_m) / 2, hi_open=True)
-        check_range(own, "requests_mean", self.requests_mean, 0.0, None)
+        check_range(own, "requests_mean", self.requests_mean, 0.0, MAX_REQUESTS_MEAN)
         check_range(own, "request_mbit", self.request_mbit, 0.0, None)
 
 
