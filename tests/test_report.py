@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from uavai.experiments import summarise
@@ -47,6 +48,18 @@ def test_paired_comparison_by_hand(rows) -> None:
     s = compare(rows, "ain", "ql", "similarity_pct", higher_is_better=True)
     assert s.diff == pytest.approx((20.0, 60.0)) and s.better_n == (10, 100)
     assert compare(rows, "ain", "nope", "completion_time_s", False) is None
+
+
+def test_the_same_tour_summed_in_another_order_is_a_tie() -> None:
+    # a tour and its reverse: equal completion times up to rounding (a few ulp at 2e4 s), which is
+    # neither a win at that N nor a strictly better instance
+    t = 20000.0
+    u = float(np.nextafter(np.nextafter(t, np.inf), np.inf))      # two ulp more: 7e-12 s
+    assert t != u and abs(t - u) > 1e-12
+    rows = [row(100, 0, "ain", u), row(100, 0, "ql", t), row(100, 1, "ain", u), row(100, 1, "ql", t)]
+    for hib in (False, True):
+        c = compare(rows, "ain", "ql", "completion_time_s", higher_is_better=hib)
+        assert c.better_n == () and c.share == 0.0 and c.ties == 1.0
 
 
 def test_report_text_is_computed_from_rows(rows) -> None:

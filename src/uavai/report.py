@@ -38,7 +38,7 @@ class Comparison:
 
     ``better_n``: the N where a's mean is better; ``rel``: (mean_a - mean_b) / |mean_b| per N;
     ``diff``: mean_a - mean_b per N; ``share`` / ``ties``: fraction of instances (all N) where a is
-    strictly better / equal.
+    strictly better / equal (equal: within rounding, :data:`TIE_RTOL`).
     """
 
     a: str
@@ -56,6 +56,17 @@ def _index(rows: Sequence[Row]) -> dict[tuple[int, int, str], Row]:
     return {(r["n_hotspots"], r["instance"], r["method"]): r for r in rows}
 
 
+#: Relative tolerance of a tie: the same tour summed in another order (e.g. reversed) differs by
+#: rounding only, a few ulp (about 4e-12 s at 2e4 s), which is no difference between two methods.
+TIE_RTOL = 1e-9
+
+
+def _same(a: Any, b: Any) -> Any:
+    """Equal up to rounding: |a - b| <= TIE_RTOL * max(|a|, |b|) + 1e-12."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.abs(a - b) <= TIE_RTOL * np.maximum(np.abs(a), np.abs(b)) + 1e-12
+
+
 def compare(rows: Sequence[Row], a: str, b: str, metric: str, higher_is_better: bool) -> Comparison | None:
     """Paired comparison of methods ``a`` and ``b`` on ``metric`` (None when they share no instance)."""
     idx = _index(rows)
@@ -71,12 +82,13 @@ def compare(rows: Sequence[Row], a: str, b: str, metric: str, higher_is_better: 
     for n in ns:
         v = np.asarray(pairs[n])
         ma, mb = v[:, 0].mean(), v[:, 1].mean()
-        if sign * (ma - mb) > 0:
+        if sign * (ma - mb) > 0 and not _same(ma, mb):
             better.append(n)
         rel.append(float((ma - mb) / abs(mb)) if mb != 0 else float("inf") if ma != mb else 0.0)
         diff.append(float(ma - mb))
-        wins += int(np.sum(sign * (v[:, 0] - v[:, 1]) > 1e-12))
-        ties += int(np.sum(np.abs(v[:, 0] - v[:, 1]) <= 1e-12))
+        same = _same(v[:, 0], v[:, 1])
+        wins += int(np.sum((sign * (v[:, 0] - v[:, 1]) > 0) & ~same))
+        ties += int(np.sum(same))
         total += len(v)
     return Comparison(a, b, metric, ns, tuple(better), tuple(rel), tuple(diff), wins / total, ties / total)
 
