@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uavai.errors import RouteError
-from uavai.params import TSPWPParams
+from uavai.errors import ParameterError, RouteError
+from uavai.params import TSPWPParams, UAVParams
 from uavai.tspwp import Problem, objective, route_length_m, route_metrics, validate_route, within_budget
 
 
@@ -71,3 +71,11 @@ def test_validator_messages() -> None:
         validate_route([3], 3)
     with pytest.raises(RouteError, match="required hotspot index 2"):
         validate_route([0, 1], 3, required=[2])
+
+
+def test_unbounded_range_message_does_not_admit_infinity():
+    """An open upper end reads 'inf)': the check wants a finite number, so inf itself is refused."""
+    with pytest.raises(ParameterError, match=r"budget_s: expected a finite number in \(0, inf\), got inf$"):
+        TSPWPParams(budget_s=float("inf"))
+    with pytest.raises(ParameterError, match=r"UAVParams\.speed_mps: expected a finite number in \(0, inf\)"):
+        UAVParams(speed_mps=0.0)

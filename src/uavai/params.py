@@ -38,7 +38,7 @@ def check_range(
         ok = value < hi if hi_open else value <= hi
     if not ok:
         left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
+        right = ")" if hi_open or hi is None else "]"
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
         raise ParameterError(
