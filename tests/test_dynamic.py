@@ -71,3 +71,16 @@ def test_config_is_checked():
         DynamicConfig(disappear_frac=0.7, users_frac=0.5)
     with pytest.raises(ParameterError, match=r"DynamicConfig\.hotspots"):
         DynamicConfig(hotspots=(0,))
+
+
+def test_fractions_summing_to_one_are_feasible_for_odd_n():
+    """disappear_frac + users_frac <= 1 is accepted, so every N must give a schedule (round(1.5) = 2)."""
+    config = DynamicConfig(hotspots=(3,), instances=1, methods=("optimizer",), appear_frac=0.0,
+                           disappear_frac=0.5, users_frac=0.5)
+    for n in range(1, 12):
+        _, _, disappear, users = config.counts(n)
+        assert disappear + users <= n
+    assert config.counts(3) == (0, 0, 2, 1)
+    _, schedule, _, _ = dynamic_instance(config, 3, 0)
+    kinds = [e.kind for e in schedule]
+    assert (kinds.count("disappear"), kinds.count("users")) == (2, 1)

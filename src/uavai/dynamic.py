@@ -92,11 +92,14 @@ class DynamicConfig:
     def counts(self, n: int) -> tuple[int, int, int, int]:
         """(appearing from the test map, appearing fresh, disappearing, users-changing) hotspots of
         an instance with N = ``n``: ``round(appear_frac N)`` appear, from the test map's inactive
-        hotspots as far as there are any, the rest fresh (on no map)."""
+        hotspots as far as there are any, the rest fresh (on no map). The users-changing count is
+        capped at N minus the disappearing one: both round up at .5 for odd N (e.g. 0.5 + 0.5 at N = 3),
+        and the hotspots they touch are distinct."""
         test_map = self.scenario.n_train_hotspots + self.scenario.n_new_hotspots
         appear = round(self.appear_frac * n)
         from_map = max(0, min(appear, test_map - n))
-        return from_map, appear - from_map, round(self.disappear_frac * n), round(self.users_frac * n)
+        disappear = round(self.disappear_frac * n)
+        return from_map, appear - from_map, disappear, min(round(self.users_frac * n), n - disappear)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
