@@ -119,3 +119,27 @@ def test_cli_bad_model_is_one_line(tmp_path, capsys):
     assert rc == 2
     assert err.startswith("error: ") and "m.npz" in err and "corrupt" in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("name, make, message", [
+    ("edge_mean", lambda v: np.full_like(v, np.nan), "edge_mean.*finite"),
+    ("letter_cov", lambda v: np.full_like(v, np.inf), "letter_cov.*finite"),
+    ("scale", lambda v: np.array([np.nan, 1.0]), "scale.*finite"),
+    ("scale", lambda v: np.array([0.0, 1.0]), "scale.*> 0"),
+    ("speed_mps", lambda v: np.array(0.0), "speed_mps.*> 0"),
+    ("speed_mps", lambda v: np.array(np.nan), "speed_mps.*> 0"),
+    ("obs_noise", lambda v: np.array(0.0), "obs_noise.*> 0"),
+    ("counts", lambda v: -v, "counts.*>= 0"),
+    ("edge_n", lambda v: -v, "edge_n.*>= 0"),
+    ("word_counts", lambda v: v[:1], "word_counts has shape"),
+    ("letters", lambda v: np.array(["depot", *(["h000"] * (len(v) - 1))]), "letters.*unique"),
+])
+def test_corrupt_values_are_refused(tmp_path, world, name, make, message):
+    # a well-formed archive whose numbers no learned model can have: one ModelFileError, never a
+    # silent nonsense plan (NaN), a numpy warning or a crash of the numba kernels (zero speed)
+    arrays = {"world/" + k: v for k, v in world.to_arrays().items()}
+    arrays["world/" + name] = make(arrays["world/" + name])
+    path = tmp_path / "bad.npz"
+    model_io.write_archive(path, "world-model", arrays, {"world": world.meta})
+    with pytest.raises(ModelFileError, match="corrupt world model.*" + message):
+        model_io.load_model(path)

@@ -224,6 +224,8 @@ class WorldModel:
         n = len(letters)
         if n < 1 or letters[0] != DEPOT_ID:
             raise ValueError("the first letter must be the depot")
+        if len(set(letters)) != n:
+            raise ValueError("letters must be unique")
         expect = {"centres": (n, 2), "counts": (n, n), "edge_n": (n, n), "edge_mean": (n, n, 2),
                   "edge_cov": (n, n, 2, 2), "letter_n": (n,), "letter_mean": (n, 2),
                   "letter_cov": (n, 2, 2), "prior_mean": (2,), "prior_cov": (2, 2), "scale": (2,)}
@@ -233,6 +235,21 @@ class WorldModel:
         words = np.asarray(arrays["words"], dtype=np.int64)
         if words.ndim != 2 or (words.size and (words.max() >= n or words.min() < -1)):
             raise ValueError("words refer to unknown letters")
+        if np.shape(arrays["word_counts"]) != (len(words),):
+            raise ValueError(f"word_counts has shape {np.shape(arrays['word_counts'])}, "
+                             f"expected {(len(words),)}")
+        # values no learned model has (they would plan silently wrong, or crash the numba kernels)
+        for name in ("centres", "counts", "edge_mean", "edge_cov", "letter_mean", "letter_cov",
+                     "prior_mean", "prior_cov", "scale"):
+            if not np.all(np.isfinite(np.asarray(arrays[name], dtype=float))):
+                raise ValueError(f"{name} must be finite numbers")
+        for name in ("counts", "edge_n", "letter_n", "word_counts"):
+            if np.any(np.asarray(arrays[name], dtype=float) < 0):
+                raise ValueError(f"{name} must be counts >= 0")
+        for name in ("scale", "speed_mps", "obs_noise"):
+            value = np.asarray(arrays[name], dtype=float)
+            if not np.all(value > 0) or not np.all(np.isfinite(value)):
+                raise ValueError(f"{name} must be finite and > 0, got {value.tolist()}")
         return cls(letters, np.asarray(arrays["centres"], float), words,
                    np.asarray(arrays["word_counts"], dtype=np.int64), np.asarray(arrays["counts"], float),
                    np.asarray(arrays["edge_n"], dtype=np.int64), np.asarray(arrays["edge_mean"], float),
