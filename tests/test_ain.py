@@ -163,3 +163,21 @@ def test_literal_switches_reproduce_ain_paper(world):
         sc = random_scenario(n, seed)
         assert np.array_equal(make_planner("ain", world, seed=3, **literal).plan(sc),
                               make_planner("ain-paper", world, seed=3).plan(sc))
+
+
+@pytest.mark.parametrize("mean_value, seq, new, obs_var, message", [
+    (np.nan, [0, 1, 0], [2, 3], 1e-4, "finite"),
+    (1.0, [0, 1, 0], [2, 7], 1e-4, "node"),
+    (1.0, [0, -1, 0], [2, 3], 1e-4, "node"),
+    (1.0, [0, 1, 0], [2, 3], 0.0, "obs_var"),
+])
+def test_least_surprise_insertion_refuses_what_would_crash_its_kernel(mean_value, seq, new, obs_var,
+                                                                      message) -> None:
+    # the numba kernel does no bounds checks: NaN surprises everywhere (no argmin) or a node outside the
+    # tables used to write out of bounds (a segfault); now a ParameterError
+    from uavai.errors import ParameterError
+
+    mean = np.full((4, 4, 2), mean_value)
+    cov = np.broadcast_to(np.eye(2), (4, 4, 2, 2)).copy()
+    with pytest.raises(ParameterError, match=message):
+        insert_least_surprise(mean, cov, np.array(seq), np.array(new), obs_var)

@@ -122,13 +122,29 @@ def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pendi
 def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new_nodes: np.ndarray,
                           obs_var: float) -> np.ndarray:
     """Insert ``new_nodes`` into the node sequence ``seq``, each step taking the (letter, edge) pair of
-    least expected surprise over all pending letters and all edges (eqs. 7-8)."""
+    least expected surprise over all pending letters and all edges (eqs. 7-8).
+
+    Raises ParameterError for tables that are not finite, nodes outside them or ``obs_var <= 0`` (the
+    compiled kernel checks no bounds).
+    """
     new_nodes = np.ascontiguousarray(new_nodes, dtype=np.int64)
     seq = np.ascontiguousarray(seq, dtype=np.int64)
     if len(new_nodes) == 0:
         return seq.copy()
-    return _global_insertion(np.ascontiguousarray(mean), np.ascontiguousarray(cov), seq, new_nodes,
-                             float(obs_var))
+    mean = np.ascontiguousarray(mean, dtype=float)
+    cov = np.ascontiguousarray(cov, dtype=float)
+    n = len(mean)
+    if mean.shape != (n, n, 2) or cov.shape != (n, n, 2, 2):
+        raise ParameterError(f"insertion: expected tables (n, n, 2) and (n, n, 2, 2), got {mean.shape} "
+                             f"and {cov.shape}")
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+        raise ParameterError("insertion: the predicted increments must be finite numbers")
+    nodes = np.concatenate([seq, new_nodes])
+    if len(seq) < 2 or nodes.min() < 0 or nodes.max() >= n:
+        raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
+    if not obs_var > 0:
+        raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
+    return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
 
 
 def predicted_time_cost(mean: np.ndarray) -> np.ndarray:
