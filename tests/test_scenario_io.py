@@ -58,6 +58,8 @@ BROKEN = {
     "unknown_top_key.json": r'unknown key "hotspot"; expected some of channel, depot, ',
     "unknown_hotspot_key.json": r'hotspots\[0\]: unknown key "n_user"; expected some of id, n_users, users',
     "negative_n_users.json": r"hotspots\[0\]\.n_users: expected an integer >= 0, got -3$",
+    "huge_integer.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\], got 111111111111\.\.\. "
+                         r"\(5000 digits, overflows to infinity\)$",
     "huge_n_users.json": r"hotspots\[0\]\.n_users: expected an integer <= 10000, got 1000000000000$",
     "params_users_mean_huge.json": r"params\.users_mean: expected a number <= 10000, got 1000000000000\.0$",
     "params_requests_mean_huge.json": r"params\.requests_mean: expected a number <= 1e\+06, got 1e\+30$",

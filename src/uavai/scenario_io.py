@@ -56,6 +56,15 @@ def _parse_float(text: str) -> float | _NonFinite:
     return value if math.isfinite(value) else _NonFinite(f"{text} (overflows to infinity)")
 
 
+def _parse_int(text: str) -> int | _NonFinite:
+    """An integer, or a stand-in when it has more digits than Python converts (4300 by default)."""
+    try:
+        return int(text)
+    except ValueError:
+        digits = len(text.lstrip("-"))
+        return _NonFinite(f"{text[:12]}... ({digits} digits, overflows to infinity)")
+
+
 class _DuplicateKey(Exception):
     pass
 
@@ -90,7 +99,7 @@ def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
     if not text.strip():
         raise ScenarioError(f"{source}: empty file, expected a JSON object")
     try:
-        data = json.loads(text, parse_constant=_NonFinite, parse_float=_parse_float,
+        data = json.loads(text, parse_constant=_NonFinite, parse_float=_parse_float, parse_int=_parse_int,
                           object_pairs_hook=_no_duplicate_keys)
     except json.JSONDecodeError as exc:
         raise ScenarioError(
