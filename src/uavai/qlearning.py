@@ -11,7 +11,7 @@ next. One *episode* is one demonstration word ``w = (l_1, ..., l_k)`` flown from
   ``-1`` otherwise. A reversed tour is the same tour (SPEC §3), so by default
   (``orientation="both"``) a transition of the reversed word earns +1 too; ``orientation="canonical"``
   rewards only the stored orientation, which a table whose state is the current letter alone cannot
-  tell apart (measured: 12 % of the training words reproduced instead of 37 %, docs/qlearning.md);
+  tell apart (measured: 14 % of the training words reproduced instead of 39 %, docs/qlearning.md);
 - update ``Q(s, a) += lr * (r + gamma * max_{a' allowed in s'} Q(s', a') - Q(s, a))``, with no
   bootstrap on the final return to the depot;
 - epsilon-greedy behaviour: with probability ``eps_e`` a uniformly random allowed action, otherwise
