@@ -35,6 +35,7 @@ from uavai.planners.ain_paper import (
     split_letters,
     word_prediction,
 )
+from uavai.planners.base import replan_inputs
 from uavai.scenario import Scenario
 from uavai.world_model import MODES, WorldModel
 
@@ -257,10 +258,7 @@ class AInPlanner:
     def replan(self, scenario: Scenario, start_xy: np.ndarray, route: np.ndarray,
                added: np.ndarray) -> np.ndarray:
         """Insert ``added`` by least surprise into start -> route -> depot, then refine the open path."""
-        route = np.asarray(route, dtype=np.int64)
-        planned = set(route.tolist())
-        added = np.array([int(a) for a in np.asarray(added, dtype=np.int64) if int(a) not in planned],
-                         dtype=np.int64)
+        start_xy, route, added = replan_inputs(self.name, scenario.n, start_xy, route, added)
         if len(added) == 0:
             return route.copy()
         mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,

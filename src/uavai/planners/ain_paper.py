@@ -23,7 +23,7 @@ from rapidfuzz.distance import Levenshtein
 
 from uavai.dictionary import letters_to_string
 from uavai.errors import ParameterError
-from uavai.planners.base import PlannerError
+from uavai.planners.base import PlannerError, replan_inputs
 from uavai.scenario import Scenario
 from uavai.surprise import bhattacharyya_2d, least_surprise
 from uavai.world_model import MODES, WorldModel
@@ -185,9 +185,8 @@ class AInPaperPlanner:
     def replan(self, scenario: Scenario, start_xy: np.ndarray, route: np.ndarray,
                added: np.ndarray) -> np.ndarray:
         """Step 5: insert ``added`` into the remaining route start -> route -> depot by least surprise."""
-        route = np.asarray(route, dtype=np.int64)
-        planned = set(route.tolist())
-        added = [int(a) for a in np.asarray(added, dtype=np.int64) if int(a) not in planned]
+        start_xy, route, added_ = replan_inputs(self.name, scenario.n, start_xy, route, added)
+        added = added_.tolist()
         if not added:
             return route.copy()
         mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,

@@ -7,7 +7,7 @@ Routes are hotspot indices into the scenario given (depot implied at both ends, 
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -39,3 +39,34 @@ class Planner(Protocol):
         and must be inserted. Returns the new remaining route: an open path start -> ... -> depot.
         """
         ...
+
+
+def _indices(name: str, values: Any, n: int, what: str) -> np.ndarray:
+    arr = np.asarray(values).reshape(-1)
+    if arr.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise PlannerError(f"{name}: replan {what}: expected integer hotspot indices, got dtype {arr.dtype}")
+    arr = arr.astype(np.int64)
+    if arr.min() < 0 or arr.max() >= n:
+        raise PlannerError(f"{name}: replan {what}: hotspot indices must be in 0..{n - 1}")
+    return arr
+
+
+def replan_inputs(name: str, n: int, start_xy: Any, route: Any, added: Any
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The checked arguments of :meth:`Planner.replan` for a scenario of ``n`` hotspots:
+    ``(start, route, added)`` with ``added`` reduced to the hotspots not in ``route``, each once (in
+    the order given). Raises PlannerError for indices that are not integers in 0..n-1, a route that
+    visits a hotspot twice, or a start that is not two finite coordinates.
+    """
+    route = _indices(name, route, n, "route")
+    added = _indices(name, added, n, "added")
+    if len(np.unique(route)) != len(route):
+        raise PlannerError(f"{name}: replan got a route that visits a hotspot twice")
+    start = np.asarray(start_xy, dtype=float).reshape(-1)
+    if start.shape != (2,) or not np.all(np.isfinite(start)):
+        raise PlannerError(f"{name}: replan start_xy: expected two finite coordinates, got {start_xy!r}")
+    planned = set(route.tolist())
+    added = np.array([a for a in dict.fromkeys(added.tolist()) if a not in planned], dtype=np.int64)
+    return start, route, added

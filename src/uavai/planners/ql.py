@@ -38,7 +38,7 @@ import numpy as np
 
 from uavai.errors import ModelFileError
 from uavai.params import check_range
-from uavai.planners.base import PlannerError
+from uavai.planners.base import PlannerError, replan_inputs
 from uavai.qlearning import QTable
 from uavai.scenario import Scenario
 
@@ -179,34 +179,14 @@ class QLPlanner:
     def replan(self, scenario: Scenario, start_xy: np.ndarray, route: np.ndarray,
                added: np.ndarray) -> np.ndarray:
         """Insert ``added`` into ``start -> route -> depot`` the same way (an open path back)."""
-        route = _indices(route, scenario.n, "route")
-        added = _indices(added, scenario.n, "added")
-        if len(np.unique(route)) != len(route):
-            raise PlannerError("ql: replan got a route that visits a hotspot twice")
-        added = np.array([a for a in dict.fromkeys(added.tolist()) if a not in set(route.tolist())],
-                         dtype=np.int64)
+        start, route, added = replan_inputs("ql", scenario.n, start_xy, route, added)
         if added.size == 0:
             return route.copy()
-        start = np.asarray(start_xy, dtype=float).reshape(-1)
-        if start.shape != (2,) or not np.all(np.isfinite(start)):
-            raise PlannerError(f"ql: replan start_xy: expected two finite coordinates, got {start_xy!r}")
         logp = mission_log_policy(self.qtable.q, self._proxies(scenario, start[None, :]), self.temperature)
         start_node = scenario.n + 1
         path = insert_letters(logp, [start_node, *(route + 1), 0], added + 1,
                               insertion=self.insertion, rng=self._generator())
         return np.asarray(path[1:-1], dtype=np.int64) - 1
-
-
-def _indices(values: Any, n: int, what: str) -> np.ndarray:
-    arr = np.asarray(values).reshape(-1)
-    if arr.size == 0:
-        return np.zeros(0, dtype=np.int64)
-    if not np.issubdtype(arr.dtype, np.integer):
-        raise PlannerError(f"ql: replan {what}: expected integer hotspot indices, got dtype {arr.dtype}")
-    arr = arr.astype(np.int64)
-    if arr.min() < 0 or arr.max() >= n:
-        raise PlannerError(f"ql: replan {what}: hotspot indices must be in 0..{n - 1}")
-    return arr
 
 
 def _letter_centres(world: Any, qtable: QTable) -> np.ndarray:
