@@ -165,3 +165,17 @@ def test_fresh_hotspots_are_on_no_map(test_map):
         assert r <= e.centre[0] <= p.width_m - r and r <= e.centre[1] <= p.height_m - r
         assert len(e.user_xy) >= 1
     assert EventSchedule.from_list(sched.to_list(), everything.ids).to_list() == sched.to_list()
+
+
+def test_absurd_numbers_of_fresh_hotspots_are_refused(test_map):
+    """--appear 10**12 is one error line, not an out-of-memory traceback while drawing the users."""
+    from uavai.events import MAX_FRESH, generate_events_for
+
+    scenario = random_scenario(5, seed=0)
+    with pytest.raises(ScenarioError, match=r"appear: 1000000000000 hotspots asked for, but the test map has"
+                                            r" 95 inactive ones and at most 1000 fresh ones"):
+        generate_events_for(scenario, 0, n_appear=10**12)
+    with pytest.raises(ScenarioError, match=r"fresh: 1001 events asked for but only 1000"):
+        generate_events(scenario, test_map, events_rng(0), n_fresh=MAX_FRESH + 1)
+    sched = generate_events_for(scenario, 0, n_appear=95 + 3)       # the map's 95, then 3 fresh: fine
+    assert sum(e.hotspot.startswith("new") for e in sched) == 3

@@ -32,6 +32,9 @@ from uavai.params import ScenarioParams
 from uavai.scenario import DEPOT_ID, HotspotMap, Scenario, draw_users, make_maps
 
 APPEAR, DISAPPEAR, USERS = "appear", "disappear", "users"
+#: Most fresh hotspots (on no map) a generated schedule may add: ten times the test map, so that an
+#: absurd ``--appear`` is an error line instead of an out-of-memory traceback.
+MAX_FRESH = 1000
 KINDS = (APPEAR, DISAPPEAR, USERS)
 _KEYS = {APPEAR: {"time_s", "kind", "id", "x", "y", "users"},
          DISAPPEAR: {"time_s", "kind", "id"},
@@ -253,7 +256,7 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     active = set(scenario.ids)
     idle = [i for i, h in enumerate(hmap.ids) if h not in active]
     for name, k, limit, pool in (("appear", n_appear, len(idle), "inactive hotspots of the map"),
-                                 ("fresh", n_fresh, None, ""),
+                                 ("fresh", n_fresh, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
                                  ("disappear + users" if n_users else "disappear", n_disappear + n_users,
                                   scenario.n, "active hotspots")):
         if not isinstance(k, int | np.integer) or isinstance(k, bool) or k < 0:
@@ -307,6 +310,9 @@ def generate_events_for(scenario: Scenario, seed: int, *, n_appear: int = 0, n_d
     if not isinstance(n_appear, int | np.integer) or isinstance(n_appear, bool) or n_appear < 0:
         raise ScenarioError(f"appear: expected an integer >= 0, got {n_appear!r}")
     from_map = min(n_appear, idle)
+    if n_appear - from_map > MAX_FRESH:
+        raise ScenarioError(f"appear: {n_appear} hotspots asked for, but the test map has {idle} inactive"
+                            f" ones and at most {MAX_FRESH} fresh ones (on no map) are added")
     return generate_events(scenario, test_map, events_rng(seed), n_appear=from_map,
                            n_fresh=n_appear - from_map, n_disappear=n_disappear, n_users=n_users,
                            window_s=window_s)
@@ -318,5 +324,5 @@ def events_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
 
 
-__all__ = ["APPEAR", "DISAPPEAR", "KINDS", "USERS", "Event", "EventSchedule", "default_window_s",
+__all__ = ["APPEAR", "DISAPPEAR", "KINDS", "MAX_FRESH", "USERS", "Event", "EventSchedule", "default_window_s",
            "events_rng", "fresh_ids", "generate_events", "generate_events_for"]
