@@ -76,6 +76,8 @@ def test_rerun_resumes_and_other_parameters_are_refused(tmp_path, capsys) -> Non
     (["--hotspots", "4,x"], "--hotspots: expected comma-separated integers"),
     (["--methods", "nope"], "unknown method 'nope'"),
     (["--hotspots", "0"], "expected N in"),
+    (["--methods", ","], "--methods: expected at least one method"),
+    (["--methods", " "], "--methods: expected at least one method"),
 ])
 def test_bad_options_are_one_line_errors(tmp_path, capsys, args, message) -> None:
     assert main(["reproduce", "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c"), *args]) == 2

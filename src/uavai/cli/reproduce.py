@@ -23,6 +23,15 @@ def _int_list(text: str | None, name: str) -> tuple[int, ...] | None:
     return values
 
 
+def _name_list(text: str | None, name: str) -> tuple[str, ...] | None:
+    if text is None:
+        return None
+    values = tuple(x for x in text.replace(" ", "").split(",") if x)
+    if not values:
+        raise ParameterError(f"{name}: expected at least one method, got {text!r}")
+    return values
+
+
 @cli.command("reproduce")
 @click.option("--quick", is_flag=True,
               help="Small configuration (500 examples, N in 10,20,50, 5 instances): under a minute.")
@@ -52,7 +61,7 @@ def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: 
 
     overrides = {"examples": examples, "seed": seed, "hotspots": _int_list(hotspots, "--hotspots"),
                  "instances": instances,
-                 "methods": tuple(m for m in methods.split(",") if m) if methods else None}
+                 "methods": _name_list(methods, "--methods")}
     config = ReproduceConfig.quick(**overrides) if quick else ReproduceConfig.full(**overrides)
     command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai reproduce"
     try:
