@@ -326,3 +326,24 @@ def test_learned_planners_fly_dynamic_missions(small_bundle, method):
     assert len(res.replan_ms) >= sum(e.kind == APPEAR for e in sched)
     again = fly()
     assert (again.served, again.missed, again.distance_m) == (res.served, res.missed, res.distance_m)
+
+
+def test_a_hotspot_that_appears_again_is_accounted_once_per_life():
+    """Each life (active at take-off, or one appear event) ends in served or missed: a first life that
+    vanished is not hidden by a second one that is served, and served + missed = lives."""
+    s = random_scenario(4, seed=3)
+    first = simulate_mission(s, CheapestInsertion()).visits[0]
+    h = first.hotspot
+    i = s.ids.index(h)
+    mine = s.users.hotspot == i
+    back = Event(2.0, APPEAR, h, s.centres[i], s.users.xy[mine], s.users.demand_mbit[mine])
+    # vanishes while the UAV flies to it, appears again at once: missed once, then served
+    res = simulate_mission(s, CheapestInsertion(), EventSchedule((Event(1.0, DISAPPEAR, h), back)))
+    assert res.served.count(h) == 1
+    assert res.missed == ((h, VANISHED),)
+    assert len(res.served) + len(res.missed) == s.n + 1
+    # served, vanishes, appears again after the UAV went home: served once, then missed as too late
+    end = simulate_mission(s, CheapestInsertion()).completion_time_s
+    late = Event(end + 2.0, APPEAR, h, s.centres[i], s.users.xy[mine], s.users.demand_mbit[mine])
+    res = simulate_mission(s, CheapestInsertion(), EventSchedule((Event(end + 1.0, DISAPPEAR, h), late)))
+    assert res.served.count(h) == 1 and res.missed == ((h, TOO_LATE),)

@@ -20,7 +20,8 @@ Rules (docs/mission.md):
 - while its plan is empty at take-off the UAV waits on the ground at the depot, until an event gives
   it something to do (``takeoff_s``; a mission whose hotspots all appear later); once airborne, its
   return to the depot ends the mission and later appearances are missed;
-- every hotspot that was ever active ends in ``served`` or in ``missed`` with its reason.
+- every hotspot that was ever active ends in ``served`` or in ``missed`` with its reason, once per
+  life (a hotspot that disappears and appears again has two).
 """
 
 from __future__ import annotations
@@ -219,7 +220,13 @@ class _Mission:
         self.rates: list[float] = []
         self.served: list[str] = []
         self.visits: list[Visit] = []
-        self.missed: dict[str, str] = {}
+        self.missed: dict[str, str] = {}             # why the CURRENT life of a hotspot was not served
+        # a hotspot may appear again after it disappeared: each life (active at take-off, or one appear
+        # event) ends served or missed, so lives are numbered in the order they begin
+        self.life_ids: list[str] = list(scenario.ids)
+        self.life_of: dict[str, int] = {h: k for k, h in enumerate(scenario.ids)}
+        self.life_served: set[int] = set()
+        self.life_missed: dict[int, str] = {}         # reasons of lives that are over
         self.log: list[MissionEvent] = []
         self.waypoints: list[tuple[float, float, float]] = [(0.0, *self.depot)]
 
@@ -346,6 +353,7 @@ class _Mission:
         self.hovers.append(h.service)
         self.rates.append(h.rate)
         self.served.append(h.id)
+        self.life_served.add(self.life_of[h.id])
         self.visits.append(Visit(h.id, self.hover_start, self.hover_end, h.rate))
         self.t = self.hover_end
         self.waypoints.append((self.t, *self.pos))
@@ -356,6 +364,8 @@ class _Mission:
     def apply(self, e: Event) -> None:
         """Apply scenario event ``e`` at the current time and replan if it changes what is left."""
         h = e.hotspot
+        if e.kind == APPEAR:
+            self.new_life(h)
         if self.done:
             if e.kind == APPEAR:
                 self.missed[h] = TOO_LATE
@@ -392,6 +402,23 @@ class _Mission:
         ms = self.replan(added) if affects else None
         self.log.append(MissionEvent(e.time_s, e.kind, h, ms))
 
+    def new_life(self, h: str) -> None:
+        """Start a new life of ``h`` (it appears); an earlier, unserved life keeps its reason."""
+        old = self.life_of.get(h)
+        if old is not None and old not in self.life_served:
+            self.life_missed[old] = self.missed.pop(h)
+        self.missed.pop(h, None)
+        self.life_of[h] = len(self.life_ids)
+        self.life_ids.append(h)
+
+    def outcomes_missed(self) -> tuple[tuple[str, str], ...]:
+        """(hotspot, reason) of every life not served, in the order the lives began."""
+        out = []
+        for k, h in enumerate(self.life_ids):
+            if k not in self.life_served:
+                out.append((h, self.life_missed[k] if k in self.life_missed else self.missed[h]))
+        return tuple(out)
+
     def _hotspot(self, hid: str, centre: np.ndarray, xy: np.ndarray, demand: np.ndarray) -> _Hotspot:
         b = self.base
         rate = hotspot_sum_rates(xy, np.zeros(len(xy), dtype=np.int64), centre[None, :],
@@ -418,8 +445,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
         m.advance(e.time_s)
         m.apply(e)
     m.advance(math.inf)
-    every = list(scenario.ids) + [e.hotspot for e in schedule if e.kind == APPEAR]
-    missed = tuple((h, m.missed[h]) for h in dict.fromkeys(every) if h not in m.served)
+    missed = m.outcomes_missed()
     distance = float(np.sum(np.asarray(m.legs))) if m.legs else 0.0
     hover = float(np.sum(np.asarray(m.hovers))) if m.hovers else 0.0
     completion = m.takeoff_s + distance / m.v + hover if m.legs else 0.0
