@@ -80,3 +80,28 @@ def test_bad_parameters(kwargs, match):
     args = {"m": 10, "seed": 0, **kwargs}
     with pytest.raises(ParameterError, match=match):
         make_demonstrations(args.pop("m"), args.pop("seed"), progress=False, **args)
+
+
+@pytest.mark.parametrize("damage", ["missing routes", "fewer rows", "wrong width", "bad index"])
+def test_a_cache_entry_that_does_not_fit_its_key_is_recomputed(tmp_path, demos, damage):
+    # a readable archive with the right key but arrays that do not belong to it (another version of
+    # the code, a hand edit): recomputed, never a KeyError or a training set of the wrong size
+    from uavai.model_io import read_archive, write_archive
+
+    make_demonstrations(CHUNK + 30, 11, workers=1, progress=False, cache_dir=tmp_path)
+    (path,) = tmp_path.glob("demonstrations-*.npz")
+    arrays, meta = read_archive(path, "demonstrations")
+    if damage == "missing routes":
+        del arrays["routes"]
+    elif damage == "fewer rows":
+        arrays = {k: (v[:10] if k in ("routes", "rate_mbps", "service_s", "active") else v)
+                  for k, v in arrays.items()}
+    elif damage == "wrong width":
+        arrays = {k: (v[:, :3] if k in ("routes", "rate_mbps", "service_s", "active") else v)
+                  for k, v in arrays.items()}
+    else:
+        arrays["routes"] = arrays["routes"] + 100
+    write_archive(path, "demonstrations", arrays, meta)
+    again = make_demonstrations(CHUNK + 30, 11, workers=1, progress=False, cache_dir=tmp_path)
+    assert again.words == demos.words
+    assert np.array_equal(again.routes, demos.routes)

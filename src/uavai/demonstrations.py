@@ -136,6 +136,16 @@ def _cache_path(cache_dir: str | os.PathLike, key: dict[str, Any]) -> Path:
     return Path(cache_dir) / f"demonstrations-{digest}.npz"
 
 
+def _fits(demos: Demonstrations, m: int, hotspots: int) -> bool:
+    """Whether cached demonstrations have the shapes and indices their key promises."""
+    n_map = len(demos.map_ids)
+    shape = (m, hotspots)
+    return (all(np.shape(a) == shape for a in (demos.routes, demos.rate_mbps, demos.service_s, demos.active))
+            and demos.map_centres.shape == (n_map, 2)
+            and bool(np.all((demos.routes >= -1) & (demos.routes < n_map)))
+            and bool(np.all((demos.active >= 0) & (demos.active < n_map))))
+
+
 def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = None,
                         cache_dir: str | os.PathLike | None = None, progress: bool = True,
                         hotspots: int = 5, scenario: ScenarioParams | None = None,
@@ -170,9 +180,11 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
         try:
             arrays, meta = read_archive(cache, DEMO_KIND)
             if {k: meta.get(k) for k in key} == key:
-                return Demonstrations.from_arrays(arrays, meta)
-        except ModelFileError:
-            pass  # a broken cache entry is recomputed and overwritten
+                cached = Demonstrations.from_arrays(arrays, meta)
+                if _fits(cached, m, hotspots):
+                    return cached
+        except (ModelFileError, KeyError, IndexError, TypeError, ValueError):
+            pass  # a broken cache entry, or one that does not fit its key, is recomputed and overwritten
     counts = [min(CHUNK, m - start) for start in range(0, m, CHUNK)]
     seeds = np.random.SeedSequence(seed).spawn(len(counts))
     tasks = [(s, c, hotspots, scenario, uav, channel, weights) for s, c in zip(seeds, counts, strict=True)]
