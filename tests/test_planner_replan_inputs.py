@@ -50,3 +50,18 @@ def test_bad_replan_inputs_are_planner_errors(bundle, method, route, added, star
     planner = make_planner(method, bundle, seed=0)
     with pytest.raises(PlannerError, match=f"{method}: replan .*{message}"):
         planner.replan(sc, np.array(start), route, added)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", True, None])
+def test_a_bad_seed_is_refused_when_the_planner_is_made(bundle, method, seed) -> None:
+    # not a numpy ValueError/TypeError at the first plan
+    with pytest.raises(PlannerError, match=f"{method}: seed expected an integer >= 0"):
+        make_planner(method, bundle, seed=seed)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_numpy_integer_seeds_are_seeds(bundle, method) -> None:
+    sc = random_scenario(12, seed=1)
+    a = make_planner(method, bundle, seed=np.int64(5)).plan(sc)
+    np.testing.assert_array_equal(a, make_planner(method, bundle, seed=5).plan(sc))

@@ -35,7 +35,7 @@ from uavai.planners.ain_paper import (
     split_letters,
     word_prediction,
 )
-from uavai.planners.base import replan_inputs
+from uavai.planners.base import check_seed, replan_inputs
 from uavai.scenario import Scenario
 from uavai.world_model import MODES, WorldModel
 
@@ -209,7 +209,7 @@ class AInPlanner:
         if max_kicks is not None and (not isinstance(max_kicks, int) or max_kicks < 0):
             raise ParameterError(f"ain: max_kicks expected an integer >= 0, got {max_kicks!r}")
         self.world = world
-        self.seed = seed
+        self.seed = check_seed(self.name, seed)
         self.n_words = n_words
         self.reference = reference
         self.mode = mode

@@ -23,7 +23,7 @@ from rapidfuzz.distance import Levenshtein
 
 from uavai.dictionary import letters_to_string
 from uavai.errors import ParameterError
-from uavai.planners.base import PlannerError, replan_inputs
+from uavai.planners.base import PlannerError, check_seed, replan_inputs
 from uavai.scenario import Scenario
 from uavai.surprise import bhattacharyya_2d, least_surprise
 from uavai.world_model import MODES, WorldModel
@@ -159,7 +159,7 @@ class AInPaperPlanner:
         if mode not in MODES:
             raise ParameterError(f"ain-paper: mode expected one of {', '.join(MODES)}, got {mode!r}")
         self.world = world
-        self.seed = seed
+        self.seed = check_seed(self.name, seed)
         self.n_words = n_words
         self.mode = mode
 

@@ -41,6 +41,13 @@ class Planner(Protocol):
         ...
 
 
+def check_seed(name: str, seed: Any) -> int:
+    """A planner's seed as a Python int; PlannerError unless an integer >= 0 (numpy integers too)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise PlannerError(f"{name}: seed expected an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
 def _indices(name: str, values: Any, n: int, what: str) -> np.ndarray:
     arr = np.asarray(values).reshape(-1)
     if arr.size == 0:

@@ -38,7 +38,7 @@ import numpy as np
 
 from uavai.errors import ModelFileError
 from uavai.params import check_range
-from uavai.planners.base import PlannerError, replan_inputs
+from uavai.planners.base import PlannerError, check_seed, replan_inputs
 from uavai.qlearning import QTable
 from uavai.scenario import Scenario
 
@@ -121,7 +121,7 @@ class QLPlanner:
             raise PlannerError(f"ql: n_words expected an integer >= 1, got {n_words!r}")
         self.world = world
         self.qtable = qtable
-        self.seed = int(seed)
+        self.seed = check_seed(self.name, seed)
         self.n_words = n_words
         self.temperature = float(t)
         self.insertion = insertion
