@@ -114,6 +114,11 @@ def test_bad_options(world):
         AInPlanner(world, reference="best")
     with pytest.raises(ParameterError, match="max_kicks"):
         AInPlanner(world, max_kicks=-1)
+    with pytest.raises(ParameterError, match="max_kicks"):
+        AInPlanner(world, max_kicks=True)                 # not 1 kick
+    for flag in ("refine", "replan_refine"):
+        with pytest.raises(ParameterError, match=flag):
+            AInPlanner(world, **{flag: "no"})             # a non-empty string would mean True
     with pytest.raises(ParameterError, match="mode"):
         make_planner("ain-paper", world, mode="exact")
     from uavai.planners.base import PlannerError

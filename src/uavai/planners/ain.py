@@ -206,8 +206,12 @@ class AInPlanner:
             raise ParameterError(f"ain: mode expected one of {', '.join(MODES)}, got {mode!r}")
         if not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1:
             raise ParameterError(f"ain: n_words expected an integer >= 1, got {n_words!r}")
-        if max_kicks is not None and (not isinstance(max_kicks, int) or max_kicks < 0):
+        if max_kicks is not None and (not isinstance(max_kicks, int) or isinstance(max_kicks, bool)
+                                      or max_kicks < 0):
             raise ParameterError(f"ain: max_kicks expected an integer >= 0, got {max_kicks!r}")
+        for flag, value in (("refine", refine), ("replan_refine", replan_refine)):
+            if not isinstance(value, bool | np.bool_):
+                raise ParameterError(f"ain: {flag} expected true or false, got {value!r}")
         self.world = world
         self.seed = check_seed(self.name, seed)
         self.n_words = n_words
