@@ -34,3 +34,19 @@ def test_nan_is_refused_and_nothing_written(tmp_path) -> None:
     with pytest.raises(ValueError):
         write_json(path, {"x": float("nan")})
     assert not path.exists()
+
+
+def test_os_errors_become_one_line_uavai_errors(tmp_path) -> None:
+    """A target that is a directory, or a disk that fills up, is a UavaiError naming the file."""
+    from uavai.errors import UavaiError
+
+    folder = tmp_path / "taken"
+    folder.mkdir()
+    with pytest.raises(UavaiError, match=r"cannot write .*taken: Is a directory"):
+        write_json(folder, {"x": 1})
+    path = tmp_path / "a.txt"
+    with pytest.raises(UavaiError, match=r"cannot write .*a\.txt: No space left on device"), \
+            atomic_write(path) as fh:
+        fh.write("half")
+        raise OSError(28, "No space left on device")
+    assert sorted(os.listdir(tmp_path)) == ["taken"]        # no temporary file left behind
