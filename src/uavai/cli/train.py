@@ -31,7 +31,8 @@ def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None,
     trained = train_model(out, m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress,
                           ql=not no_ql, meta={"trained_by": "uavai train"})
     world, qtable = trained.world, trained.qtable
-    click.echo(f"world model: {world.n_letters - 1} letters, {len(world.words)} distinct words, "
+    letters = int((world.letter_n[1:] > 0).sum())     # hotspots in a word (the others are novel)
+    click.echo(f"world model: {letters} letters, {len(world.words)} distinct words, "
                f"{len(world.generalized_letters)} generalized letters from {trained.demonstrations} "
                f"demonstrations (seed {seed}) in {time.perf_counter() - start:.1f} s -> {out}")
     if qtable is not None:
