@@ -217,3 +217,17 @@ def test_a_bad_route_names_the_method_and_instance(tmp_path, monkeypatch) -> Non
     with pytest.raises(UavaiError, match=r"method 'broken', N = 4, instance 0 \(seed \d+\): .*visited twice"):
         run_experiment(cfg, tmp_path / "r.csv")
     assert [r["method"] for r in read_results(tmp_path / "r.csv")] == []
+
+
+def test_learned_planners_serial_equals_parallel(tmp_path) -> None:
+    # the paper's methods on a trained model file: the same rows with 1 and 2 worker processes
+    from uavai.training import train_model
+
+    model = tmp_path / "m.npz"
+    train_model(model, 60, 2, workers=1, progress=False)
+    cfg = ExperimentConfig(hotspots=(8, 15), instances=2, seed=5,
+                           methods=("optimizer", "ain", "ain-paper", "ql"))
+    serial = run_experiment(cfg, tmp_path / "s.csv", model_path=model, workers=1)
+    parallel = run_experiment(cfg, tmp_path / "p.csv", model_path=model, workers=2)
+    assert len(serial) == 2 * 2 * 4
+    assert untimed(serial) == untimed(parallel)
