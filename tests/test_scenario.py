@@ -108,8 +108,10 @@ def test_scenario_rejects_duplicate_and_reserved_ids() -> None:
         Scenario(np.zeros(2), (DEPOT_ID,), np.zeros((1, 2)), Users.empty())
 
 
-@pytest.mark.parametrize(("field", "value"), [("users_mean", 1e12), ("requests_mean", 1e30)])
+@pytest.mark.parametrize(("field", "value"), [("users_mean", 1e12), ("requests_mean", 1e30),
+                                              ("width_m", 1e308), ("height_m", 1e200)])
 def test_params_refuse_means_that_cannot_be_drawn(field, value):
-    """Absurd means are a ParameterError at construction, not a MemoryError/ValueError when drawing."""
-    with pytest.raises(ParameterError, match=rf"ScenarioParams\.{field}: expected a finite number in \[0, "):
+    """Absurd means and areas are a ParameterError at construction, not a MemoryError/ValueError when
+    drawing, or infinite distances (1e308 m squared) that crashed a planner."""
+    with pytest.raises(ParameterError, match=rf"ScenarioParams\.{field}: expected a finite number in .0, "):
         ScenarioParams(**{field: value})

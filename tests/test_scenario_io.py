@@ -60,6 +60,7 @@ BROKEN = {
     "negative_n_users.json": r"hotspots\[0\]\.n_users: expected an integer >= 0, got -3$",
     "huge_integer.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\], got 111111111111\.\.\. "
                          r"\(5000 digits, overflows to infinity\)$",
+    "params_huge_area.json": r"params\.width_m: expected a number <= 1e\+08, got 1e\+308$",
     "huge_n_users.json": r"hotspots\[0\]\.n_users: expected an integer <= 10000, got 1000000000000$",
     "params_users_mean_huge.json": r"params\.users_mean: expected a number <= 10000, got 1000000000000\.0$",
     "params_requests_mean_huge.json": r"params\.requests_mean: expected a number <= 1e\+06, got 1e\+30$",

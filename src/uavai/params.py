@@ -24,6 +24,8 @@ LOS_MODELS = ("mozaffari", *AL_HOURANI_PRESETS)
 #: users of one hotspot (``ScenarioParams.users_mean``, a file's ``n_users``) and mean requests per user.
 MAX_USERS_PER_HOTSPOT = 10_000
 MAX_REQUESTS_MEAN = 1e6
+#: Largest side of the area (m), 100,000 km: beyond about 1e154 m the squared distances overflow to inf.
+MAX_SIDE_M = 1e8
 
 
 def check_range(
@@ -134,8 +136,8 @@ class ScenarioParams(_Params):
 
     def __post_init__(self) -> None:
         own = "ScenarioParams"
-        check_range(own, "width_m", self.width_m, 0.0, None, lo_open=True)
-        check_range(own, "height_m", self.height_m, 0.0, None, lo_open=True)
+        check_range(own, "width_m", self.width_m, 0.0, MAX_SIDE_M, lo_open=True)
+        check_range(own, "height_m", self.height_m, 0.0, MAX_SIDE_M, lo_open=True)
         check_range(own, "depot_x", self.depot_x, 0.0, self.width_m)
         check_range(own, "depot_y", self.depot_y, 0.0, self.height_m)
         for name in ("n_train_hotspots", "n_new_hotspots", "map_seed"):
