@@ -133,6 +133,9 @@ def test_cli_bad_model_is_one_line(tmp_path, capsys):
     ("edge_n", lambda v: -v, "edge_n.*>= 0"),
     ("word_counts", lambda v: v[:1], "word_counts has shape"),
     ("letters", lambda v: np.array(["depot", *(["h000"] * (len(v) - 1))]), "letters.*unique"),
+    ("letter_cov", lambda v: np.broadcast_to(-np.eye(2), v.shape).copy(), "letter_cov.*covariance"),
+    ("edge_cov", lambda v: v + np.array([[0.0, 1.0], [0.0, 0.0]]), "edge_cov.*covariance"),
+    ("prior_cov", lambda v: -v, "prior_cov.*covariance"),
 ])
 def test_corrupt_values_are_refused(tmp_path, world, name, make, message):
     # a well-formed archive whose numbers no learned model can have: one ModelFileError, never a

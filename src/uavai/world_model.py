@@ -246,6 +246,12 @@ class WorldModel:
         for name in ("counts", "edge_n", "letter_n", "word_counts"):
             if np.any(np.asarray(arrays[name], dtype=float) < 0):
                 raise ValueError(f"{name} must be counts >= 0")
+        for name in ("edge_cov", "letter_cov", "prior_cov"):
+            cov = np.asarray(arrays[name], dtype=float)
+            tol = 1e-9 * max(1.0, float(np.abs(cov).max(initial=0.0)))
+            if (not np.allclose(cov, np.swapaxes(cov, -1, -2), rtol=0.0, atol=tol)
+                    or np.linalg.eigvalsh(cov).min(initial=0.0) < -tol):
+                raise ValueError(f"{name} must be covariance matrices (symmetric, positive semi-definite)")
         for name in ("scale", "speed_mps", "obs_noise"):
             value = np.asarray(arrays[name], dtype=float)
             if not np.all(value > 0) or not np.all(np.isfinite(value)):
