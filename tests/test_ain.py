@@ -175,6 +175,7 @@ def test_literal_switches_reproduce_ain_paper(world):
     (1.0, [0, 1, 0], [2, 7], 1e-4, "node"),
     (1.0, [0, -1, 0], [2, 3], 1e-4, "node"),
     (1.0, [0, 1, 0], [2, 3], 0.0, "obs_var"),
+    ("indefinite", [0, 1, 0], [2, 3], 1e-4, "surprise"),
 ])
 def test_least_surprise_insertion_refuses_what_would_crash_its_kernel(mean_value, seq, new, obs_var,
                                                                       message) -> None:
@@ -182,7 +183,10 @@ def test_least_surprise_insertion_refuses_what_would_crash_its_kernel(mean_value
     # tables used to write out of bounds (a segfault); now a ParameterError
     from uavai.errors import ParameterError
 
-    mean = np.full((4, 4, 2), mean_value)
-    cov = np.broadcast_to(np.eye(2), (4, 4, 2, 2)).copy()
+    # "indefinite": finite tables whose covariances have a negative variance, so every expected
+    # surprise is NaN (the log of a negative determinant) and no (letter, edge) pair wins
+    mean = np.full((4, 4, 2), 1.0 if mean_value == "indefinite" else mean_value)
+    cov = np.broadcast_to(np.diag([-1.0, 1.0]) if mean_value == "indefinite" else np.eye(2),
+                          (4, 4, 2, 2)).copy()
     with pytest.raises(ParameterError, match=message):
         insert_least_surprise(mean, cov, np.array(seq), np.array(new), obs_var)

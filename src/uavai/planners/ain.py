@@ -107,6 +107,8 @@ def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pendi
                     best = ups
                     best_i = i
                     best_t = t
+        if best_i < 0:
+            raise ValueError("no finite expected surprise")
         v = pending[best_i]
         a = seq[best_t]
         b = seq[best_t + 1]
@@ -145,7 +147,10 @@ def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, ne
         raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
     if not obs_var > 0:
         raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
-    return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
+    try:
+        return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
+    except ValueError as exc:   # every candidate's surprise is NaN: covariances that are not covariances
+        raise ParameterError(f"insertion: {exc} (are the covariances positive semi-definite?)") from None
 
 
 def predicted_time_cost(mean: np.ndarray) -> np.ndarray:
