@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import zipfile
 
 import numpy as np
@@ -86,6 +87,25 @@ def test_foreign_files(tmp_path):
         z.writestr("readme.txt", "hello")
     with pytest.raises(ModelFileError, match="no uavai header"):
         model_io.load_model(other_zip)
+
+
+@pytest.mark.parametrize("member, content", [
+    ("__header__", b'{"format": "uavai-archive", "kind": "world-model", "version": 1, "meta": {}}'),
+    ("__header__.npy", b"not an npy file"),
+    ("world/letters.npy", b"not an npy file"),
+])
+def test_zip_members_that_are_not_arrays(tmp_path, member, content):
+    # numpy hands back the raw bytes of a zip member that is not a .npy array: still one clear error
+    path = tmp_path / "zipped.npz"
+    with zipfile.ZipFile(path, "w") as z:
+        if member.startswith("world/"):           # a proper header, then a member that is no array
+            buf = io.BytesIO()
+            header = b'{"format": "uavai-archive", "kind": "world-model", "version": 1, "meta": {}}'
+            np.save(buf, np.frombuffer(header, dtype=np.uint8))
+            z.writestr("__header__.npy", buf.getvalue())
+        z.writestr(member, content)
+    with pytest.raises(ModelFileError, match=r"zipped\.npz"):
+        model_io.load_model(path)
 
 
 def test_wrong_kind_and_version(tmp_path, monkeypatch):

@@ -86,6 +86,11 @@ def read_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarr
                 raise ModelFileError(f"{p}: not a uavai {kind} file (no uavai header)")
             raw_header = npz[HEADER_KEY]
             arrays = {name: npz[name] for name in names if name != HEADER_KEY}
+        # numpy returns the raw bytes of a zip member that is not a .npy array
+        odd = [name for name, value in ((HEADER_KEY, raw_header), *arrays.items())
+               if not isinstance(value, np.ndarray)]
+        if odd:
+            raise ModelFileError(f"{p}: not a uavai {kind} file (entry {odd[0]!r} is not an array)")
     except ModelFileError:
         raise
     except Exception as exc:  # zipfile, zlib, numpy header parsing: any failure here is a damaged file
