@@ -2,7 +2,8 @@
 Q-table (SPEC §5) -> one model file.
 
 ``uavai train`` and ``uavai reproduce`` both call :func:`train_model`, so the same (examples, seed)
-give the same model file contents whichever command made it.
+give the same model, array for array, whichever command made it (only the header's ``trained_by``
+differs; the same command writes the same bytes).
 """
 
 from __future__ import annotations
