@@ -157,6 +157,25 @@ def test_scenario_command_stores_a_schedule(capsys, tmp_path):
     assert code == 2 and err == "error: disappear: 5 events asked for but only 4 active hotspots\n"
 
 
+def test_scenario_command_users_change(capsys, tmp_path):
+    from uavai.events import USERS, EventSchedule
+    from uavai.scenario_io import load_scenario_document
+
+    out = tmp_path / "u.json"
+    code, _, err = run(capsys, "scenario", "--hotspots", 10, "--seed", 3, "--disappear", 2,
+                          "--users-change", 3, "--out", out)
+    assert code == 0, err
+    scenario, doc = load_scenario_document(out)
+    sched = EventSchedule.from_list(doc["events"], scenario.ids)
+    changed = [e.hotspot for e in sched if e.kind == USERS]
+    gone = [e.hotspot for e in sched if e.kind != USERS]
+    assert len(changed) == 3 and len(gone) == 2 and not set(changed) & set(gone)
+    assert set(changed) <= set(scenario.ids)
+    code, _, err = run(capsys, "scenario", "--hotspots", 4, "--disappear", 2, "--users-change", 3,
+                          "--out", tmp_path / "x.json")
+    assert code == 2 and "disappear + users: 5 events asked for but only 4 active hotspots" in err
+
+
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory):
     """A model file (world model + Q-table) from 200 demonstrations."""

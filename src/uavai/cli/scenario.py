@@ -19,18 +19,21 @@ from uavai.cli import cli
               help="Hotspots that appear during the mission (inactive test-map ones, then fresh ones).")
 @click.option("--disappear", "n_disappear", type=click.IntRange(min=0), default=0, show_default=True,
               help="Active hotspots that disappear during the mission.")
+@click.option("--users-change", "n_users", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Other active hotspots whose users are drawn anew during the mission.")
 def scenario_command(n_hotspots: int, seed: int, which: str, out: str, n_appear: int,
-                     n_disappear: int) -> None:
+                     n_disappear: int, n_users: int) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
     from uavai.scenario import random_scenario
     from uavai.scenario_io import save_scenario
 
     scenario = random_scenario(n_hotspots, seed, which=which)
     events = None
-    if n_appear or n_disappear:
+    if n_appear or n_disappear or n_users:
         from uavai.events import generate_events_for
 
-        events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear).to_list()
+        events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
+                                     n_users=n_users).to_list()
     save_scenario(out, scenario, events=events)
     click.echo(f"wrote {out}: {scenario.n} hotspots of the {which} map (seed {seed}),"
                f" {len(scenario.users.hotspot)} users,"
