@@ -149,6 +149,12 @@ def test_cli_train_and_plan(tmp_path, capsys):
         assert result["method"] == method and sorted(result["novel"]) == sorted(result["route"])
     assert main(["plan", str(scenario), "--model", str(model)]) == 0
     assert "4 served" in capsys.readouterr().out
+    # without a model: the optimizer plans, a learned method says it needs one
+    assert main(["plan", str(scenario), "--method", "optimizer", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert sorted(result["route"]) == ["east", "far", "north", "south"] and "novel" not in result
+    assert main(["plan", str(scenario), "--method", "ain"]) == 2
+    assert capsys.readouterr().err.startswith("error: this method needs a world model")
     # a single known hotspot (no novel letter), and a whole training-map mission
     for n in (1, 30):
         path = tmp_path / f"train{n}.json"

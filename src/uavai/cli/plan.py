@@ -9,14 +9,14 @@ from uavai.cli import cli
 
 @cli.command("plan")
 @click.argument("scenario_file", metavar="SCENARIO")
-@click.option("--model", "model_file", type=click.Path(dir_okay=False), required=True,
-              help="Model file written by `uavai train`.")
+@click.option("--model", "model_file", type=click.Path(dir_okay=False), default=None,
+              help="Model file written by `uavai train` (not needed for --method optimizer).")
 @click.option("--method", default="ain", show_default=True,
               help="Planner: ain (default), ain-paper, ql, or any registered planner.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner's randomness (probable words, kicks).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SPEC §7 keys).")
-def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as_json: bool) -> None:
+def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, as_json: bool) -> None:
     """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics."""
     import time
 
@@ -27,7 +27,7 @@ def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as
     from uavai.tspwp import Problem
 
     scenario = load_scenario(scenario_file)
-    bundle = load_model(model_file)
+    bundle = load_model(model_file) if model_file is not None else None
     planner = make_planner(method, bundle, seed=seed)
     if scenario.n:
         # one warm-up plan on a few hotspots, so that plan_time_ms excludes one-off JIT loading
@@ -35,8 +35,8 @@ def plan_command(scenario_file: str, model_file: str, method: str, seed: int, as
     start = time.perf_counter()
     route = planner.plan(scenario)
     elapsed = time.perf_counter() - start
-    known = bundle.world.known(scenario.ids, scenario.centres)
-    problem = Problem.from_scenario(scenario)
-    print_result(route_result(scenario, problem, route, elapsed, method=method,
-                              novel=[h for h, k in zip(scenario.ids, known, strict=True) if not k]),
-                 as_json)
+    extra: dict = {"method": method}
+    if bundle is not None:
+        known = bundle.world.known(scenario.ids, scenario.centres)
+        extra["novel"] = [h for h, k in zip(scenario.ids, known, strict=True) if not k]
+    print_result(route_result(scenario, Problem.from_scenario(scenario), route, elapsed, **extra), as_json)
