@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ModelFileError, ParameterError
-from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams
+from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
 
 #: Examples per chunk (one seed each). Part of the cache key: changing it changes the examples.
 CHUNK = 250
@@ -163,15 +163,13 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
     uav = uav or UAVParams()
     channel = channel or ChannelParams()
     weights = weights or TSPWPParams()
-    if not isinstance(m, int) or isinstance(m, bool) or m < 1:
-        raise ParameterError(f"examples: expected an integer >= 1, got {m!r}")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ParameterError(f"seed: expected an integer >= 0, got {seed!r}")
+    check_int("examples:", m, 1)
+    check_int("seed:", seed)
     if not isinstance(hotspots, int) or not 1 <= hotspots <= min(12, scenario.n_train_hotspots):
         raise ParameterError(
             f"hotspots per example: expected 1..{min(12, scenario.n_train_hotspots)}, got {hotspots!r}")
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise ParameterError(f"workers: expected an integer >= 1, got {workers!r}")
+    if workers is not None:
+        check_int("workers:", workers, 1)
     key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights)
     cache = _cache_path(cache_dir, key) if cache_dir is not None else None
     if cache is not None and cache.exists():

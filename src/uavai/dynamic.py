@@ -38,7 +38,7 @@ from uavai.mission import (
     MissionResult,
     simulate_mission,
 )
-from uavai.params import ScenarioParams, check_range
+from uavai.params import ScenarioParams, check_int, check_range
 from uavai.planners import make_planner
 from uavai.scenario import Scenario, make_maps, random_scenario
 
@@ -73,10 +73,8 @@ class DynamicConfig:
         if not hs or any(not isinstance(n, int) or isinstance(n, bool) or n < 1 for n in hs):
             raise ParameterError(f"{own}.hotspots: expected positive integers, got {self.hotspots!r}")
         object.__setattr__(self, "hotspots", hs)
-        if not isinstance(self.instances, int) or self.instances < 1:
-            raise ParameterError(f"{own}.instances: expected an integer >= 1, got {self.instances!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ParameterError(f"{own}.seed: expected an integer >= 0, got {self.seed!r}")
+        check_int(f"{own}.instances:", self.instances, 1)
+        check_int(f"{own}.seed:", self.seed)
         methods = tuple(self.methods)
         if not methods or len(set(methods)) != len(methods):
             raise ParameterError(f"{own}.methods: expected distinct method names, got {self.methods!r}")

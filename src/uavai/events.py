@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ScenarioError
-from uavai.params import ScenarioParams
+from uavai.params import ScenarioParams, check_int
 from uavai.scenario import DEPOT_ID, HotspotMap, Scenario, draw_users, make_maps
 
 APPEAR, DISAPPEAR, USERS = "appear", "disappear", "users"
@@ -259,8 +259,7 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
                                  ("fresh", n_fresh, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
                                  ("disappear + users" if n_users else "disappear", n_disappear + n_users,
                                   scenario.n, "active hotspots")):
-        if not isinstance(k, int | np.integer) or isinstance(k, bool) or k < 0:
-            raise ScenarioError(f"{name}: expected an integer >= 0, got {k!r}")
+        check_int(f"{name}:", k, error=ScenarioError, numpy=True)
         if limit is not None and k > limit:
             raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
     lo, hi = window_s if window_s is not None else default_window_s(scenario)
@@ -307,8 +306,7 @@ def generate_events_for(scenario: Scenario, seed: int, *, n_appear: int = 0, n_d
     """
     test_map = make_maps(scenario.params)[1]
     idle = sum(h not in set(scenario.ids) for h in test_map.ids)
-    if not isinstance(n_appear, int | np.integer) or isinstance(n_appear, bool) or n_appear < 0:
-        raise ScenarioError(f"appear: expected an integer >= 0, got {n_appear!r}")
+    check_int("appear:", n_appear, error=ScenarioError, numpy=True)
     from_map = min(n_appear, idle)
     if n_appear - from_map > MAX_FRESH:
         raise ScenarioError(f"appear: {n_appear} hotspots asked for, but the test map has {idle} inactive"

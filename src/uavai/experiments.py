@@ -38,7 +38,7 @@ import numpy as np
 from uavai.errors import ParameterError, UavaiError
 from uavai.fileio import atomic_write
 from uavai.metrics import score_route
-from uavai.params import ScenarioParams
+from uavai.params import ScenarioParams, check_int
 from uavai.planners import PLANNERS, make_planner
 from uavai.scenario import Scenario, make_maps, random_scenario
 from uavai.tspwp import Problem, validate_route
@@ -83,11 +83,8 @@ class ExperimentConfig:
         if len(set(hotspots)) != len(hotspots):
             raise ParameterError(f"ExperimentConfig.hotspots: N values repeat in {list(hotspots)}")
         object.__setattr__(self, "hotspots", tuple(sorted(hotspots)))
-        if not isinstance(self.instances, int) or isinstance(self.instances, bool) or self.instances < 1:
-            raise ParameterError("ExperimentConfig.instances: expected an integer >= 1, "
-                                 f"got {self.instances!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            raise ParameterError(f"ExperimentConfig.seed: expected an integer >= 0, got {self.seed!r}")
+        check_int("ExperimentConfig.instances:", self.instances, 1)
+        check_int("ExperimentConfig.seed:", self.seed)
         methods = tuple(dict.fromkeys(self.methods))
         if REFERENCE not in methods:
             methods = (REFERENCE, *methods)
@@ -386,8 +383,7 @@ def run_experiment(config: ExperimentConfig, out_csv: str | os.PathLike, *,
     once each, and ``workers`` = 1 runs serially in this process. ``progress(done, total)`` is called
     after each instance (counted in instances, resumed ones included).
     """
-    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        raise ParameterError(f"workers: expected an integer >= 1, got {workers!r}")
+    check_int("workers:", workers, 1)
     make_maps(config.scenario)  # fail early on bad parameters
     opts = tuple(sorted((m, tuple(sorted(o.items()))) for m, o in (planner_options or {}).items()))
     context = RunContext(str(model_path) if model_path is not None else None, config.scenario, opts)

@@ -9,6 +9,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from uavai.errors import ParameterError
 
 #: Al-Hourani sigmoid presets (a, b) for the LoS probability (SPEC §1).
@@ -26,6 +28,19 @@ MAX_USERS_PER_HOTSPOT = 10_000
 MAX_REQUESTS_MEAN = 1e6
 #: Largest side of the area (m), 100,000 km: beyond about 1e154 m the squared distances overflow to inf.
 MAX_SIDE_M = 1e8
+
+
+def check_int(what: str, value: Any, lo: int = 0, *, error: type[Exception] = ParameterError,
+              numpy: bool = False) -> int:
+    """``value`` as an ``int``, or ``error("<what> expected an integer >= <lo>, got <value>")``.
+
+    ``what`` starts the message and names the argument, e.g. ``"seed:"`` or ``"ain: max_kicks"``.
+    Booleans are refused; numpy integers only with ``numpy=True``.
+    """
+    kinds = (int, np.integer) if numpy else int
+    if isinstance(value, bool) or not isinstance(value, kinds) or value < lo:
+        raise error(f"{what} expected an integer >= {lo}, got {value!r}")
+    return int(value)
 
 
 def check_range(
@@ -141,9 +156,7 @@ class ScenarioParams(_Params):
         check_range(own, "depot_x", self.depot_x, 0.0, self.width_m)
         check_range(own, "depot_y", self.depot_y, 0.0, self.height_m)
         for name in ("n_train_hotspots", "n_new_hotspots", "map_seed"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise ParameterError(f"{own}.{name}: expected an integer >= 0, got {value!r}")
+            check_int(f"{own}.{name}:", getattr(self, name))
         check_range(own, "users_mean", self.users_mean, 0.0, MAX_USERS_PER_HOTSPOT)
         check_range(own, "user_radius_m", self.user_radius_m, 0.0,
                     min(self.width_m, self.height_m) / 2, hi_open=True)

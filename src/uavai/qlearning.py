@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from uavai.errors import ModelFileError, ParameterError
-from uavai.params import _Params, check_range
+from uavai.params import _Params, check_int, check_range
 from uavai.scenario import DEPOT_ID
 
 #: Version of the ``qtable`` array section written by :meth:`QTable.to_arrays`.
@@ -94,9 +94,8 @@ QL_STREAM = 0x514C
 
 def qlearning_generator(seed: int) -> np.random.Generator:
     """The generator the Q-learning of a model trained with ``seed`` draws from (``uavai train``)."""
-    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
-        raise ParameterError(f"seed: expected an integer >= 0, got {seed!r}")
-    return np.random.default_rng(np.random.SeedSequence([int(seed), QL_STREAM]))
+    seed = check_int("seed:", seed, numpy=True)
+    return np.random.default_rng(np.random.SeedSequence([seed, QL_STREAM]))
 
 
 def epsilon_schedule(n_episodes: int, start: float, end: float) -> np.ndarray:
@@ -276,8 +275,7 @@ class QTable:
     def curve_blocks(self, block: int = 100) -> np.ndarray:
         """The learning curve averaged over consecutive blocks of ``block`` episodes:
         (ceil(E / block), 1 + len(CURVE_COLUMNS)) with the first column the block's last episode."""
-        if not isinstance(block, int) or block < 1:
-            raise ParameterError(f"curve_blocks: block expected an integer >= 1, got {block!r}")
+        check_int("curve_blocks: block", block, 1)
         n = len(self.curve)
         rows = []
         for b0 in range(0, n, block):

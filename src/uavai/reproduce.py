@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 
 from uavai import __version__
-from uavai.errors import ParameterError, UavaiError
+from uavai.errors import UavaiError
 from uavai.experiments import PAPER_METHODS, REFERENCE, ExperimentConfig, read_results, run_experiment
 from uavai.fileio import atomic_write, write_json
-from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams
+from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
 
 #: The paper's configuration (SPEC §3, §6).
 FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
@@ -62,8 +62,7 @@ class ReproduceConfig:
     scenario: ScenarioParams = field(default_factory=ScenarioParams)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.examples, int) or isinstance(self.examples, bool) or self.examples < 1:
-            raise ParameterError(f"examples: expected an integer >= 1, got {self.examples!r}")
+        check_int("examples:", self.examples, 1)
         object.__setattr__(self, "hotspots", tuple(self.hotspots))
         object.__setattr__(self, "methods", tuple(self.methods))
         self.experiment  # noqa: B018 - validates N, instances, seed and methods
@@ -348,8 +347,7 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     """Run the whole evaluation into ``out_dir``; return the report's path. Resumes a stopped run."""
     log = log or (lambda s: print(s, file=sys.stderr))
     workers = workers or os.cpu_count() or 1
-    if not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"workers: expected an integer >= 1, got {workers!r}")
+    check_int("workers:", workers, 1)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise UavaiError(f"--out {out}: exists and is not a folder")

@@ -27,6 +27,7 @@ from numba import njit
 
 from uavai.errors import ParameterError
 from uavai.optimizer.local_search import improve_path, improve_tour
+from uavai.params import check_int
 from uavai.planners.ain_paper import (
     _world_of,
     insert_by_surprise,
@@ -209,11 +210,9 @@ class AInPlanner:
             raise ParameterError(f"ain: insertion expected one of {', '.join(INSERTIONS)}, got {insertion!r}")
         if mode not in MODES:
             raise ParameterError(f"ain: mode expected one of {', '.join(MODES)}, got {mode!r}")
-        if not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1:
-            raise ParameterError(f"ain: n_words expected an integer >= 1, got {n_words!r}")
-        if max_kicks is not None and (not isinstance(max_kicks, int) or isinstance(max_kicks, bool)
-                                      or max_kicks < 0):
-            raise ParameterError(f"ain: max_kicks expected an integer >= 0, got {max_kicks!r}")
+        check_int("ain: n_words", n_words, 1)
+        if max_kicks is not None:
+            check_int("ain: max_kicks", max_kicks)
         for flag, value in (("refine", refine), ("replan_refine", replan_refine)):
             if not isinstance(value, bool | np.bool_):
                 raise ParameterError(f"ain: {flag} expected true or false, got {value!r}")

@@ -23,6 +23,7 @@ from rapidfuzz.distance import Levenshtein
 
 from uavai.dictionary import letters_to_string
 from uavai.errors import ParameterError
+from uavai.params import check_int
 from uavai.planners.base import PlannerError, check_seed, replan_inputs
 from uavai.scenario import Scenario
 from uavai.surprise import bhattacharyya_2d, least_surprise
@@ -154,8 +155,7 @@ class AInPaperPlanner:
 
     def __init__(self, world: WorldModel, *, seed: int = 0, n_words: int = N_WORDS,
                  mode: str = "generalized") -> None:
-        if not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1:
-            raise ParameterError(f"ain-paper: n_words expected an integer >= 1, got {n_words!r}")
+        check_int("ain-paper: n_words", n_words, 1)
         if mode not in MODES:
             raise ParameterError(f"ain-paper: mode expected one of {', '.join(MODES)}, got {mode!r}")
         self.world = world

@@ -12,6 +12,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from uavai.errors import UavaiError
+from uavai.params import check_int
 from uavai.scenario import Scenario
 
 
@@ -43,9 +44,7 @@ class Planner(Protocol):
 
 def check_seed(name: str, seed: Any) -> int:
     """A planner's seed as a Python int; PlannerError unless an integer >= 0 (numpy integers too)."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise PlannerError(f"{name}: seed expected an integer >= 0, got {seed!r}")
-    return int(seed)
+    return check_int(f"{name}: seed", seed, error=PlannerError, numpy=True)
 
 
 def _indices(name: str, values: Any, n: int, what: str) -> np.ndarray:

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ModelFileError
-from uavai.params import check_range
+from uavai.params import check_int, check_range
 from uavai.planners.base import PlannerError, check_seed, replan_inputs
 from uavai.qlearning import QTable
 from uavai.scenario import Scenario
@@ -117,8 +117,8 @@ class QLPlanner:
             raise PlannerError(f"ql: insertion expected one of {', '.join(INSERTIONS)}, got {insertion!r}")
         t = qtable.params.temperature if temperature is None else temperature
         check_range("ql", "temperature", t, 0.0, None, lo_open=True)
-        if n_words is not None and (not isinstance(n_words, int) or isinstance(n_words, bool) or n_words < 1):
-            raise PlannerError(f"ql: n_words expected an integer >= 1, got {n_words!r}")
+        if n_words is not None:
+            check_int("ql: n_words", n_words, 1, error=PlannerError)
         self.world = world
         self.qtable = qtable
         self.seed = check_seed(self.name, seed)
