@@ -1,5 +1,5 @@
-"""The dynamic-mission experiment (:mod:`uavai.dynamic`) from the command line: prints the Markdown
-table and optionally writes the figure and the rows (CSV).
+"""The dynamic-mission experiment (:mod:`uavai.experiments.dynamic`) from the command line: prints the
+Markdown table and optionally writes the figure and the rows (CSV).
 
     python benchmarks/dynamic.py --model MODEL [--n 20 50 100] [--instances 10] [--workers 2]
         [--figure docs/figures/dynamic_missions.png] [--csv rows.csv]
@@ -15,7 +15,7 @@ import io
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from uavai.dynamic import COLUMNS, DynamicConfig, dynamic_table, run_dynamic, save_dynamic_figure
+from uavai.experiments.dynamic import COLUMNS, DynamicConfig, dynamic_table, run_dynamic, save_dynamic_figure
 from uavai.fileio import atomic_write
 
 

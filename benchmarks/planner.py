@@ -22,12 +22,12 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from uavai.demonstrations import make_demonstrations
-from uavai.optimizer import solve
+from uavai.learning.demonstrations import make_demonstrations
+from uavai.learning.world_model import learn_world_model
+from uavai.network.scenario import random_scenario
 from uavai.planners import make_planner
-from uavai.scenario import random_scenario
-from uavai.tspwp import Problem, route_metrics
-from uavai.world_model import learn_world_model
+from uavai.routing.solvers import solve
+from uavai.routing.tspwp import Problem, route_metrics
 
 #: The literal method expressed with ain's switches (gives the same routes as ``ain-paper``).
 LITERAL = {"reference": "levenshtein", "n_words": 50, "mode": "generalized", "insertion": "ordered",

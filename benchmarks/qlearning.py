@@ -25,14 +25,14 @@ import time
 
 import numpy as np
 
-from uavai.demonstrations import make_demonstrations
-from uavai.optimizer import solve
+from uavai.learning.demonstrations import make_demonstrations
+from uavai.learning.qlearning import QLearningParams, qlearning_generator, train_qtable
+from uavai.learning.world_model import learn_world_model
+from uavai.network.scenario import random_scenario
 from uavai.planners.ain_paper import AInPaperPlanner
 from uavai.planners.ql import QLPlanner
-from uavai.qlearning import QLearningParams, qlearning_generator, train_qtable
-from uavai.scenario import random_scenario
-from uavai.tspwp import Problem, route_metrics
-from uavai.world_model import learn_world_model
+from uavai.routing.solvers import solve
+from uavai.routing.tspwp import Problem, route_metrics
 
 
 def training_table(demos, world) -> None:
@@ -60,7 +60,7 @@ def training_table(demos, world) -> None:
 
 
 def planning_table(world, qtable, instances: int) -> None:
-    from uavai.experiments import instance_seeds
+    from uavai.experiments.runner import instance_seeds
 
     print("| N | ql ratio p50 | ql ratio p90 | ain-paper ratio p50 | ain-paper ratio p90 | ql plan p50 (ms) |"
           " ql plan p90 (ms) | ql insertion p50 (ms) |")

@@ -1,8 +1,8 @@
 """Replanning time per event at N = 100 for every method (issue 5 target: ``ain`` <= 1 ms p50), with
 the optimizer's re-solve time beside it.
 
-Each instance is a dynamic instance of :mod:`uavai.dynamic` (the static evaluation's instance plus a
-seeded schedule: 10 hotspots appear, 10 disappear, 5 change users at N = 100). Every method flies
+Each instance is a dynamic instance of :mod:`uavai.experiments.dynamic` (the static evaluation's instance
+plus a seeded schedule: 10 hotspots appear, 10 disappear, 5 change users at N = 100). Every method flies
 every mission; ``replan_ms`` is the wall time of ``Planner.replan`` at each event that changed what
 was left to do, split by event kind (an appearance needs an insertion, a disappearance or a users
 change only a re-ordering, which some planners skip). One warm-up mission per method (numba
@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from uavai.dynamic import DynamicConfig, dynamic_instance
-from uavai.mission import MissionParams, simulate_mission
+from uavai.experiments.dynamic import DynamicConfig, dynamic_instance
+from uavai.mission.simulator import MissionParams, simulate_mission
 from uavai.planners import make_planner
 
 
@@ -47,14 +47,14 @@ def main() -> None:
     model_path = args.model
     tmp = None
     if model_path is None:
-        from uavai.training import train_model
+        from uavai.learning.training import train_model
 
         tmp = tempfile.TemporaryDirectory()
         model_path = os.path.join(tmp.name, "model.npz")
         t0 = time.perf_counter()
         train_model(model_path, 5000, 0, cache_dir=tmp.name, progress=False)
         print(f"trained a model in {time.perf_counter() - t0:.1f} s")
-    from uavai.model_io import load_model
+    from uavai.learning.model_io import load_model
 
     bundle = load_model(model_path)
     config = DynamicConfig(hotspots=(args.n,), instances=args.instances, methods=tuple(args.methods),

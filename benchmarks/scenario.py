@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from uavai.network.scenario import draw_scenario, make_maps, random_scenario
+from uavai.network.scenario_io import load_scenario, save_scenario
 from uavai.params import ScenarioParams
-from uavai.scenario import draw_scenario, make_maps, random_scenario
-from uavai.scenario_io import load_scenario, save_scenario
 
 
 def _median_ms(fn, repeats: int) -> float:

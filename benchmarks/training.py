@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from uavai.demonstrations import make_demonstrations
-from uavai.model_io import load_model, save_model
-from uavai.world_model import learn_world_model
+from uavai.learning.demonstrations import make_demonstrations
+from uavai.learning.model_io import load_model, save_model
+from uavai.learning.world_model import learn_world_model
 
 
 def main() -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from uavai.scenario import Scenario, random_scenario
-from uavai.tspwp import Problem
+from uavai.network.scenario import Scenario, random_scenario
+from uavai.routing.tspwp import Problem
 
 
 @pytest.fixture

@@ -15,8 +15,8 @@ import click
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
-    from uavai.scenario import Scenario
-    from uavai.tspwp import Problem
+    from uavai.network.scenario import Scenario
+    from uavai.routing.tspwp import Problem
 
 #: Keys every route result has (SPEC §7), in the order they are printed.
 RESULT_KEYS = ("route", "skipped", "distance_m", "completion_time_s", "sum_rate_mbps", "objective",
@@ -40,9 +40,9 @@ def route_result(scenario: Scenario, problem: Problem, route: np.ndarray | list[
     scenario order), distance (m), completion time (s), total sum-rate (Mbit/s), eq. 2 objective,
     planning time (ms), the number of hotspots, then ``extra`` (e.g. ``solver=`` or ``method=``).
 
-    The route is checked by :func:`uavai.tspwp.validate_route` (through ``route_metrics``).
+    The route is checked by :func:`uavai.routing.tspwp.validate_route` (through ``route_metrics``).
     """
-    from uavai.tspwp import route_metrics, validate_route
+    from uavai.routing.tspwp import route_metrics, validate_route
 
     r = validate_route(route, problem.n, problem.required)
     metrics = route_metrics(problem, r)

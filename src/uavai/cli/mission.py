@@ -13,8 +13,8 @@ from uavai.errors import ScenarioError
 
 def load_mission_file(path: str):
     """The scenario of a file and the event schedule of its ``events`` list (checked against it)."""
-    from uavai.events import EventSchedule
-    from uavai.scenario_io import load_scenario_document
+    from uavai.network.events import EventSchedule
+    from uavai.network.scenario_io import load_scenario_document
 
     scenario, doc = load_scenario_document(path)
     try:
@@ -80,14 +80,14 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
                     deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
                     gif_path: str | None, frames: int) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
-    from uavai.mission import MissionParams, simulate_mission
+    from uavai.mission.simulator import MissionParams, simulate_mission
     from uavai.planners import make_planner
 
     params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
     scenario, schedule = load_mission_file(scenario_file)
     model = None
     if model_path is not None:
-        from uavai.model_io import load_model
+        from uavai.learning.model_io import load_model
 
         model = load_model(model_path)
     planner = make_planner(method, model, seed=seed)
@@ -95,7 +95,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
     if gif_path is not None:
-        from uavai.animation import animate_mission
+        from uavai.mission.animation import animate_mission
 
         animate_mission(gif_path, scenario, result, schedule, frames=frames)
     if as_json:

@@ -21,10 +21,10 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     import time
 
     from uavai.cli._output import print_result, route_result
-    from uavai.model_io import load_model
+    from uavai.learning.model_io import load_model
+    from uavai.network.scenario_io import load_scenario
     from uavai.planners import make_planner
-    from uavai.scenario_io import load_scenario
-    from uavai.tspwp import Problem
+    from uavai.routing.tspwp import Problem
 
     scenario = load_scenario(scenario_file)
     bundle = load_model(model_file) if model_file is not None else None

@@ -57,7 +57,7 @@ def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: 
                       cache_dir: str | None, no_progress: bool) -> None:
     """Train (or load the cached model), run every method on the test instances, write the results,
     the figures and the report. A stopped run resumes when rerun with the same options."""
-    from uavai.reproduce import ReproduceConfig, reproduce
+    from uavai.experiments.reproduce import ReproduceConfig, reproduce
 
     overrides = {"examples": examples, "seed": seed, "hotspots": _int_list(hotspots, "--hotspots"),
                  "instances": instances,

@@ -24,13 +24,13 @@ from uavai.cli import cli
 def scenario_command(n_hotspots: int, seed: int, which: str, out: str, n_appear: int,
                      n_disappear: int, n_users: int) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
-    from uavai.scenario import random_scenario
-    from uavai.scenario_io import save_scenario
+    from uavai.network.scenario import random_scenario
+    from uavai.network.scenario_io import save_scenario
 
     scenario = random_scenario(n_hotspots, seed, which=which)
     events = None
     if n_appear or n_disappear or n_users:
-        from uavai.events import generate_events_for
+        from uavai.network.events import generate_events_for
 
         events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
                                      n_users=n_users).to_list()

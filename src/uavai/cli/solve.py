@@ -19,10 +19,10 @@ from uavai.cli import cli
 def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None, as_json: bool) -> None:
     """Solve the scenario in SCENARIO with an optimizer and print the route and its metrics."""
     from uavai.cli._output import print_result, route_result
-    from uavai.optimizer import solve
+    from uavai.network.scenario_io import load_scenario
     from uavai.params import TSPWPParams
-    from uavai.scenario_io import load_scenario
-    from uavai.tspwp import Problem
+    from uavai.routing.solvers import solve
+    from uavai.routing.tspwp import Problem
 
     scenario = load_scenario(scenario_file)
     problem = Problem.from_scenario(scenario, TSPWPParams(budget_s=budget_s))

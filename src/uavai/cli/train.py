@@ -25,7 +25,7 @@ def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None,
     """Solve M training examples with the optimizer and learn the world model from them."""
     import time
 
-    from uavai.training import train_model
+    from uavai.learning.training import train_model
 
     start = time.perf_counter()
     trained = train_model(out, m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress,

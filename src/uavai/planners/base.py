@@ -2,7 +2,7 @@
 only this.
 
 Routes are hotspot indices into the scenario given (depot implied at both ends, see
-:mod:`uavai.tspwp`).
+:mod:`uavai.routing.tspwp`).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from uavai.errors import UavaiError
+from uavai.network.scenario import Scenario
 from uavai.params import check_int
-from uavai.scenario import Scenario
 
 
 class PlannerError(UavaiError):

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from uavai.optimizer import solve, solvers
+from uavai.network.scenario import Scenario
 from uavai.planners.base import PlannerError
-from uavai.scenario import Scenario
-from uavai.tspwp import Problem
+from uavai.routing.solvers import solve, solvers
+from uavai.routing.tspwp import Problem
 
 
 def _has_start() -> bool:
@@ -52,7 +52,7 @@ class OptimizerPlanner:
             return np.zeros(0, dtype=np.int64)
         if not _has_start():
             raise PlannerError("optimizer: replanning needs open-path problems (Problem.start), "
-                               "which this version of uavai.tspwp does not have")
+                               "which this version of uavai.routing.tspwp does not have")
         full = Problem.from_scenario(scenario)
         sub = Problem(full.depot, full.centres[pending], full.prize_mbps[pending],
                       full.service_s[pending], full.speed_mps, full.weights,

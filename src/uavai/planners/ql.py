@@ -7,7 +7,7 @@ from the seed, so both planners start from the same word). It then inserts the n
 probabilistic Q-table instead of the expected surprise:
 
 - *mission nodes*: node 0 is the depot, node ``i + 1`` the scenario's hotspot ``i`` (as in
-  :class:`uavai.tspwp.Problem`); each node takes the Q-values of a *proxy* letter of the table: a
+  :class:`uavai.routing.tspwp.Problem`); each node takes the Q-values of a *proxy* letter of the table: a
   known letter is its own proxy, a novel letter borrows its nearest known letter by centre distance
   (the depot is never a proxy of a hotspot);
 - *mission Q-matrix*: ``Q_m[i, j] = Q[proxy_i, proxy_j]``; when two different nodes share a proxy
@@ -37,10 +37,11 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ModelFileError
+from uavai.learning.qlearning import QTable
+from uavai.network.scenario import Scenario
 from uavai.params import check_int, check_range
+from uavai.planners.active_inference import N_WORDS, known_reference
 from uavai.planners.base import PlannerError, check_seed, replan_inputs
-from uavai.qlearning import QTable
-from uavai.scenario import Scenario
 
 INSERTIONS = ("argmax", "sample")
 #: Options of :func:`factory` (``make_planner("ql", model, seed=..., **options)``).
@@ -203,12 +204,9 @@ def _reference_route(world: Any, scenario: Scenario, rng: np.random.Generator,
                      n_words: int | None) -> tuple[np.ndarray, np.ndarray]:
     """(reference word as scenario indices, novel hotspot indices in scenario order).
 
-    The reference word is ``ain-paper``'s (steps 1-3 of SPEC §4, same ``n_words`` and generator).
+    The reference word is ``ain-paper``'s (steps 1-3 of §3.2, same ``n_words`` and generator).
     """
-    from uavai.planners.ain_paper import N_WORDS, AInPaperPlanner
-
-    ain = AInPaperPlanner(world, n_words=N_WORDS if n_words is None else n_words)
-    ref = ain.reference(scenario, rng)
+    ref = known_reference(world, scenario, N_WORDS if n_words is None else n_words, rng)
     pos = {h: i for i, h in enumerate(scenario.ids)}
     word = np.array([pos[h] for h in ref], dtype=np.int64)
     in_ref = set(ref)
@@ -217,7 +215,7 @@ def _reference_route(world: Any, scenario: Scenario, rng: np.random.Generator,
 
 
 def factory(bundle: Any, *, seed: int = 0, **options: Any) -> QLPlanner:
-    """Planner ``ql`` on a loaded model bundle (:func:`uavai.model_io.load_model`)."""
+    """Planner ``ql`` on a loaded model bundle (:func:`uavai.learning.model_io.load_model`)."""
     if bundle is None:
         raise PlannerError("ql: needs a model file (uavai train --out MODEL, then --model MODEL)")
     extra = getattr(bundle, "extra", None) or {}

@@ -1,0 +1,72 @@
+"""Evaluation metrics of a planned route (paper §4, Figs. 5-6; SPEC §6).
+
+Per route: total sum-rate (Mbit/s), completion time (s), flight distance (m), from
+:func:`uavai.routing.tspwp.route_metrics`; and the similarity of its word to the optimizer's word,
+
+.. math:: S(w, w_{opt}) = 100 \\left(1 - \\frac{D_{lev}(w, w_{opt})}{\\max(|w|, |w_{opt}|)}\\right)
+
+taken as the larger over both orientations of ``w`` (a reversed tour is the same tour, SPEC §3).
+A word here is the sequence of hotspot letters in visit order; the depot letter, which starts every
+word and would be a free match, is left out. Two empty words are identical (100).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from rapidfuzz.distance import Levenshtein
+
+from uavai.routing.tspwp import Problem, route_metrics
+
+
+def _letters(word: Sequence[Hashable] | np.ndarray) -> list[Hashable]:
+    if isinstance(word, str):
+        raise TypeError("a word is a sequence of letters, not a string")
+    arr = np.asarray(word)
+    if arr.ndim != 1 and arr.size:
+        raise ValueError(f"a word must be 1-D, got shape {arr.shape}")
+    return [x.item() if isinstance(x, np.generic) else x for x in arr.tolist()] if arr.size else []
+
+
+def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
+    """Similarity (%) of ``word`` to the optimizer's ``word_opt`` over both orientations (SPEC §6).
+
+    Letters may be hotspot ids or indices (any hashable), as long as both words use the same kind.
+    """
+    w = _letters(word)
+    w_opt = _letters(word_opt)
+    longest = max(len(w), len(w_opt))
+    if longest == 0:
+        return 100.0
+    dist = min(Levenshtein.distance(w, w_opt), Levenshtein.distance(w[::-1], w_opt))
+    return 100.0 * (1.0 - dist / longest)
+
+
+@dataclass(frozen=True)
+class RouteScore:
+    """Every SPEC §6 metric of one route (planning time is measured by the caller)."""
+
+    sum_rate_mbps: float
+    completion_time_s: float
+    distance_m: float
+    objective: float
+    served: int
+    skipped: int
+    similarity_pct: float
+
+
+def score_route(problem: Problem, route: Sequence[int] | np.ndarray,
+                route_opt: Sequence[int] | np.ndarray) -> RouteScore:
+    """Metrics of ``route`` (validated) and its similarity to the optimizer's ``route_opt``."""
+    m = route_metrics(problem, route)
+    return RouteScore(
+        sum_rate_mbps=m.sum_rate_mbps,
+        completion_time_s=m.completion_time_s,
+        distance_m=m.distance_m,
+        objective=m.objective,
+        served=m.served,
+        skipped=problem.n - m.served,
+        similarity_pct=similarity(route, route_opt),
+    )

@@ -1,0 +1,418 @@
+"""The whole evaluation of the paper (§4, Figs. 4-6) in one call: train or load the model, run every
+method on the SPEC §6 test instances, draw the figures from the results, write the report.
+
+Outputs in ``out_dir``: ``results.csv`` (one row per instance and method), ``run.json`` (every
+parameter of the run; a rerun with other parameters into the same folder is refused, a rerun with
+the same ones resumes), ``trajectories.png`` (Fig. 4), ``sum_rate_completion.png`` (Fig. 5),
+``similarity.png`` (Fig. 6), ``ql_learning_curve.csv`` / ``.png``, ``dynamic.csv`` / ``.png`` (the
+dynamic-mission experiment of :mod:`uavai.experiments.dynamic`), and ``report.md``.
+
+The model (demonstrations, world model, Q-table) is cached in ``cache_dir`` under a key made of
+every parameter that shapes it, so a second run, or another ``out_dir``, reuses it.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavai import __version__
+from uavai.errors import UavaiError
+from uavai.experiments.runner import PAPER_METHODS, REFERENCE, ExperimentConfig, read_results, run_experiment
+from uavai.fileio import atomic_write, write_json
+from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
+
+#: The paper's configuration (SPEC §3, §6).
+FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
+#: ``--quick``: a small configuration that finishes in under a minute on 2 cores.
+QUICK = {"examples": 500, "hotspots": (10, 20, 50), "instances": 5}
+#: Numbers of hotspots of the trajectory figure (paper Fig. 4); the nearest N run is used.
+TRAJECTORY_SIZES = (20, 50)
+
+
+def default_cache_dir() -> Path:
+    """``$UAVAI_CACHE_DIR``, else ``$XDG_CACHE_HOME/uavai``, else ``~/.cache/uavai``."""
+    if os.environ.get("UAVAI_CACHE_DIR"):
+        return Path(os.environ["UAVAI_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "uavai"
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """Every parameter of a reproduction (the defaults are the paper's; :meth:`quick` the small one)."""
+
+    examples: int = FULL["examples"]
+    hotspots: tuple[int, ...] = FULL["hotspots"]
+    instances: int = FULL["instances"]
+    seed: int = 0
+    methods: tuple[str, ...] = PAPER_METHODS
+    scenario: ScenarioParams = field(default_factory=ScenarioParams)
+
+    def __post_init__(self) -> None:
+        check_int("examples:", self.examples, 1)
+        object.__setattr__(self, "hotspots", tuple(self.hotspots))
+        object.__setattr__(self, "methods", tuple(self.methods))
+        self.experiment  # noqa: B018 - validates N, instances, seed and methods
+
+    @classmethod
+    def quick(cls, **overrides: Any) -> ReproduceConfig:
+        return cls(**{**QUICK, **{k: v for k, v in overrides.items() if v is not None}})
+
+    @classmethod
+    def full(cls, **overrides: Any) -> ReproduceConfig:
+        return cls(**{**FULL, **{k: v for k, v in overrides.items() if v is not None}})
+
+    @property
+    def experiment(self) -> ExperimentConfig:
+        return ExperimentConfig(self.hotspots, self.instances, self.seed, self.methods, self.scenario)
+
+    @property
+    def needs_model(self) -> bool:
+        return any(m != REFERENCE for m in self.experiment.methods)
+
+    def model_key(self) -> dict[str, Any]:
+        """Everything that shapes the trained model (the training code's own digest included)."""
+        return {"uavai": __version__, "code": training_code_digest(), "examples": self.examples,
+                "seed": self.seed,
+                "scenario": self.scenario.to_dict(), "uav": UAVParams().to_dict(),
+                "channel": ChannelParams().to_dict(), "weights": TSPWPParams().to_dict()}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"examples": self.examples, **self.experiment.to_dict()}
+
+
+# --------------------------------------------------------------------------- the model
+
+#: Modules whose code shapes a trained model: a change in any of them makes a new cache entry.
+TRAINING_MODULES = ("uavai.network.channel", "uavai.network.scenario", "uavai.routing.tspwp",
+                    "uavai.routing.exact", "uavai.learning.demonstrations", "uavai.learning.dictionary",
+                    "uavai.learning.world_model", "uavai.learning.kalman", "uavai.learning.qlearning",
+                    "uavai.archive", "uavai.learning.model_io", "uavai.learning.training",
+                    "uavai.experiments.reproduce")
+
+
+def package_digest() -> str:
+    """SHA-256 (16 hex digits) of every Python source file of the installed ``uavai`` package."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def training_code_digest() -> str:
+    """SHA-256 (16 hex digits) of the source of :data:`TRAINING_MODULES` (missing ones skipped)."""
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in TRAINING_MODULES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            continue
+        h.update(name.encode())
+        h.update(Path(spec.origin).read_bytes())
+    return h.hexdigest()[:16]
+
+def ensure_model(config: ReproduceConfig, cache_dir: str | os.PathLike, *, workers: int | None = None,
+                 progress: bool = True, log: Callable[[str], None] = lambda s: None) -> tuple[Path, bool]:
+    """The cached model file of ``config`` (trained now when missing or unreadable); (path, trained)."""
+    from uavai.errors import ModelFileError
+    from uavai.learning.model_io import load_model
+
+    key = config.model_key()
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    path = Path(cache_dir) / f"model-{digest}.npz"
+    if path.exists():
+        try:
+            load_model(path)
+            log(f"model: cached {path}")
+            return path, False
+        except ModelFileError as exc:
+            log(f"model: cache entry unreadable ({exc}); training again")
+    log(f"model: training on {config.examples} demonstrations (seed {config.seed}) -> {path}")
+    from uavai.learning.training import train_model
+
+    train_model(path, config.examples, config.seed, workers=workers, cache_dir=cache_dir,
+                scenario=config.scenario, progress=progress, meta={"trained_by": "uavai reproduce"})
+    return path, True
+
+
+# --------------------------------------------------------------------------- outputs
+
+def _learning_curve(model_path: Path | None, out_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Write ``ql_learning_curve.csv`` from the model's Q-table section; return (episode, columns)."""
+    if model_path is None:
+        return None
+    from uavai.learning.model_io import load_model
+    from uavai.learning.qlearning import CURVE_COLUMNS, QTable
+
+    section = load_model(model_path).extra.get("qtable")
+    if section is None:
+        return None
+    curve = QTable.from_arrays(section).curve
+    episodes = np.arange(1, len(curve) + 1)
+    with atomic_write(out_dir / "ql_learning_curve.csv", "w", encoding="utf-8", newline="") as fh:
+        fh.write("episode," + ",".join(CURVE_COLUMNS) + "\n")
+        for e, row in zip(episodes, curve, strict=True):
+            fh.write(f"{e}," + ",".join(repr(float(x)) for x in row) + "\n")
+    return episodes, curve
+
+
+def read_learning_curve(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
+    """(column names, values) of ``ql_learning_curve.csv``."""
+    text = Path(path).read_text(encoding="utf-8").splitlines()
+    header = text[0].split(",")
+    data = np.array([[float(x) for x in line.split(",")] for line in text[1:] if line], dtype=float)
+    return header, data.reshape(-1, len(header))
+
+
+def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
+                  has_curve: bool) -> list[tuple[str, str]]:
+    """Draw every figure from ``rows`` (and the learning-curve CSV); return (caption, file name)."""
+    from uavai.experiments.figures import (
+        learning_curve_figure,
+        nearest_sizes,
+        performance_figure,
+        save_png,
+        similarity_figure,
+        trajectory_figure,
+    )
+
+    exp = config.experiment
+    methods = exp.methods
+    figs = []
+    compare = [m for m in ("ain", "ql") if m in methods] or [m for m in methods if m != REFERENCE][:2]
+    sizes = nearest_sizes([r["n_hotspots"] for r in rows], TRAJECTORY_SIZES)
+    save_png(trajectory_figure(rows, exp, sizes=sizes, methods=compare), out_dir / "trajectories.png")
+    figs.append((f"Fig. 4: trajectories at {' and '.join(map(str, sizes))} hotspots (instance 0), "
+                 "each method (solid) against the TSPWP optimizer (dashed)", "trajectories.png"))
+    save_png(performance_figure(rows, methods), out_dir / "sum_rate_completion.png")
+    figs.append(("Fig. 5: total sum-rate and completion time against N (mean ± one standard deviation)",
+                 "sum_rate_completion.png"))
+    if any(m != REFERENCE for m in methods):
+        save_png(similarity_figure(rows, methods), out_dir / "similarity.png")
+        figs.append(("Fig. 6: similarity of each method's word to the optimizer's (mean ± std)",
+                     "similarity.png"))
+    if has_curve:
+        header, data = read_learning_curve(out_dir / "ql_learning_curve.csv")
+        col = header.index("match_share") if "match_share" in header else 1
+        eps = data[:, header.index("epsilon")] if "epsilon" in header else None
+        fig = learning_curve_figure(data[:, 0], data[:, col], ylabel="share of the optimizer's transitions",
+                                    window=max(10, len(data) // 50), epsilon=eps)
+        save_png(fig, out_dir / "ql_learning_curve.png")
+        figs.append(("modified-QL learning curve: share of the optimizer's transitions per training episode",
+                     "ql_learning_curve.png"))
+    return figs
+
+
+#: The dynamic-mission experiment's sizes (issue 5): these N when the run has them, else its largest N,
+#: with at most this many instances per N.
+DYNAMIC_HOTSPOTS = (20, 50, 100)
+DYNAMIC_INSTANCES = 10
+
+
+def dynamic_config(config: ReproduceConfig) -> Any:
+    """The :class:`~uavai.experiments.dynamic.DynamicConfig` of a reproduction."""
+    try:
+        from uavai.experiments.dynamic import DynamicConfig
+    except ImportError:
+        return None
+    ns = tuple(n for n in DYNAMIC_HOTSPOTS if n in config.hotspots) or (max(config.hotspots),)
+    return DynamicConfig(hotspots=ns, instances=min(config.instances, DYNAMIC_INSTANCES), seed=config.seed,
+                         methods=config.experiment.methods, scenario=config.scenario)
+
+
+def _read_dynamic(path: Path, columns: Sequence[str], expected: int) -> list[dict] | None:
+    """The rows of a complete ``dynamic.csv`` of this run (numbers parsed), else None."""
+    if not path.exists():
+        return None
+
+    def parse(text: str) -> Any:
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    with open(path, encoding="utf-8", newline="") as fh:
+        table = list(csv.reader(fh))
+    if not table or tuple(table[0]) != tuple(columns) or len(table) - 1 != expected:
+        return None
+    return [{c: (v if c == "replan_ms_events" or c == "method" else parse(v))
+             for c, v in zip(columns, line, strict=True)} for line in table[1:]]
+
+
+def _run_dynamic(dcfg: Any, model_path: Path | None, workers: int, progress: bool, total: int) -> list[dict]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    from uavai.experiments import dynamic
+
+    with tqdm(total=total, desc="dynamic missions", unit="inst", disable=not progress or None,
+              file=sys.stderr) as bar:
+        path = str(model_path) if model_path is not None else None
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                return dynamic.run_dynamic(dcfg, path, executor=pool, on_rows=lambda r: bar.update(1))
+        return dynamic.run_dynamic(dcfg, path, on_rows=lambda r: bar.update(1))
+
+
+def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | None, workers: int, *,
+                    progress: bool = True, reuse: bool = False) -> tuple[str, list[tuple[str, str]]] | None:
+    """Run the dynamic-mission experiment (:mod:`uavai.experiments.dynamic`): ``dynamic.csv``,
+    ``dynamic.png`` and the report's Markdown; None when this version has no such experiment.
+    ``reuse``: a complete
+    ``dynamic.csv`` of the same run (same parameters and code) is read back instead of recomputed."""
+    dcfg = dynamic_config(config)
+    if dcfg is None:
+        return None
+    from uavai.experiments import dynamic
+
+    total = len(dcfg.hotspots) * dcfg.instances
+    expected = total * len(dcfg.methods)
+    rows = _read_dynamic(out_dir / "dynamic.csv", dynamic.COLUMNS, expected) if reuse else None
+    if rows is None:
+        rows = _run_dynamic(dcfg, model_path, workers, progress, total)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(dynamic.COLUMNS)
+        for r in rows:
+            w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in dynamic.COLUMNS])
+        with atomic_write(out_dir / "dynamic.csv", "w", encoding="utf-8", newline="") as fh:
+            fh.write(buf.getvalue())
+    dynamic.save_dynamic_figure(rows, out_dir / "dynamic.png")
+    big = [r for r in rows if r["n_hotspots"] == dcfg.hotspots[-1]]
+    a, d, u = (float(np.mean([r[c] for r in big])) if big else 0.0
+               for c in ("n_appear", "n_disappear", "n_users"))
+    body = (f"Every method flies the same missions (the static instances' scenarios, N = "
+            f"{', '.join(map(str, dcfg.hotspots))}, {dcfg.instances} per N) while hotspots appear "
+            f"({100 * dcfg.appear_frac:.0f} % of N), disappear ({100 * dcfg.disappear_frac:.0f} %) or change "
+            f"users ({100 * dcfg.users_frac:.0f} %) during the flight (at N = {dcfg.hotspots[-1]}: {a:.1f}, "
+            f"{d:.1f} and {u:.1f} such events per mission), replanning at each event "
+            "(`uavai.experiments.dynamic`). Rows: `dynamic.csv`.\n\n"
+            + dynamic.dynamic_table(rows))
+    return body, [("Dynamic missions: completion time, hotspots served and replanning time per event "
+                   "against N", "dynamic.png")]
+
+
+def git_state() -> dict[str, Any] | None:
+    """The commit of the source tree and whether it has uncommitted changes (None outside git)."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "."], cwd=root, capture_output=True,
+                               text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": head, "uncommitted_changes_in_package": bool(dirty)}
+
+
+def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -> dict[str, Any]:
+    """Every parameter of the run, for ``run.json`` and the report."""
+    from uavai.learning.qlearning import QLearningParams
+
+    return {
+        "run": config.to_dict(),
+        "scenario": config.scenario.to_dict(), "uav": UAVParams().to_dict(),
+        "channel": ChannelParams().to_dict(), "tspwp": TSPWPParams().to_dict(),
+        "optimizer": {"solver": "default", "seed": "per instance (planner seed)"},
+        "qlearning": QLearningParams().to_dict(),
+        "dynamic": dyn.to_dict() if (dyn := dynamic_config(config)) is not None else None,
+        "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
+        "code": {"package_digest": package_digest(), "git": git_state()},
+        "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
+                    "numpy": np.__version__, "platform": platform.platform()},
+    }
+
+
+def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: int | None = None,
+              cache_dir: str | os.PathLike | None = None, progress: bool = True,
+              command: str = "uavai reproduce", log: Callable[[str], None] | None = None) -> Path:
+    """Run the whole evaluation into ``out_dir``; return the report's path. Resumes a stopped run."""
+    log = log or (lambda s: print(s, file=sys.stderr))
+    workers = workers or os.cpu_count() or 1
+    check_int("workers:", workers, 1)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UavaiError(f"--out {out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    run_json = out / "run.json"
+    wanted = {"run": config.to_dict(), "model": config.model_key(), "code": package_digest()}
+    resumed = False
+    if run_json.exists() and (out / "results.csv").exists():
+        try:
+            before = json.loads(run_json.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise UavaiError(f"{run_json}: unreadable ({exc}); remove it or use another --out") from None
+        if {k: before.get(k) for k in wanted} != wanted:
+            raise UavaiError(f"{out} holds a run with other parameters or another version of the code (see "
+                             f"{run_json}); use another --out or remove that folder")
+        resumed = True
+    start = time.perf_counter()
+    timings: dict[str, float] = {}
+    model_path = None
+    if config.needs_model:
+        model_path, trained = ensure_model(config, cache, workers=workers, progress=progress, log=log)
+        timings["model (trained)" if trained else "model (cached)"] = time.perf_counter() - start
+    params = parameters(config, model_path, workers)
+    write_json(run_json, {**wanted, "parameters": params})
+
+    from tqdm import tqdm
+
+    total_instances = len(config.hotspots) * config.instances
+    with tqdm(total=total_instances, desc="instances", unit="inst", disable=not progress or None,
+              file=sys.stderr) as bar:
+        def tick(done: int, total: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+        t0 = time.perf_counter()
+        rows = run_experiment(config.experiment, out / "results.csv", model_path=model_path,
+                              workers=workers, progress=tick)
+        timings["static experiment"] = time.perf_counter() - t0
+    rows = read_results(out / "results.csv")           # figures and report from the data on disk
+    wanted_keys = {(n, i) for n in config.hotspots for i in range(config.instances)}
+    rows = [r for r in rows if (r["n_hotspots"], r["instance"]) in wanted_keys
+            and r["method"] in config.experiment.methods]
+    has_curve = _learning_curve(model_path, out) is not None
+    figs = write_figures(rows, config, out, has_curve)
+    sections = []
+    t0 = time.perf_counter()
+    dyn = dynamic_section(out, config, model_path, workers, progress=progress, reuse=resumed)
+    timings["dynamic experiment"] = time.perf_counter() - t0
+    if dyn is None:
+        sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
+                         "(`uavai.experiments.dynamic`, issue 5)."))
+    else:
+        body, dyn_figs = dyn
+        body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in dyn_figs)
+        sections.append(("Dynamic missions", body))
+    from uavai.experiments.report import build_report
+
+    text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,
+                        sections=sections, command=command, elapsed_s=time.perf_counter() - start,
+                        workers=workers, timings=timings,
+                        test_map_size=config.scenario.n_train_hotspots + config.scenario.n_new_hotspots)
+    with atomic_write(out / "report.md", "w", encoding="utf-8") as fh:
+        fh.write(text)
+    return out / "report.md"

@@ -1,0 +1,213 @@
+"""Demonstrations: training examples solved offline by the TSPWP optimizer (paper §3.1; SPEC §3).
+
+The training set D holds M examples; each is ``hotspots`` (5) hotspots drawn from the training map
+with their users drawn anew, solved by ``uavai.routing.solvers.solve(problem, "exact")``. The solution's
+visit sequence is a *word* (hotspot ids, depot excluded; the depot is the letter ``"depot"`` at both
+ends when the world model builds its matrices).
+
+Canonical orientation: a reversed tour has the same cost, so every word is stored in the orientation
+whose first hotspot has a smaller training-map index than its last one (``h003 ... h017``, never
+``h017 ... h003``); the per-event data (rates, service times) follow the word.
+
+Determinism: the examples are cut into chunks of :data:`CHUNK` examples; chunk ``c`` draws from the
+``c``-th child of ``SeedSequence(seed)``. Chunks are solved in a process pool and put back in order,
+so the result is the same for any number of workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavai.errors import ModelFileError, ParameterError
+from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
+
+#: Examples per chunk (one seed each). Part of the cache key: changing it changes the examples.
+CHUNK = 250
+DEMO_KIND = "demonstrations"
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstrations:
+    """The solved training set.
+
+    ``words[m]``: hotspot ids of example m in visit order (canonical orientation, depot excluded).
+    Per example m and position t of its word (padded with -1 / 0 after the word's end):
+    ``routes[m, t]`` the training-map index of the t-th visited hotspot, ``rate_mbps[m, t]`` its
+    sum-rate R (eq. 1) and ``service_s[m, t]`` its service time tau. ``active[m]`` are the training-map
+    indices of the example's hotspots (a hotspot the optimizer dropped is active but not in the word).
+    """
+
+    words: list[tuple[str, ...]]
+    routes: np.ndarray
+    rate_mbps: np.ndarray
+    service_s: np.ndarray
+    active: np.ndarray
+    map_ids: tuple[str, ...]
+    map_centres: np.ndarray
+    seed: int
+    hotspots: int
+    scenario: ScenarioParams = field(default_factory=ScenarioParams)
+    uav: UAVParams = field(default_factory=UAVParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
+    weights: TSPWPParams = field(default_factory=TSPWPParams)
+
+    @property
+    def m(self) -> int:
+        return len(self.words)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return (self.routes >= 0).sum(axis=1)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {"routes": self.routes, "rate_mbps": self.rate_mbps, "service_s": self.service_s,
+                "active": self.active, "map_ids": np.array(self.map_ids, dtype=str),
+                "map_centres": self.map_centres}
+
+    def meta(self) -> dict[str, Any]:
+        return _key_dict(self.m, self.seed, self.hotspots, self.scenario, self.uav, self.channel,
+                         self.weights)
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Demonstrations:
+        ids = tuple(str(h) for h in arrays["map_ids"])
+        routes = np.asarray(arrays["routes"], dtype=np.int64)
+        words = [tuple(ids[i] for i in row if i >= 0) for row in routes]
+        return cls(words, routes, np.asarray(arrays["rate_mbps"], dtype=float),
+                   np.asarray(arrays["service_s"], dtype=float),
+                   np.asarray(arrays["active"], dtype=np.int64), ids,
+                   np.asarray(arrays["map_centres"], dtype=float), int(meta["seed"]),
+                   int(meta["hotspots"]), ScenarioParams.from_dict(meta["scenario"]),
+                   UAVParams.from_dict(meta["uav"]), ChannelParams.from_dict(meta["channel"]),
+                   TSPWPParams.from_dict(meta["weights"]))
+
+
+def canonical(route: np.ndarray) -> np.ndarray:
+    """The route or its reverse, whichever starts with the smaller index (SPEC §3 orientation)."""
+    route = np.asarray(route)
+    if len(route) > 1 and route[0] > route[-1]:
+        return route[::-1].copy()
+    return route
+
+
+def _key_dict(m: int, seed: int, hotspots: int, scenario: ScenarioParams, uav: UAVParams,
+              channel: ChannelParams, weights: TSPWPParams) -> dict[str, Any]:
+    return {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": "exact",
+            "scenario": scenario.to_dict(), "uav": uav.to_dict(), "channel": channel.to_dict(),
+            "weights": weights.to_dict()}
+
+
+def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Draw and solve ``count`` examples from one chunk seed (runs in a worker process)."""
+    from uavai.network.scenario import draw_scenario, make_maps
+    from uavai.routing.solvers import solve
+    from uavai.routing.tspwp import Problem
+
+    seed_seq, count, hotspots, scenario, uav, channel, weights = args
+    rng = np.random.default_rng(seed_seq)
+    train, _ = make_maps(scenario)
+    routes = np.full((count, hotspots), -1, dtype=np.int64)
+    rates = np.zeros((count, hotspots))
+    service = np.zeros((count, hotspots))
+    active = np.zeros((count, hotspots), dtype=np.int64)
+    for k in range(count):
+        act = np.sort(rng.choice(train.n_hotspots, size=hotspots, replace=False))
+        sc = draw_scenario(train, act, rng, scenario, uav=uav, channel=channel)
+        route = canonical(solve(Problem.from_scenario(sc, weights), "exact").route)
+        n = len(route)
+        routes[k, :n] = act[route]
+        rates[k, :n] = sc.sum_rate_mbps[route]
+        service[k, :n] = sc.service_s[route]
+        active[k] = act
+    return routes, rates, service, active
+
+
+def _cache_path(cache_dir: str | os.PathLike, key: dict[str, Any]) -> Path:
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    return Path(cache_dir) / f"demonstrations-{digest}.npz"
+
+
+def _fits(demos: Demonstrations, m: int, hotspots: int) -> bool:
+    """Whether cached demonstrations have the shapes and indices their key promises."""
+    n_map = len(demos.map_ids)
+    shape = (m, hotspots)
+    return (all(np.shape(a) == shape for a in (demos.routes, demos.rate_mbps, demos.service_s, demos.active))
+            and demos.map_centres.shape == (n_map, 2)
+            and bool(np.all((demos.routes >= -1) & (demos.routes < n_map)))
+            and bool(np.all((demos.active >= 0) & (demos.active < n_map))))
+
+
+def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = None,
+                        cache_dir: str | os.PathLike | None = None, progress: bool = True,
+                        hotspots: int = 5, scenario: ScenarioParams | None = None,
+                        uav: UAVParams | None = None, channel: ChannelParams | None = None,
+                        weights: TSPWPParams | None = None) -> Demonstrations:
+    """Draw and solve the training set D (paper §3.1): ``m`` examples of ``hotspots`` hotspots.
+
+    ``workers``: processes (None = every core, 1 = in this process); the result does not depend on
+    it. ``cache_dir``: reuse (or store) the result keyed by every parameter. ``progress``: a tqdm bar
+    on stderr, shown only when stderr is a terminal.
+    """
+    from tqdm import tqdm
+
+    scenario = scenario or ScenarioParams()
+    uav = uav or UAVParams()
+    channel = channel or ChannelParams()
+    weights = weights or TSPWPParams()
+    check_int("examples:", m, 1)
+    check_int("seed:", seed)
+    if not isinstance(hotspots, int) or not 1 <= hotspots <= min(12, scenario.n_train_hotspots):
+        raise ParameterError(
+            f"hotspots per example: expected 1..{min(12, scenario.n_train_hotspots)}, got {hotspots!r}")
+    if workers is not None:
+        check_int("workers:", workers, 1)
+    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights)
+    cache = _cache_path(cache_dir, key) if cache_dir is not None else None
+    if cache is not None and cache.exists():
+        from uavai.archive import read_archive
+
+        try:
+            arrays, meta = read_archive(cache, DEMO_KIND)
+            if {k: meta.get(k) for k in key} == key:
+                cached = Demonstrations.from_arrays(arrays, meta)
+                if _fits(cached, m, hotspots):
+                    return cached
+        except (ModelFileError, KeyError, IndexError, TypeError, ValueError):
+            pass  # a broken cache entry, or one that does not fit its key, is recomputed and overwritten
+    counts = [min(CHUNK, m - start) for start in range(0, m, CHUNK)]
+    seeds = np.random.SeedSequence(seed).spawn(len(counts))
+    tasks = [(s, c, hotspots, scenario, uav, channel, weights) for s, c in zip(seeds, counts, strict=True)]
+    n_workers = min(workers or os.cpu_count() or 1, len(tasks))
+    show = progress and sys.stderr.isatty()
+    results = []
+    with tqdm(total=m, desc="demonstrations", unit="ex", disable=not show, file=sys.stderr) as bar:
+        if n_workers == 1:
+            for task in tasks:
+                results.append(_solve_chunk(task))
+                bar.update(task[1])
+        else:
+            with ProcessPoolExecutor(n_workers) as pool:
+                for task, res in zip(tasks, pool.map(_solve_chunk, tasks), strict=True):
+                    results.append(res)
+                    bar.update(task[1])
+    routes, rates, service, active = (np.concatenate(parts) for parts in zip(*results, strict=True))
+    from uavai.network.scenario import make_maps
+
+    train, _ = make_maps(scenario)
+    words = [tuple(train.ids[i] for i in row if i >= 0) for row in routes]
+    demos = Demonstrations(words, routes, rates, service, active, train.ids, train.centres.copy(), seed,
+                           hotspots, scenario, uav, channel, weights)
+    if cache is not None:
+        from uavai.archive import write_archive
+
+        write_archive(cache, DEMO_KIND, demos.to_arrays(), demos.meta())
+    return demos

@@ -1,0 +1,70 @@
+"""World-model files: the world model and optional extra sections (e.g. the Q-table) in one archive.
+
+The container is :mod:`uavai.archive` (a versioned ``.npz`` with a JSON header, read without pickle);
+any problem with a file is ONE :class:`~uavai.errors.ModelFileError` line naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uavai.archive import read_archive, write_archive
+from uavai.errors import ModelFileError
+
+if TYPE_CHECKING:
+    from uavai.learning.world_model import WorldModel
+
+MODEL_KIND = "world-model"
+_WORLD_PREFIX = "world/"
+_EXTRA_PREFIX = "extra/"
+
+
+@dataclass(frozen=True, eq=False)
+class ModelBundle:
+    """What a model file holds: the world model and named extra array sections (e.g. ``qtable``)."""
+
+    world: WorldModel
+    extra: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+    path: str | None = None
+
+
+def save_model(path: str | os.PathLike, world: WorldModel,
+               extra: dict[str, dict[str, np.ndarray]] | None = None,
+               meta: dict[str, Any] | None = None) -> None:
+    """Write the world model and the ``extra`` sections (name -> arrays) to one archive, atomically."""
+    arrays: dict[str, np.ndarray] = {}
+    for name, value in world.to_arrays().items():
+        arrays[_WORLD_PREFIX + name] = value
+    for section, content in (extra or {}).items():
+        if not section or "/" in section:
+            raise ValueError(f"extra section name {section!r}: expected a non-empty name without '/'")
+        for name, value in content.items():
+            arrays[f"{_EXTRA_PREFIX}{section}/{name}"] = value
+    header_meta = {"world": world.meta, "sections": sorted(extra or {}), **(meta or {})}
+    write_archive(path, MODEL_KIND, arrays, header_meta)
+
+
+def load_model(path: str | os.PathLike) -> ModelBundle:
+    """Read a model file written by :func:`save_model`; any problem is one ModelFileError line."""
+    from uavai.learning.world_model import WorldModel
+
+    arrays, meta = read_archive(path, MODEL_KIND)
+    world_arrays = {k[len(_WORLD_PREFIX):]: v for k, v in arrays.items() if k.startswith(_WORLD_PREFIX)}
+    extra: dict[str, dict[str, np.ndarray]] = {}
+    for key, value in arrays.items():
+        if key.startswith(_EXTRA_PREFIX):
+            section, _, name = key[len(_EXTRA_PREFIX):].partition("/")
+            extra.setdefault(section, {})[name] = value
+    world_meta = meta.get("world")
+    if not isinstance(world_meta, dict):
+        raise ModelFileError(f"{path}: corrupt uavai header (world)")
+    try:
+        world = WorldModel.from_arrays(world_arrays, world_meta)
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
+        raise ModelFileError(f"{path}: corrupt world model ({exc})") from exc
+    return ModelBundle(world, extra, meta, str(path))

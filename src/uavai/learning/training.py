@@ -1,0 +1,49 @@
+"""Training, end to end: demonstrations (paper §3.1) -> world model (eqs. 3a-3d) and the modified-QL
+Q-table (SPEC §5) -> one model file.
+
+``uavai train`` and ``uavai reproduce`` both call :func:`train_model`, so the same (examples, seed)
+give the same model, array for array, whichever command made it (only the header's ``trained_by``
+differs; the same command writes the same bytes).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from uavai.params import ScenarioParams
+
+
+@dataclass(frozen=True, eq=False)
+class TrainedModel:
+    """What :func:`train_model` learned: the world model, the Q-table (None with ``ql=False``) and
+    how many demonstrations it came from."""
+
+    world: Any
+    qtable: Any
+    demonstrations: int
+
+
+def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
+                cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
+                progress: bool = True, ql: bool = True,
+                meta: dict[str, Any] | None = None) -> TrainedModel:
+    """Solve ``examples`` training examples, learn the world model (and the Q-table unless ``ql`` is
+    False) and save them to ``path`` (atomically; the Q-table as the ``qtable`` extra section)."""
+    from uavai.learning.demonstrations import make_demonstrations
+    from uavai.learning.model_io import save_model
+    from uavai.learning.world_model import learn_world_model
+
+    demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
+                                scenario=scenario)
+    world = learn_world_model(demos)
+    extra: dict = {}
+    qtable = None
+    if ql:
+        from uavai.learning.qlearning import qlearning_generator, train_qtable
+
+        qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
+        extra["qtable"] = qtable.to_arrays()
+    save_model(path, world, extra, meta={"examples": examples, "seed": seed, **(meta or {})})
+    return TrainedModel(world, qtable, demos.m)

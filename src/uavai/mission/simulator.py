@@ -1,0 +1,464 @@
+"""The mission simulator (paper §2): the UAV flies its route, hovers to serve each hotspot, and
+replans online when hotspots appear, disappear or change users (§3.2, last paragraph).
+
+Time is continuous: the simulator moves from one instant to the next (take-off, arrivals, ends of
+service, scenario events, return) and the UAV moves in straight lines at speed v in between, so the
+figures are exact. The time slots of the paper (duration t, q_u(1) = q_u(M),
+||q_u(t) - q_u(t-1)|| <= v t) are only a sampling of that path: :meth:`MissionResult.trajectory`.
+
+Rules (docs/mission.md):
+
+- the paper's events e are the UAV's *arrivals* at hotspots; scenario events come from an
+  :class:`~uavai.network.events.EventSchedule`;
+- at a scenario event that changes what is left to do, the planner replans from where the UAV is:
+  mid-flight from its current position (it may turn at once), mid-hover from the hotspot it is
+  serving, which it finishes first; the time of :meth:`Planner.replan` is ``replan_ms``;
+- a hotspot being served that disappears stops the service at once (nothing collected); a users
+  change of a hotspot being served or already served does not alter that service;
+- with a deadline T the UAV never leaves for a hotspot it could not reach, serve and return to the
+  depot from by T; such hotspots are missed with the reason ``deadline``;
+- while its plan is empty at take-off the UAV waits on the ground at the depot, until an event gives
+  it something to do (``takeoff_s``; a mission whose hotspots all appear later); once airborne, its
+  return to the depot ends the mission and later appearances are missed;
+- every hotspot that was ever active ends in ``served`` or in ``missed`` with its reason, once per
+  life (a hotspot that disappears and appears again has two).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uavai.errors import ParameterError, RouteError
+from uavai.network.channel import hotspot_sum_rates, service_times_s
+from uavai.network.events import APPEAR, DISAPPEAR, Event, EventSchedule
+from uavai.network.scenario import Scenario, Users
+from uavai.params import check_range
+from uavai.planners.base import Planner
+from uavai.routing.tspwp import validate_route
+
+#: Reasons a hotspot was not served.
+SKIPPED = "skipped by the planner"
+VANISHED = "vanished before service"
+VANISHED_DURING = "vanished during service"
+TOO_LATE = "appeared after the UAV returned"
+DEADLINE = "deadline"
+
+ARRIVE, RETURN = "arrive", "return"
+_EPS = 1e-9
+
+#: Most time slots :meth:`MissionResult.trajectory` samples (a slot far too short for the mission is an
+#: error, not an out-of-memory traceback).
+MAX_SLOTS = 1_000_000
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    """Slot duration t (s) of the recorded trajectory and the optional deadline T (s)."""
+
+    slot_s: float = 1.0
+    deadline_s: float | None = None
+
+    def __post_init__(self) -> None:
+        check_range("MissionParams", "slot_s", self.slot_s, 0.0, None, lo_open=True)
+        if self.deadline_s is not None:
+            check_range("MissionParams", "deadline_s", self.deadline_s, 0.0, None)
+
+
+@dataclass(frozen=True)
+class MissionEvent:
+    """An arrival (the paper's event e), a scenario event, or the return to the depot.
+
+    ``replan_ms`` is the planner's time for a scenario event that made it replan, else ``None``.
+    """
+
+    time_s: float
+    kind: str
+    hotspot: str | None
+    replan_ms: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"time_s": self.time_s, "kind": self.kind, "hotspot": self.hotspot,
+                "replan_ms": self.replan_ms}
+
+
+@dataclass(frozen=True)
+class Visit:
+    """A completed service: the UAV hovered over ``hotspot`` from ``arrive_s`` to ``depart_s``."""
+
+    hotspot: str
+    arrive_s: float
+    depart_s: float
+    sum_rate_mbps: float
+
+
+@dataclass(frozen=True, eq=False)
+class MissionResult:
+    """What a mission achieved, in the SPEC §6 metrics, plus its path and events.
+
+    ``distance_m`` is the length flown, ``completion_time_s`` = ``takeoff_s`` + distance / v + total
+    hover time (once airborne the UAV is always flying or hovering until it is back; ``takeoff_s`` is
+    0 unless it had to wait on the ground for a first task; a UAV that never takes off completes at
+    0), ``sum_rate_mbps`` the sum of R_n over the hotspots served (R_n with the users at arrival).
+    """
+
+    method: str
+    served: tuple[str, ...]
+    missed: tuple[tuple[str, str], ...]
+    events: tuple[MissionEvent, ...]
+    visits: tuple[Visit, ...]
+    waypoints: np.ndarray
+    distance_m: float
+    completion_time_s: float
+    sum_rate_mbps: float
+    plan_ms: float
+    speed_mps: float
+    params: MissionParams = field(default_factory=MissionParams)
+    takeoff_s: float = 0.0
+
+    @property
+    def deadline_met(self) -> bool | None:
+        """``None`` without a deadline."""
+        t = self.params.deadline_s
+        return None if t is None else self.completion_time_s <= t + _EPS
+
+    @property
+    def replan_ms(self) -> np.ndarray:
+        """Replanning time of every scenario event that caused a replan, ms."""
+        return np.array([e.replan_ms for e in self.events if e.replan_ms is not None], dtype=float)
+
+    def trajectory(self, slot_s: float | None = None) -> np.ndarray:
+        """q_u(t) at every time slot: (M, 3) rows [t, x, y], t = 0, t, 2t, ... and the return time.
+
+        q_u(1) = q_u(M) = the depot and ||q_u(k) - q_u(k-1)|| <= v t (the last slot may be shorter).
+        At most :data:`MAX_SLOTS` rows: a shorter slot raises :class:`ParameterError`.
+        """
+        slot = self.params.slot_s if slot_s is None else slot_s
+        check_range("trajectory", "slot_s", slot, 0.0, None, lo_open=True)
+        end = self.completion_time_s
+        if end / slot + 2 > MAX_SLOTS:
+            raise ParameterError(f"trajectory: slot_s {slot:g} s gives {end / slot + 2:.3g} slots over the"
+                                 f" {end:g} s mission; at most {MAX_SLOTS:,} (use a slot >= "
+                                 f"{end / (MAX_SLOTS - 2):.3g} s)")
+        times = np.arange(math.floor(end / slot) + 1, dtype=float) * slot
+        times = times[times < end - _EPS] if end > 0 else times[:1]
+        if end > 0:
+            times = np.append(times, end)
+        wt, wx, wy = self.waypoints.T
+        return np.column_stack([times, np.interp(times, wt, wx), np.interp(times, wt, wy)])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON of ``uavai mission --json``."""
+        rp = self.replan_ms
+        return {
+            "method": self.method,
+            "served": list(self.served),
+            "missed": [{"hotspot": h, "reason": r} for h, r in self.missed],
+            "events": [e.to_dict() for e in self.events],
+            "distance_m": self.distance_m,
+            "completion_time_s": self.completion_time_s,
+            "sum_rate_mbps": self.sum_rate_mbps,
+            "plan_ms": self.plan_ms,
+            "replan_ms_p50": float(np.median(rp)) if rp.size else None,
+            "replan_ms_max": float(rp.max()) if rp.size else None,
+            "deadline_s": self.params.deadline_s,
+            "deadline_met": self.deadline_met,
+            "slot_s": self.params.slot_s,
+            "takeoff_s": self.takeoff_s,
+            "visits": [{"hotspot": v.hotspot, "arrive_s": v.arrive_s, "depart_s": v.depart_s,
+                        "sum_rate_mbps": v.sum_rate_mbps} for v in self.visits],
+        }
+
+
+class _Hotspot:
+    """A hotspot the mission knows of: centre, users, and R_n, tau_n for those users."""
+
+    __slots__ = ("centre", "demand", "id", "rate", "service", "xy")
+
+    def __init__(self, hid: str, centre: np.ndarray, xy: np.ndarray, demand: np.ndarray,
+                 rate: float, service: float) -> None:
+        self.id, self.centre, self.xy, self.demand = hid, centre, xy, demand
+        self.rate, self.service = rate, service
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Euclidean distance computed as in :attr:`uavai.routing.tspwp.Problem.dist_m`."""
+    d = a - b
+    return float(np.sqrt(d[0] * d[0] + d[1] * d[1]))
+
+
+class _Mission:
+    """The state of one simulation (see :func:`simulate_mission`)."""
+
+    def __init__(self, scenario: Scenario, planner: Planner, params: MissionParams) -> None:
+        self.base, self.planner, self.params = scenario, planner, params
+        self.v = scenario.uav.speed_mps
+        self.depot = scenario.depot.copy()
+        self.known: dict[str, _Hotspot] = {}
+        for i, hid in enumerate(scenario.ids):
+            mine = scenario.users.hotspot == i
+            self.known[hid] = _Hotspot(hid, scenario.centres[i].copy(), scenario.users.xy[mine],
+                                       scenario.users.demand_mbit[mine],
+                                       float(scenario.sum_rate_mbps[i]), float(scenario.service_s[i]))
+        self.alive: list[str] = list(scenario.ids)   # active now (served ones included), in order
+        self.changed = False                          # does self.base still describe self.alive?
+        self.t = 0.0
+        self.pos = self.depot.copy()
+        self.route: list[str] = []                   # pending, after the current target
+        self.target: str | None = None               # flying to it (None: to the depot)
+        self.hovering: str | None = None
+        self.hover_start = self.hover_end = 0.0
+        self.done = False
+        self.grounded = False                        # waiting at the depot for a first task
+        self.takeoff_s = 0.0
+        self.legs: list[float] = []
+        self.hovers: list[float] = []
+        self.rates: list[float] = []
+        self.served: list[str] = []
+        self.visits: list[Visit] = []
+        self.missed: dict[str, str] = {}             # why the CURRENT life of a hotspot was not served
+        # a hotspot may appear again after it disappeared: each life (active at take-off, or one appear
+        # event) ends served or missed, so lives are numbered in the order they begin
+        self.life_ids: list[str] = list(scenario.ids)
+        self.life_of: dict[str, int] = {h: k for k, h in enumerate(scenario.ids)}
+        self.life_served: set[int] = set()
+        self.life_missed: dict[int, str] = {}         # reasons of lives that are over
+        self.log: list[MissionEvent] = []
+        self.waypoints: list[tuple[float, float, float]] = [(0.0, *self.depot)]
+
+    # --- planner calls -------------------------------------------------------------------------
+    def scenario_now(self) -> Scenario:
+        """Every hotspot active now (served, pending, new) as a :class:`Scenario`."""
+        if not self.changed:
+            return self.base
+        hs = [self.known[h] for h in self.alive]
+        counts = [len(h.xy) for h in hs]
+        users = Users(np.concatenate([h.xy for h in hs]) if hs else np.zeros((0, 2)),
+                      np.repeat(np.arange(len(hs), dtype=np.int64), counts),
+                      np.concatenate([h.demand for h in hs]) if hs else np.zeros(0))
+        b = self.base
+        scn = Scenario(self.depot, tuple(self.alive), np.array([h.centre for h in hs]).reshape(-1, 2),
+                       users, b.params, b.uav, b.channel, b.seed)
+        scn.sum_rate_mbps, scn.service_s  # noqa: B018 - the channel model runs here, not in replan_ms
+        return scn
+
+    def _check(self, route: np.ndarray, scenario: Scenario, allowed: set[str], what: str) -> list[str]:
+        name = getattr(self.planner, "name", type(self.planner).__name__)
+        try:
+            r = validate_route(route, scenario.n)
+        except RouteError as exc:
+            raise RouteError(f"planner {name}: {what} returned an invalid route: {exc}") from None
+        ids = [scenario.ids[i] for i in r]
+        bad = [h for h in ids if h not in allowed]
+        if bad:
+            raise RouteError(f"planner {name}: {what} returned hotspot {bad[0]}, which is not pending")
+        return ids
+
+    def plan(self) -> float:
+        start = time.perf_counter()
+        route = self.planner.plan(self.base)
+        ms = (time.perf_counter() - start) * 1e3
+        self.route = self._check(route, self.base, set(self.base.ids), "plan")
+        for h in self.base.ids:
+            if h not in self.route:
+                self.missed[h] = SKIPPED
+        return ms
+
+    def replan(self, added: list[str]) -> float:
+        """Replan the rest of the mission from where the UAV is; returns the planner's time (ms)."""
+        remaining = ([self.target] if self.target is not None else []) + self.route
+        scn = self.scenario_now()
+        index = {h: i for i, h in enumerate(scn.ids)}
+        start_xy = self.known[self.hovering].centre if self.hovering else self.pos
+        route = np.array([index[h] for h in remaining], dtype=np.int64)
+        new = np.array([index[h] for h in added], dtype=np.int64)
+        t0 = time.perf_counter()
+        out = self.planner.replan(scn, start_xy.copy(), route, new)
+        ms = (time.perf_counter() - t0) * 1e3
+        ids = self._check(out, scn, set(remaining) | set(added), "replan")
+        for h in set(remaining) | set(added):
+            if h not in ids:
+                self.missed[h] = SKIPPED
+        self.route = ids
+        if self.hovering is None:
+            self.next_target()
+        if self.grounded and self.target is not None:
+            self.grounded, self.takeoff_s = False, self.t
+            self.waypoints.append((self.t, *self.pos))
+        return ms
+
+    # --- motion --------------------------------------------------------------------------------
+    def target_xy(self) -> np.ndarray:
+        return self.depot if self.target is None else self.known[self.target].centre
+
+    def next_target(self) -> None:
+        """Head for the next pending hotspot that fits the deadline, else for the depot."""
+        deadline = self.params.deadline_s
+        self.target = None
+        while self.route:
+            h = self.known[self.route.pop(0)]
+            if deadline is not None:
+                need = (self.t + _distance(self.pos, h.centre) / self.v + h.service
+                        + _distance(h.centre, self.depot) / self.v)
+                if need > deadline + _EPS:
+                    self.missed[h.id] = DEADLINE
+                    continue
+            self.target = h.id
+            return
+
+    def advance(self, until: float) -> None:
+        """Move the simulation to ``until`` (or to the return, if sooner), phase by phase."""
+        while not self.done:
+            if self.grounded:
+                if math.isinf(until):         # no task ever came: the UAV never took off
+                    self.t, self.done = 0.0, True
+                else:
+                    self.t = until
+                return
+            if self.hovering is not None:
+                if self.hover_end > until:
+                    self.t = until
+                    return
+                self.finish_service()
+                continue
+            goal = self.target_xy()
+            leg = _distance(self.pos, goal)
+            arrive = self.t + leg / self.v
+            if arrive > until:
+                if until > self.t:
+                    step = (until - self.t) * self.v
+                    self.pos = self.pos + (goal - self.pos) * (step / leg)
+                    self.legs.append(step)
+                    self.t = until
+                    self.waypoints.append((self.t, *self.pos))
+                return
+            self.legs.append(leg)
+            self.t, self.pos = arrive, goal.copy()
+            self.waypoints.append((self.t, *self.pos))
+            if self.target is None:
+                self.done = True
+                self.log.append(MissionEvent(self.t, RETURN, None))
+            else:
+                h = self.known[self.target]
+                self.log.append(MissionEvent(self.t, ARRIVE, h.id))
+                self.hovering, self.target = h.id, None
+                self.hover_start, self.hover_end = self.t, self.t + h.service
+
+    def finish_service(self) -> None:
+        h = self.known[self.hovering]
+        self.hovers.append(h.service)
+        self.rates.append(h.rate)
+        self.served.append(h.id)
+        self.life_served.add(self.life_of[h.id])
+        self.visits.append(Visit(h.id, self.hover_start, self.hover_end, h.rate))
+        self.t = self.hover_end
+        self.waypoints.append((self.t, *self.pos))
+        self.hovering = None
+        self.next_target()
+
+    # --- scenario events -----------------------------------------------------------------------
+    def apply(self, e: Event) -> None:
+        """Apply scenario event ``e`` at the current time and replan if it changes what is left."""
+        h = e.hotspot
+        if e.kind == APPEAR:
+            self.new_life(h)
+        if self.done:
+            if e.kind == APPEAR:
+                self.missed[h] = TOO_LATE
+            self.log.append(MissionEvent(e.time_s, e.kind, h))
+            return
+        added: list[str] = []
+        affects = False
+        if e.kind == APPEAR:
+            self.known[h] = self._hotspot(h, e.centre, e.user_xy, e.user_demand_mbit)
+            self.alive.append(h)
+            added, affects = [h], True
+        elif e.kind == DISAPPEAR:
+            self.alive.remove(h)
+            if self.hovering == h:
+                self.hovers.append(self.t - self.hover_start)
+                self.waypoints.append((self.t, *self.pos))
+                self.hovering = None
+                self.missed[h] = VANISHED_DURING
+                affects = True
+            elif self.target == h or h in self.route:
+                if h in self.route:
+                    self.route.remove(h)
+                else:
+                    self.target = None
+                self.missed[h] = VANISHED
+                affects = True
+        else:
+            old = self.known[h]
+            self.known[h] = self._hotspot(h, old.centre, e.user_xy, e.user_demand_mbit)
+            if self.hovering == h:          # the service under way keeps its users
+                self.known[h].rate, self.known[h].service = old.rate, old.service
+            affects = self.target == h or h in self.route
+        self.changed = True
+        ms = self.replan(added) if affects else None
+        self.log.append(MissionEvent(e.time_s, e.kind, h, ms))
+
+    def new_life(self, h: str) -> None:
+        """Start a new life of ``h`` (it appears); an earlier, unserved life keeps its reason."""
+        old = self.life_of.get(h)
+        if old is not None and old not in self.life_served:
+            self.life_missed[old] = self.missed.pop(h)
+        self.missed.pop(h, None)
+        self.life_of[h] = len(self.life_ids)
+        self.life_ids.append(h)
+
+    def outcomes_missed(self) -> tuple[tuple[str, str], ...]:
+        """(hotspot, reason) of every life not served, in the order the lives began."""
+        out = []
+        for k, h in enumerate(self.life_ids):
+            if k not in self.life_served:
+                out.append((h, self.life_missed[k] if k in self.life_missed else self.missed[h]))
+        return tuple(out)
+
+    def _hotspot(self, hid: str, centre: np.ndarray, xy: np.ndarray, demand: np.ndarray) -> _Hotspot:
+        b = self.base
+        rate = hotspot_sum_rates(xy, np.zeros(len(xy), dtype=np.int64), centre[None, :],
+                                 b.uav.altitude_m, b.channel)
+        service = service_times_s(np.array([demand.sum()]), rate)
+        return _Hotspot(hid, np.asarray(centre, dtype=float).copy(), xy, demand,
+                        float(rate[0]), float(service[0]))
+
+
+def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedule | None = None,
+                     params: MissionParams | None = None) -> MissionResult:
+    """Fly ``planner``'s plan for ``scenario``, replanning at every event of ``schedule``.
+
+    Without events the figures are those of :func:`uavai.routing.tspwp.route_metrics` for the plan.
+    """
+    params = params or MissionParams()
+    schedule = schedule or EventSchedule()
+    schedule.check(scenario.ids)
+    m = _Mission(scenario, planner, params)
+    plan_ms = m.plan()
+    m.next_target()
+    m.grounded = m.target is None and len(schedule) > 0
+    for e in schedule:
+        m.advance(e.time_s)
+        m.apply(e)
+    m.advance(math.inf)
+    missed = m.outcomes_missed()
+    distance = float(np.sum(np.asarray(m.legs))) if m.legs else 0.0
+    hover = float(np.sum(np.asarray(m.hovers))) if m.hovers else 0.0
+    completion = m.takeoff_s + distance / m.v + hover if m.legs else 0.0
+    if abs(completion - m.t) > 1e-6 * max(1.0, m.t):  # pragma: no cover - an invariant
+        raise AssertionError(f"mission clock {m.t} != distance / v + hover {completion}")
+    return MissionResult(
+        method=getattr(planner, "name", type(planner).__name__),
+        served=tuple(m.served), missed=missed, events=tuple(m.log), visits=tuple(m.visits),
+        waypoints=np.array(m.waypoints, dtype=float), distance_m=distance, completion_time_s=completion,
+        sum_rate_mbps=float(np.sum(np.asarray(m.rates))) if m.rates else 0.0, plan_ms=plan_ms,
+        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s,
+    )
+
+
+__all__ = ["DEADLINE", "SKIPPED", "TOO_LATE", "VANISHED", "VANISHED_DURING", "MissionEvent",
+           "MissionParams", "MissionResult", "Visit", "simulate_mission"]

@@ -1,0 +1,199 @@
+"""Hotspot maps and scenarios (paper §2, §4; SPEC §1).
+
+A *map* is a fixed set of hotspot centres with ids: the training map (50 hotspots) and the test map
+(those 50 plus 50 new ones), both fixed by ``ScenarioParams.map_seed``. A *scenario* is one
+realisation: the depot plus the active hotspots, each with its users (Poisson count, at least 1,
+uniform in a disk) and their demands.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from uavai.errors import ScenarioError
+from uavai.network.channel import hotspot_sum_rates, service_times_s
+from uavai.params import ChannelParams, ScenarioParams, UAVParams
+
+DEPOT_ID = "depot"
+
+
+def hotspot_id(index: int) -> str:
+    """Id of the map's ``index``-th hotspot: ``h000``, ``h001``, ..."""
+    return f"h{index:03d}"
+
+
+@dataclass(frozen=True, eq=False)
+class HotspotMap:
+    """Hotspot ids and centres (m). ``ids[i]`` is at ``centres[i]``."""
+
+    ids: tuple[str, ...]
+    centres: np.ndarray
+
+    @property
+    def n_hotspots(self) -> int:
+        return len(self.ids)
+
+    def index(self, ids: Sequence[str]) -> np.ndarray:
+        """Positions of ``ids`` in this map; unknown ids are a :class:`ScenarioError`."""
+        pos = {h: i for i, h in enumerate(self.ids)}
+        missing = [h for h in ids if h not in pos]
+        if missing:
+            raise ScenarioError(f"unknown hotspot id(s) for this map: {', '.join(missing[:5])}")
+        return np.array([pos[h] for h in ids], dtype=np.int64)
+
+
+def make_maps(params: ScenarioParams | None = None) -> tuple[HotspotMap, HotspotMap]:
+    """The training map and the test map (training hotspots first, then the new ones)."""
+    p = params or ScenarioParams()
+    rng = np.random.default_rng(p.map_seed)
+    n = p.n_train_hotspots + p.n_new_hotspots
+    r = p.user_radius_m
+    xy = np.column_stack([
+        rng.uniform(r, p.width_m - r, n),
+        rng.uniform(r, p.height_m - r, n),
+    ])
+    ids = tuple(hotspot_id(i) for i in range(n))
+    train = HotspotMap(ids[: p.n_train_hotspots], xy[: p.n_train_hotspots].copy())
+    return train, HotspotMap(ids, xy)
+
+
+@dataclass(frozen=True, eq=False)
+class Users:
+    """Ground users: position (U, 2) m, hotspot index (U,), demand (U,) Mbit."""
+
+    xy: np.ndarray
+    hotspot: np.ndarray
+    demand_mbit: np.ndarray
+
+    @staticmethod
+    def empty() -> Users:
+        return Users(np.zeros((0, 2)), np.zeros(0, dtype=np.int64), np.zeros(0))
+
+
+def draw_users(centres: np.ndarray, rng: np.random.Generator,
+               params: ScenarioParams | None = None, *, counts: np.ndarray | None = None) -> Users:
+    """Users of every hotspot: K_n = max(1, Poisson(users_mean)), uniform in a disk of radius
+    ``user_radius_m`` around the centre, each with Poisson(requests_mean) requests of
+    ``request_mbit`` Mbit.
+
+    ``counts`` (N,), when given, fixes K_n and no count is drawn from ``rng``; positions and
+    demands are then drawn as usual."""
+    p = params or ScenarioParams()
+    n = len(centres)
+    if counts is None:
+        counts = np.maximum(1, rng.poisson(p.users_mean, n))
+    else:
+        counts = np.asarray(counts, dtype=np.int64).reshape(n)
+    hotspot = np.repeat(np.arange(n, dtype=np.int64), counts)
+    u = len(hotspot)
+    radius = p.user_radius_m * np.sqrt(rng.random(u))
+    angle = 2.0 * np.pi * rng.random(u)
+    xy = centres[hotspot] + np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+    demand = rng.poisson(p.requests_mean, u) * p.request_mbit
+    return Users(xy, hotspot, demand.astype(float))
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """The depot plus the active hotspots with their users, for one realisation.
+
+    Derived quantities (sum-rate R_n, service time tau_n) are computed once with the channel model.
+    """
+
+    depot: np.ndarray
+    ids: tuple[str, ...]
+    centres: np.ndarray
+    users: Users
+    params: ScenarioParams = field(default_factory=ScenarioParams)
+    uav: UAVParams = field(default_factory=UAVParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
+        object.__setattr__(self, "centres", np.asarray(self.centres, dtype=float).reshape(-1, 2))
+        object.__setattr__(self, "ids", tuple(self.ids))
+        if len(self.ids) != len(self.centres):
+            raise ScenarioError(f"{len(self.ids)} ids for {len(self.centres)} hotspot centres")
+        if len(set(self.ids)) != len(self.ids):
+            dup = sorted({h for h in self.ids if self.ids.count(h) > 1})
+            raise ScenarioError(f"duplicate hotspot id(s): {', '.join(dup[:5])}")
+        if DEPOT_ID in self.ids:
+            raise ScenarioError(f"hotspot id {DEPOT_ID!r} is reserved for the depot")
+        if not (np.all(np.isfinite(self.centres)) and np.all(np.isfinite(self.depot))):
+            raise ScenarioError("hotspot and depot coordinates must be finite numbers")
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    @cached_property
+    def sum_rate_mbps(self) -> np.ndarray:
+        """R_n of each hotspot (eq. 1), Mbit/s."""
+        return hotspot_sum_rates(self.users.xy, self.users.hotspot, self.centres,
+                                 self.uav.altitude_m, self.channel)
+
+    @cached_property
+    def demand_mbit(self) -> np.ndarray:
+        """Total demand of each hotspot's users, Mbit."""
+        return np.bincount(self.users.hotspot, weights=self.users.demand_mbit, minlength=self.n)
+
+    @cached_property
+    def service_s(self) -> np.ndarray:
+        """Hover time tau_n = demand / R_n of each hotspot, s."""
+        return service_times_s(self.demand_mbit, self.sum_rate_mbps)
+
+    @cached_property
+    def user_counts(self) -> np.ndarray:
+        return np.bincount(self.users.hotspot, minlength=self.n)
+
+    def subset(self, keep: Sequence[int] | np.ndarray) -> Scenario:
+        """The scenario restricted to hotspots ``keep`` (indices, in that order), users kept."""
+        keep = np.asarray(keep, dtype=np.int64)
+        remap = np.full(self.n, -1, dtype=np.int64)
+        remap[keep] = np.arange(len(keep))
+        mask = remap[self.users.hotspot] >= 0
+        users = Users(self.users.xy[mask], remap[self.users.hotspot[mask]],
+                      self.users.demand_mbit[mask])
+        return Scenario(self.depot, tuple(self.ids[i] for i in keep), self.centres[keep], users,
+                        self.params, self.uav, self.channel, self.seed)
+
+
+def draw_scenario(hmap: HotspotMap, active: Sequence[int] | np.ndarray, rng: np.random.Generator,
+                  params: ScenarioParams | None = None, *, uav: UAVParams | None = None,
+                  channel: ChannelParams | None = None, seed: int | None = None) -> Scenario:
+    """One realisation over the map's hotspots ``active`` (indices), users drawn with ``rng``."""
+    p = params or ScenarioParams()
+    active = np.asarray(active, dtype=np.int64)
+    centres = hmap.centres[active]
+    return Scenario(
+        depot=np.array([p.depot_x, p.depot_y]),
+        ids=tuple(hmap.ids[i] for i in active),
+        centres=centres,
+        users=draw_users(centres, rng, p),
+        params=p,
+        uav=uav or UAVParams(),
+        channel=channel or ChannelParams(),
+        seed=seed,
+    )
+
+
+def random_scenario(n_hotspots: int, seed: int, *, which: str = "test",
+                    params: ScenarioParams | None = None) -> Scenario:
+    """``n_hotspots`` hotspots drawn without replacement from the train or test map, users drawn
+    anew; everything from ``seed`` (the map itself comes from ``params.map_seed``)."""
+    p = params or ScenarioParams()
+    train, test = make_maps(p)
+    hmap = {"train": train, "test": test}.get(which)
+    if hmap is None:
+        raise ScenarioError(f"map: expected 'train' or 'test', got {which!r}")
+    if not 1 <= n_hotspots <= hmap.n_hotspots:
+        raise ScenarioError(
+            f"hotspots: expected 1..{hmap.n_hotspots} for the {which} map, got {n_hotspots}")
+    rng = np.random.default_rng(seed)
+    active = np.sort(rng.choice(hmap.n_hotspots, size=n_hotspots, replace=False))
+    return draw_scenario(hmap, active, rng, p, seed=seed)

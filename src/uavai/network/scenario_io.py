@@ -1,0 +1,522 @@
+"""Scenario files: JSON read and write (SPEC §7; format in docs/scenario.md).
+
+A file holds the depot and the active hotspots (``id``, ``x``, ``y``); everything else is optional
+and takes a documented default: ``seed`` (of the users drawn for hotspots without explicit users),
+``params`` (:class:`~uavai.params.ScenarioParams` keys), ``uav``, ``channel``, per hotspot ``users``
+(explicit, as :func:`save_scenario` writes them) or ``n_users``, and ``events`` (reserved for
+time-varying missions, kept raw for :mod:`uavai.network.events`).
+
+Loading checks, in order: the file can be read and is UTF-8 JSON; no NaN or infinite number anywhere;
+the shipped JSON Schema (``uavai/network/schemas/scenario.schema.json``); then what the schema cannot express
+(parameter ranges, coordinates inside the area, unique ids). The first problem found is raised as one
+:class:`~uavai.errors.ScenarioError` line ``<source>: <field path>: <problem>``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from collections.abc import Iterator, Mapping
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavai.errors import ParameterError, ScenarioError
+from uavai.fileio import atomic_write
+from uavai.network.scenario import DEPOT_ID, Scenario, Users, draw_users
+from uavai.params import ChannelParams, ScenarioParams, UAVParams
+
+#: Version written by :func:`save_scenario` (the only one there is).
+FORMAT_VERSION = 1
+#: Seed of the users drawn for hotspots without explicit users when the file gives none.
+DEFAULT_SEED = 0
+
+_PARAM_SECTIONS: dict[str, type] = {"params": ScenarioParams, "uav": UAVParams, "channel": ChannelParams}
+
+
+# ----------------------------------------------------------------------------------------- reading
+
+
+class _NonFinite:
+    """Stands for a NaN or infinite number met while parsing, so that its field can be named."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+def _parse_float(text: str) -> float | _NonFinite:
+    value = float(text)
+    return value if math.isfinite(value) else _NonFinite(f"{text} (overflows to infinity)")
+
+
+def _parse_int(text: str) -> int | _NonFinite:
+    """An integer, or a stand-in when it has more digits than Python converts (4300 by default)."""
+    try:
+        return int(text)
+    except ValueError:
+        digits = len(text.lstrip("-"))
+        return _NonFinite(f"{text[:12]}... ({digits} digits, overflows to infinity)")
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
+def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
+    """The parsed JSON of ``path`` and the source name used in messages."""
+    source = os.fspath(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{source}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{source}: is a directory, expected a scenario file") from None
+    except PermissionError:
+        raise ScenarioError(f"{source}: cannot read: permission denied") from None
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+    if not text.strip():
+        raise ScenarioError(f"{source}: empty file, expected a JSON object")
+    try:
+        data = json.loads(text, parse_constant=_NonFinite, parse_float=_parse_float, parse_int=_parse_int,
+                          object_pairs_hook=_no_duplicate_keys)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except _DuplicateKey as exc:
+        raise ScenarioError(f"{source}: duplicate key {json.dumps(exc.args[0])} in a JSON object") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: JSON nested too deeply") from None
+    return data, source
+
+
+def load_scenario_document(path: str | os.PathLike) -> tuple[Scenario, dict[str, Any]]:
+    """Read a scenario file; return the scenario and the raw (validated) document.
+
+    The document gives callers the fields the scenario does not hold, e.g. ``events``.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the file, the field path and the problem, for any unreadable or invalid file.
+    """
+    data, source = _read_document(path)
+    return scenario_from_dict(data, source=source), data
+
+
+def load_scenario(path: str | os.PathLike) -> Scenario:
+    """Read a scenario file (see :func:`load_scenario_document`)."""
+    return load_scenario_document(path)[0]
+
+
+# -------------------------------------------------------------------------------------- validation
+
+
+def _field(path: Any) -> str:
+    """``hotspots[3].x`` from a path of keys and indices."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _fail(source: str, path: Any, message: str) -> ScenarioError:
+    where = _field(path)
+    return ScenarioError(f"{source}: {where}: {message}" if where else f"{source}: {message}")
+
+
+def _show(value: Any) -> str:
+    """A value as the file spells it, shortened."""
+    if isinstance(value, _NonFinite):
+        return value.text
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list | tuple):
+        return "a list"
+    try:
+        text = json.dumps(value)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _area(data: Any) -> tuple[float, float, float]:
+    """Width, height and user radius as the document gives them (defaults where it does not)."""
+    defaults = ScenarioParams()
+    params = data.get("params") if isinstance(data, dict) else None
+    out = []
+    for name in ("width_m", "height_m", "user_radius_m"):
+        value = params.get(name) if isinstance(params, dict) else None
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        out.append(float(value) if ok else float(getattr(defaults, name)))
+    return out[0], out[1], out[2]
+
+
+def _coordinate_range(path: tuple, area: tuple[float, float, float]) -> tuple[float, float] | None:
+    """The allowed range of a depot, hotspot or user coordinate at ``path``, else None."""
+    width, height, radius = area
+    if not path or path[-1] not in ("x", "y"):
+        return None
+    size = width if path[-1] == "x" else height
+    if len(path) == 2 and path[0] == "depot":
+        return 0.0, size
+    if len(path) == 3 and path[0] == "hotspots":
+        return 0.0, size
+    if len(path) == 5 and path[0] == "hotspots" and path[2] == "users":
+        return -radius, size + radius
+    return None
+
+
+def _find_non_finite(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, Any]]:
+    """Every NaN or infinite number (or integer too large for a float) in the document, in order."""
+    if (isinstance(value, _NonFinite) or (isinstance(value, float) and not math.isfinite(value))
+            or (isinstance(value, int) and abs(value) > sys.float_info.max)):
+        yield path, value
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _find_non_finite(item, (*path, key))
+    elif isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            yield from _find_non_finite(item, (*path, i))
+
+
+def scenario_schema() -> dict[str, Any]:
+    """The JSON Schema shipped in the package (``network/schemas/scenario.schema.json``), a fresh copy."""
+    from importlib.resources import files
+
+    text = files("uavai.network").joinpath("schemas", "scenario.schema.json").read_text(encoding="utf-8")
+    return json.loads(text)
+
+
+@cache
+def _validator() -> Any:
+    import jsonschema
+
+    schema = scenario_schema()
+    cls = jsonschema.validators.validator_for(schema)
+    cls.check_schema(schema)
+    return cls(schema)
+
+
+_USER_KEYS = ("x", "y", "demand_mbit")
+
+
+def _plain_user(user: Any) -> bool:
+    """True when ``user`` satisfies the schema's ``$defs/user`` (a fast, exact re-statement of it)."""
+    return (type(user) is dict and len(user) == 3
+            and all(isinstance(user.get(k), int | float) and not isinstance(user.get(k), bool)
+                    for k in _USER_KEYS)
+            and user["demand_mbit"] >= 0)
+
+
+def _schema_view(data: Any) -> Any:
+    """``data`` with the user lists that are plainly valid left out, for a fast schema check.
+
+    jsonschema takes about 40 us per object; a 100-hotspot file holds 2500 users. Lists with any
+    user that is not plainly valid stay in, so the schema still reports the problem.
+    """
+    if not (isinstance(data, dict) and isinstance(data.get("hotspots"), list)):
+        return data
+    hotspots = []
+    for h in data["hotspots"]:
+        users = h.get("users") if isinstance(h, dict) else None
+        if isinstance(users, list) and users and all(_plain_user(u) for u in users):
+            h = {**h, "users": []}
+        hotspots.append(h)
+    return {**data, "hotspots": hotspots}
+
+
+_TYPE_WORDS = {"number": "a number", "integer": "an integer", "string": "a string",
+               "object": "an object", "array": "a list", "boolean": "true or false"}
+
+
+def _schema_message(error: Any, area: tuple[float, float, float]) -> str:
+    """One readable line for a jsonschema error."""
+    kind, expected, got = error.validator, error.validator_value, error.instance
+    if kind == "type":
+        words = " or ".join(_TYPE_WORDS.get(t, t) for t in np.atleast_1d(expected))
+        rng = _coordinate_range(tuple(error.absolute_path), area)
+        if rng is not None:
+            words = f"a number in [{rng[0]:g}, {rng[1]:g}]"
+        return f"expected {words}, got {_show(got)}"
+    if kind == "required":
+        missing = [k for k in expected if k not in got]
+        return f"missing key {', '.join(json.dumps(k) for k in missing)}"
+    if kind == "additionalProperties":
+        allowed = sorted(error.schema.get("properties", {}))
+        extra = sorted(k for k in got if k not in allowed)
+        return (f"unknown key {', '.join(json.dumps(k) for k in extra)};"
+                f" expected some of {', '.join(allowed)}")
+    if kind in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+        op = {"minimum": ">=", "maximum": "<=", "exclusiveMinimum": ">", "exclusiveMaximum": "<"}[kind]
+        word = "an integer" if error.schema.get("type") == "integer" else "a number"
+        return f"expected {word} {op} {expected:g}, got {_show(got)}"
+    if kind == "minLength":
+        return f"expected a non-empty string, got {_show(got)}"
+    if kind == "minItems":
+        return f"expected at least {expected} item(s), got none"
+    if kind == "const":
+        return f"expected {_show(expected)}, got {_show(got)}"
+    if kind == "enum":
+        return f"expected one of {', '.join(str(v) for v in expected)}, got {_show(got)}"
+    if kind == "not" and error.absolute_path and error.absolute_path[-1] == "id":
+        return f"{_show(got)} is reserved for the depot"
+    return error.message  # pragma: no cover - every keyword of the shipped schema is handled above
+
+
+def _params_section(data: dict[str, Any], key: str, source: str, overrides: Mapping[str, Any]) -> Any:
+    cls = _PARAM_SECTIONS[key]
+    values = {**data.get(key, {}), **overrides}
+    try:
+        return cls.from_dict(values)
+    except ParameterError as exc:
+        text = str(exc)
+        owner = f"{cls.__name__}."
+        if text.startswith(owner):
+            raise ScenarioError(f"{source}: {key}.{text[len(owner):]}") from None
+        raise ScenarioError(f"{source}: {key}: {text}") from None
+
+
+def _check_range(source: str, path: tuple, value: Any, lo: float, hi: float, note: str = "") -> float:
+    """``value`` as a float, if it lies in [lo, hi]."""
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not lo <= number <= hi:
+        raise _fail(source, path, f"expected a number in [{lo:g}, {hi:g}]{note}, got {_show(value)}")
+    return number
+
+
+def _check_document(data: Any, source: str) -> None:
+    """Steps 3 and 4 of the validation: no non-finite number anywhere, then the JSON Schema."""
+    area = _area(data)
+    for path, value in _find_non_finite(data):
+        rng = _coordinate_range(path, area)
+        words = f"a number in [{rng[0]:g}, {rng[1]:g}]" if rng else "a finite number"
+        raise _fail(source, path, f"expected {words}, got {_show(value)}")
+
+    import jsonschema.exceptions
+
+    error = jsonschema.exceptions.best_match(_validator().iter_errors(_schema_view(data)))
+    if error is not None:
+        raise _fail(source, tuple(error.absolute_path), _schema_message(error, area))
+
+
+def _read_parameters(data: dict[str, Any], source: str
+                     ) -> tuple[np.ndarray, ScenarioParams, UAVParams, ChannelParams]:
+    """The depot (inside the area) and the three parameter sections, defaults filled in."""
+    depot = data["depot"]
+    for axis in "xy":
+        given = data.get("params", {}).get(f"depot_{axis}")
+        if given is not None and given != depot[axis]:
+            raise _fail(source, ("params", f"depot_{axis}"),
+                        f"{_show(given)} disagrees with depot.{axis} = {_show(depot[axis])};"
+                        " omit it (the depot is given by depot)")
+    area = _params_section(data, "params", source, {"depot_x": 0.0, "depot_y": 0.0})
+    x = _check_range(source, ("depot", "x"), depot["x"], 0.0, area.width_m)
+    y = _check_range(source, ("depot", "y"), depot["y"], 0.0, area.height_m)
+    params = _params_section(data, "params", source, {"depot_x": x, "depot_y": y})
+    return (np.array([x, y]), params, _params_section(data, "uav", source, {}),
+            _params_section(data, "channel", source, {}))
+
+
+def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, source: str
+                   ) -> tuple[np.ndarray, dict[int, tuple[np.ndarray, np.ndarray]], dict[int, int]]:
+    """Centres (N, 2), explicit users {index: (xy, demand)} and fixed counts {index: n_users}."""
+    centres = np.zeros((len(hotspots), 2))
+    sizes = (("x", params.width_m), ("y", params.height_m))
+    radius = params.user_radius_m
+    first_at: dict[str, int] = {}
+    explicit: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    fixed_counts: dict[int, int] = {}
+    for i, h in enumerate(hotspots):
+        if h["id"] in first_at:
+            raise _fail(source, ("hotspots", i, "id"),
+                        f"duplicate id {json.dumps(h['id'])} (first at hotspots[{first_at[h['id']]}])")
+        first_at[h["id"]] = i
+        for j, (axis, size) in enumerate(sizes):
+            centres[i, j] = _check_range(source, ("hotspots", i, axis), h[axis], 0.0, size)
+        if "users" in h and "n_users" in h:
+            raise _fail(source, ("hotspots", i), "give users or n_users, not both")
+        if "users" in h:
+            xy = np.array([[_check_range(source, ("hotspots", i, "users", k, axis), u[axis], -radius,
+                                         size + radius, " (the area grown by params.user_radius_m)")
+                            for axis, size in sizes] for k, u in enumerate(h["users"])]).reshape(-1, 2)
+            explicit[i] = (xy, np.array([float(u["demand_mbit"]) for u in h["users"]]))
+        elif "n_users" in h:
+            fixed_counts[i] = int(h["n_users"])
+    return centres, explicit, fixed_counts
+
+
+def _assemble_users(centres: np.ndarray, explicit: dict[int, tuple[np.ndarray, np.ndarray]],
+                    fixed_counts: dict[int, int], seed: int, params: ScenarioParams) -> Users:
+    """Explicit users plus users drawn for the other hotspots, grouped by hotspot (stable)."""
+    drawn_idx = np.array([i for i in range(len(centres)) if i not in explicit], dtype=np.int64)
+    parts = [(xy, np.full(len(xy), i, dtype=np.int64), demand) for i, (xy, demand) in explicit.items()]
+    if len(drawn_idx):
+        rng = np.random.default_rng(seed)
+        free = np.array([int(i) not in fixed_counts for i in drawn_idx])
+        counts = np.array([fixed_counts.get(int(i), 0) for i in drawn_idx], dtype=np.int64)
+        counts[free] = np.maximum(1, rng.poisson(params.users_mean, int(free.sum())))
+        drawn = draw_users(centres[drawn_idx], rng, params, counts=counts)
+        parts.append((drawn.xy, drawn_idx[drawn.hotspot], drawn.demand_mbit))
+    if not parts:
+        return Users.empty()
+    hotspot = np.concatenate([p[1] for p in parts])
+    order = np.argsort(hotspot, kind="stable")
+    return Users(np.concatenate([p[0] for p in parts])[order], hotspot[order],
+                 np.concatenate([p[2] for p in parts])[order])
+
+
+def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
+    """Build a scenario from a parsed document (the file format of docs/scenario.md).
+
+    Users of hotspots without explicit ``users`` are drawn with ``numpy.random.default_rng(seed)``
+    (``seed`` from the document, else :data:`DEFAULT_SEED`), in hotspot order, by
+    :func:`uavai.network.scenario.draw_users` (``n_users`` fixes K_n; otherwise K_n = max(1, Poisson)).
+    The scenario's ``seed`` is that seed, or None when nothing was drawn and the file gives none.
+
+    Raises
+    ------
+    ScenarioError
+        ``<source>: <field path>: <problem>`` for the first problem found.
+    """
+    _check_document(data, source)
+    depot, params, uav, channel = _read_parameters(data, source)
+    hotspots = data["hotspots"]
+    centres, explicit, fixed_counts = _read_hotspots(hotspots, params, source)
+    seed = int(data.get("seed", DEFAULT_SEED))
+    users = _assemble_users(centres, explicit, fixed_counts, seed, params)
+    drew = len(explicit) < len(hotspots)
+    return Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
+                    params=params, uav=uav, channel=channel,
+                    seed=seed if ("seed" in data or drew) else None)
+
+
+# ----------------------------------------------------------------------------------------- writing
+
+
+def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None) -> dict[str, Any]:
+    """The document :func:`save_scenario` writes: every parameter and every user explicit.
+
+    ``params`` is written without ``depot_x``/``depot_y``: the depot is ``depot``. Users are listed
+    under their hotspot, in their order in ``scenario.users``. ``events`` (a list), when given, is
+    stored as it is.
+    """
+    if DEPOT_ID in scenario.ids:  # pragma: no cover - Scenario itself refuses it
+        raise ScenarioError(f"hotspot id {DEPOT_ID!r} is reserved for the depot")
+    users = scenario.users
+    order = np.argsort(users.hotspot, kind="stable")
+    hotspot = users.hotspot[order]
+    xy = users.xy[order].tolist()
+    demand = users.demand_mbit[order].tolist()
+    bounds = np.searchsorted(hotspot, np.arange(scenario.n + 1))
+    hotspots = []
+    for i, (hid, (x, y)) in enumerate(zip(scenario.ids, scenario.centres.tolist(), strict=True)):
+        lo, hi = int(bounds[i]), int(bounds[i + 1])
+        hotspots.append({
+            "id": hid, "x": x, "y": y,
+            "users": [{"x": xy[k][0], "y": xy[k][1], "demand_mbit": demand[k]} for k in range(lo, hi)],
+        })
+    params = scenario.params.to_dict()
+    del params["depot_x"], params["depot_y"]
+    doc: dict[str, Any] = {"version": FORMAT_VERSION}
+    if scenario.seed is not None:
+        doc["seed"] = int(scenario.seed)
+    doc["depot"] = {"x": float(scenario.depot[0]), "y": float(scenario.depot[1])}
+    doc["params"] = params
+    doc["uav"] = scenario.uav.to_dict()
+    doc["channel"] = scenario.channel.to_dict()
+    doc["hotspots"] = hotspots
+    if events is not None:
+        doc["events"] = list(events)
+    return doc
+
+
+def _dumps(doc: dict[str, Any]) -> str:
+    """JSON text with one line per top-level field, hotspot, user and event."""
+    def one(value: Any) -> str:
+        return json.dumps(value, allow_nan=False)
+
+    lines = ["{"]
+    keys = list(doc)
+    for k, key in enumerate(keys):
+        comma = "," if k + 1 < len(keys) else ""
+        value = doc[key]
+        if key == "hotspots" and value:
+            lines.append('  "hotspots": [')
+            for i, h in enumerate(value):
+                end = "," if i + 1 < len(value) else ""
+                head = {kk: vv for kk, vv in h.items() if kk != "users"}
+                if not h.get("users"):
+                    lines.append(f"    {one(h)}{end}")
+                    continue
+                lines.append(f"    {one(head)[:-1]}, \"users\": [")
+                users = h["users"]
+                lines.extend(f"      {one(u)}{',' if j + 1 < len(users) else ''}"
+                             for j, u in enumerate(users))
+                lines.append(f"    ]}}{end}")
+            lines.append(f"  ]{comma}")
+        elif key == "events" and value:
+            lines.append('  "events": [')
+            lines.extend(f"    {one(e)}{',' if j + 1 < len(value) else ''}" for j, e in enumerate(value))
+            lines.append(f"  ]{comma}")
+        else:
+            lines.append(f"  {one(key)}: {one(value)}{comma}")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[Any] | None = None) -> None:
+    """Write ``scenario`` (and ``events``, if given) to ``path`` atomically; reloads exactly.
+
+    Raises
+    ------
+    ScenarioError
+        When ``events`` cannot be written as JSON (e.g. it holds NaN) or ``path`` cannot be written.
+    """
+    try:
+        text = _dumps(scenario_to_dict(scenario, events=events))
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{os.fspath(path)}: cannot write as JSON: {exc}") from None
+    try:
+        with atomic_write(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise ScenarioError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
+
+
+__all__ = [
+    "DEFAULT_SEED",
+    "FORMAT_VERSION",
+    "load_scenario",
+    "load_scenario_document",
+    "save_scenario",
+    "scenario_from_dict",
+    "scenario_schema",
+    "scenario_to_dict",
+]

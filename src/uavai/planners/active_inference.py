@@ -1,0 +1,313 @@
+"""The active-inference core of paper §3.2: every step that the ``ain`` and ``ain-paper`` planners share.
+
+The planners only configure these steps (see docs/planner.md for which one does what):
+
+- :func:`split_letters`: normal letters (in the dictionary) and novel letters;
+- :func:`probable_words`: n probable words over the normal letters sampled from Pi (eq. 5);
+- :func:`reference_word`: the candidate of least Levenshtein distance to the dictionary (eq. 6), or
+  :func:`expected_free_energy` for the choice by predicted completion time;
+- :func:`word_prediction`: the Kalman prediction of [R_cum, T_cum] along a word (eq. 3c);
+- :func:`insertion_surprise`: the expected surprise (Bhattacharyya distance, eq. 7) of inserting a
+  letter on each edge, and :func:`insert_by_surprise` / :func:`insert_least_surprise`: the insertion
+  of novel letters by least expected surprise (eq. 8), in the scenario's order or over all pairs;
+- :func:`predicted_time_cost`: the predicted edge times that a surprise-reducing local search uses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numba import njit
+from rapidfuzz import process
+from rapidfuzz.distance import Levenshtein
+
+from uavai.errors import ParameterError
+from uavai.learning.dictionary import letters_to_string
+from uavai.learning.surprise import bhattacharyya_2d, least_surprise
+from uavai.learning.world_model import WorldModel
+from uavai.network.scenario import Scenario
+from uavai.planners.base import PlannerError
+from uavai.routing.local_search import improve_path, improve_tour
+
+#: Default number n of probable words generated (paper eq. 5 leaves n open).
+N_WORDS = 50
+
+
+def split_letters(world: WorldModel, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
+    """Step 1: boolean mask over ``ids``, True for normal letters (seen in training), False for novel.
+
+    With ``centres``, a known id at another place than in training is novel (see
+    :meth:`~uavai.learning.world_model.WorldModel.letter_indices`).
+    """
+    return world.known(ids, centres)
+
+
+def probable_words(world: WorldModel, known_ids: Sequence[str], n: int,
+                   rng: np.random.Generator) -> list[tuple[str, ...]]:
+    """Step 2 (eq. 5): ``n`` words over all ``known_ids``, each sampled from Pi.
+
+    A word starts at the depot; the next letter is drawn from the current letter's row of Pi restricted
+    to the known letters not yet in the word and renormalised. When that row has no mass left, the
+    next letter is drawn uniformly among the remaining ones. The n words are drawn together
+    (vectorised), each from ``rng``.
+    """
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise ParameterError(f"probable words: expected n >= 1, got {n!r}")
+    known_ids = list(known_ids)
+    k = len(known_ids)
+    if k == 0:
+        return [() for _ in range(n)]
+    letters = np.array([world.letter_index[h] for h in known_ids], dtype=np.int64)
+    sub = world.pi[np.ix_(np.concatenate([[0], letters]), letters)]   # row 0: the depot
+    cur = np.zeros(n, dtype=np.int64)
+    free = np.ones((n, k), dtype=bool)
+    out = np.empty((n, k), dtype=np.int64)
+    rows = np.arange(n)
+    for t in range(k):
+        p = sub[cur] * free
+        mass = p.sum(axis=1)
+        p = np.where(mass[:, None] > 0, p, free.astype(float))
+        cdf = np.cumsum(p, axis=1)
+        r = rng.random(n) * cdf[:, -1]
+        choice = np.argmax(cdf > r[:, None], axis=1)
+        out[:, t] = choice
+        free[rows, choice] = False
+        cur = choice + 1
+    return [tuple(known_ids[j] for j in row) for row in out]
+
+
+def levenshtein_to_dictionary(world: WorldModel, candidates: Sequence[Sequence[str]]) -> np.ndarray:
+    """min over the dictionary of D_lev(candidate, word), for each candidate (either orientation).
+
+    Words are compared as strings of one character per letter with rapidfuzz's batched ``cdist``
+    (measured faster than comparing tuples of ids). A candidate may hold ids the model never saw.
+    """
+    if not candidates:
+        return np.zeros(0, dtype=np.int64)
+    index = world.letter_index
+    base = world.n_letters
+    extra: dict[str, int] = {}
+
+    def code(h: str) -> int:
+        if h in index:
+            return index[h]
+        return extra.setdefault(h, base + len(extra))
+
+    fwd = [letters_to_string([code(h) for h in c]) for c in candidates]
+    both = fwd + [s[::-1] for s in fwd]
+    dist = process.cdist(both, world.dictionary_strings, scorer=Levenshtein.distance, dtype=np.int32)
+    best = dist.min(axis=1) if dist.shape[1] else np.array([len(s) for s in both])
+    n = len(fwd)
+    return np.minimum(best[:n], best[n:]).astype(np.int64)
+
+
+def reference_word(world: WorldModel, candidates: Sequence[Sequence[str]]) -> tuple[str, ...]:
+    """Step 3 (eq. 6): the candidate with the least Levenshtein distance to the dictionary (first on ties)."""
+    if not candidates:
+        raise PlannerError("reference word: no candidate words")
+    dist = levenshtein_to_dictionary(world, candidates)
+    return tuple(candidates[int(np.argmin(dist))])
+
+
+def word_prediction(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman prediction of [R_cum, T_cum] at the end of the node sequence ``seq`` (eq. 3c, closed form:
+    the sums of the generalized letters' increments and covariances along the word)."""
+    a, b = seq[:-1], seq[1:]
+    return mean[a, b].sum(axis=0), cov[a, b].sum(axis=0)
+
+
+def insertion_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new: int, obs_var: float,
+                       ref: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Expected surprise (eq. 7) of inserting node ``new`` on each edge of the node sequence ``seq``.
+
+    Candidate t replaces edge (seq[t], seq[t + 1]) by two edges through ``new``; its predicted
+    [R_cum, T_cum] is compared with the prediction of ``seq`` itself (the reference), both seen
+    through the observation model (eq. 3d: covariance + obs_var I).
+    """
+    mu0, p0 = ref if ref is not None else word_prediction(mean, cov, seq)
+    a, b = seq[:-1], seq[1:]
+    mu = mu0 - mean[a, b] + mean[a, new] + mean[new, b]
+    p = p0 - cov[a, b] + cov[a, new] + cov[new, b]
+    r = obs_var * np.eye(2)
+    return bhattacharyya_2d(mu0, p0 + r, mu, p + r)
+
+
+def insert_by_surprise(mean: np.ndarray, cov: np.ndarray, seq: Sequence[int], new_nodes: Sequence[int],
+                       obs_var: float) -> np.ndarray:
+    """Step 4 (eqs. 7-8): insert ``new_nodes`` one at a time, in the order given, each on the edge of
+    least expected surprise; the winning word is the reference for the next letter."""
+    seq = np.asarray(seq, dtype=np.int64)
+    for k in new_nodes:
+        ups = insertion_surprise(mean, cov, seq, int(k), obs_var)
+        t = least_surprise(ups)
+        seq = np.insert(seq, t + 1, int(k))
+    return seq
+
+def known_reference(world: WorldModel, scenario: Scenario, n_words: int,
+                    rng: np.random.Generator) -> tuple[str, ...]:
+    """Steps 1-3 of §3.2: the reference word (eq. 6) over the scenario's normal letters."""
+    known = split_letters(world, scenario.ids, scenario.centres)
+    known_ids = [h for h, k in zip(scenario.ids, known, strict=True) if k]
+    if len(known_ids) <= 1:
+        return tuple(known_ids)
+    return reference_word(world, probable_words(world, known_ids, n_words, rng))
+
+
+@njit(cache=True)
+def _bhattacharyya_delta(p0: np.ndarray, dm0: float, dm1: float, d00: float, d01: float,
+                         d10: float, d11: float, r: float) -> float:
+    """Eq. 7 between N(mu0, P0 + rI) and N(mu0 + dm, P0 + dP + rI) (2-D, explicit inverses)."""
+    a0 = p0[0, 0] + r
+    b0 = p0[0, 1]
+    c0 = p0[1, 0]
+    e0 = p0[1, 1] + r
+    a1 = a0 + d00
+    b1 = b0 + d01
+    c1 = c0 + d10
+    e1 = e0 + d11
+    a = 0.5 * (a0 + a1)
+    b = 0.5 * (b0 + b1)
+    c = 0.5 * (c0 + c1)
+    e = 0.5 * (e0 + e1)
+    det = a * e - b * c
+    maha = (e * dm0 * dm0 - (b + c) * dm0 * dm1 + a * dm1 * dm1) / det
+    det0 = a0 * e0 - b0 * c0
+    det1 = a1 * e1 - b1 * c1
+    return 0.125 * maha + 0.5 * (np.log(det) - 0.5 * (np.log(det0) + np.log(det1)))
+
+
+@njit(cache=True)
+def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pending: np.ndarray,
+                      obs_var: float) -> np.ndarray:
+    """Insert every node of ``pending``: at each step the (node, edge) pair of least expected surprise
+    (eq. 8 over all pairs) relative to the current word's prediction, which then becomes the reference."""
+    m = len(seq0)
+    k = len(pending)
+    seq = np.empty(m + k, dtype=np.int64)
+    seq[:m] = seq0
+    length = m
+    mu0 = np.zeros(2)
+    p0 = np.zeros((2, 2))
+    for t in range(m - 1):
+        a = seq[t]
+        b = seq[t + 1]
+        mu0 += mean[a, b]
+        p0 += cov[a, b]
+    done = np.zeros(k, dtype=np.bool_)
+    for _ in range(k):
+        best = np.inf
+        best_i = -1
+        best_t = -1
+        for i in range(k):
+            if done[i]:
+                continue
+            v = pending[i]
+            for t in range(length - 1):
+                a = seq[t]
+                b = seq[t + 1]
+                dm0 = mean[a, v, 0] + mean[v, b, 0] - mean[a, b, 0]
+                dm1 = mean[a, v, 1] + mean[v, b, 1] - mean[a, b, 1]
+                ups = _bhattacharyya_delta(
+                    p0, dm0, dm1,
+                    cov[a, v, 0, 0] + cov[v, b, 0, 0] - cov[a, b, 0, 0],
+                    cov[a, v, 0, 1] + cov[v, b, 0, 1] - cov[a, b, 0, 1],
+                    cov[a, v, 1, 0] + cov[v, b, 1, 0] - cov[a, b, 1, 0],
+                    cov[a, v, 1, 1] + cov[v, b, 1, 1] - cov[a, b, 1, 1], obs_var)
+                if ups < best:
+                    best = ups
+                    best_i = i
+                    best_t = t
+        if best_i < 0:
+            raise ValueError("no finite expected surprise")
+        v = pending[best_i]
+        a = seq[best_t]
+        b = seq[best_t + 1]
+        mu0 += mean[a, v] + mean[v, b] - mean[a, b]
+        p0 += cov[a, v] + cov[v, b] - cov[a, b]
+        for j in range(length, best_t + 1, -1):
+            seq[j] = seq[j - 1]
+        seq[best_t + 1] = v
+        length += 1
+        done[best_i] = True
+    return seq
+
+
+def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new_nodes: np.ndarray,
+                          obs_var: float) -> np.ndarray:
+    """Insert ``new_nodes`` into the node sequence ``seq``, each step taking the (letter, edge) pair of
+    least expected surprise over all pending letters and all edges (eqs. 7-8).
+
+    Raises ParameterError for tables that are not finite, nodes outside them or ``obs_var <= 0`` (the
+    compiled kernel checks no bounds).
+    """
+    new_nodes = np.ascontiguousarray(new_nodes, dtype=np.int64)
+    seq = np.ascontiguousarray(seq, dtype=np.int64)
+    if len(new_nodes) == 0:
+        return seq.copy()
+    mean = np.ascontiguousarray(mean, dtype=float)
+    cov = np.ascontiguousarray(cov, dtype=float)
+    n = len(mean)
+    if mean.shape != (n, n, 2) or cov.shape != (n, n, 2, 2):
+        raise ParameterError(f"insertion: expected tables (n, n, 2) and (n, n, 2, 2), got {mean.shape} "
+                             f"and {cov.shape}")
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+        raise ParameterError("insertion: the predicted increments must be finite numbers")
+    nodes = np.concatenate([seq, new_nodes])
+    if len(seq) < 2 or nodes.min() < 0 or nodes.max() >= n:
+        raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
+    if not obs_var > 0:
+        raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
+    try:
+        return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
+    except ValueError as exc:   # every candidate's surprise is NaN: covariances that are not covariances
+        raise ParameterError(f"insertion: {exc} (are the covariances positive semi-definite?)") from None
+
+
+def predicted_time_cost(mean: np.ndarray) -> np.ndarray:
+    """Symmetric matrix of predicted edge times for the local search: (T[a, b] + T[b, a]) / 2.
+
+    Over a closed tour (or an open path with fixed ends) it differs from the predicted completion time
+    T_cum of the word by a constant (each node's service part is counted once whatever the order), so
+    shortening it reduces the predicted completion time, and the surprise against the preference.
+    """
+    t = mean[:, :, 1]
+    cost = 0.5 * (t + t.T)
+    np.fill_diagonal(cost, 0.0)
+    return np.ascontiguousarray(cost)
+
+
+def expected_free_energy(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray) -> float:
+    """G(w) of a word: its predicted completion time T_cum (scaled units; see module docstring)."""
+    mu, _ = word_prediction(mean, cov, seq)
+    return float(mu[1])
+
+
+_WARM = False
+
+
+def warm_up() -> None:
+    """Load the compiled numba kernels once per process (insertion, tour and path local search) on a
+    tiny problem, so that the first timed plan or replan measures planning, not loading (~0.3 s)."""
+    global _WARM
+    if _WARM:
+        return
+    rng = np.random.default_rng(0)
+    pts = rng.random((9, 2))
+    cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    mean = np.stack([np.zeros_like(cost), cost], axis=-1)
+    cov = np.broadcast_to(1e-3 * np.eye(2), (9, 9, 2, 2)).copy()
+    seq = insert_least_surprise(mean, cov, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
+    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
+    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
+    _WARM = True
+
+
+def world_of(bundle: Any) -> WorldModel:
+    if bundle is None:
+        raise PlannerError("this method needs a world model: train one with `uavai train --out MODEL`")
+    world = getattr(bundle, "world", bundle)
+    if not isinstance(world, WorldModel):
+        raise PlannerError(f"expected a world model bundle, got {type(bundle).__name__}")
+    return world

@@ -1,0 +1,87 @@
+"""Exact TSPWP by Held-Karp dynamic programming, prize collecting included (SPEC §2).
+
+For every subset S of hotspots, the DP gives the shortest closed tour depot -> S -> depot; the best
+route is the subset (and its order) of least eq. 2 objective among those that hold every required
+hotspot and fit the completion-time budget. O(2^N N^2) time: limited to N <= 12. With
+``Problem.start`` the paths begin at the start instead of the depot (open path start -> S -> depot).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavai.errors import SolverError
+from uavai.routing.tspwp import Problem
+
+MAX_EXACT = 12
+
+
+def held_karp(dist_m: np.ndarray, first_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest paths depot -> subset -> last hotspot.
+
+    ``dist_m`` is the (N + 1)^2 node matrix with the depot at node 0. Returns ``cost`` (2^N, N):
+    length of the best path from the depot through subset ``mask`` ending at hotspot ``j``
+    (inf when j is not in the mask), and ``parent`` (2^N, N): the hotspot before ``j`` (-1 first).
+    ``first_m`` (N,), when given, replaces the depot's distances to the hotspots: the paths then begin
+    at another origin (the start of an open path).
+    """
+    n = len(dist_m) - 1
+    d0 = dist_m[0, 1:] if first_m is None else np.asarray(first_m, dtype=float)
+    d = dist_m[1:, 1:]
+    size = 1 << n
+    cost = np.full((size, n), np.inf)
+    parent = np.full((size, n), -1, dtype=np.int64)
+    for j in range(n):
+        cost[1 << j, j] = d0[j]
+    bits = np.arange(n)
+    for mask in range(1, size):
+        members = bits[(mask >> bits) & 1 == 1]
+        if len(members) < 2:
+            continue
+        prev = mask ^ (1 << members)                      # subset without j, per member j
+        cand = cost[prev][:, members] + d[np.ix_(members, members)].T  # [j, k]: via k then j
+        best = np.argmin(cand, axis=1)
+        cost[mask, members] = cand[np.arange(len(members)), best]
+        parent[mask, members] = members[best]
+    return cost, parent
+
+
+def solve_exact(problem: Problem, seed: int = 0) -> np.ndarray:
+    """Optimal route of eq. 2 (ties broken towards the smaller subset index, deterministically)."""
+    del seed  # exact: no randomness
+    n = problem.n
+    if n > MAX_EXACT:
+        raise SolverError(f"exact: at most {MAX_EXACT} hotspots, got {n}; use another solver")
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    start = problem.start_dist_m
+    cost, parent = held_karp(problem.dist_m, None if start is None else start[1:])
+    size = 1 << n
+    back = cost + problem.dist_m[1:, 0][None, :]
+    last = np.argmin(back, axis=1)
+    tour_m = back[np.arange(size), last]
+    tour_m[0] = 0.0 if start is None else float(start[0])
+    masks = np.arange(size)
+    bits = ((masks[:, None] >> np.arange(n)[None, :]) & 1).astype(float)
+    prize = bits @ problem.prize_mbps
+    service = bits @ problem.service_s
+    w = problem.weights
+    obj = w.alpha * tour_m / 1000.0 - w.beta * prize
+    ok = np.ones(size, dtype=bool)
+    if problem.required is not None and len(problem.required):
+        req = int(np.bitwise_or.reduce(1 << np.asarray(problem.required, dtype=np.int64)))
+        ok &= (masks & req) == req
+    if w.budget_s is not None:
+        ok &= tour_m / problem.speed_mps + service <= w.budget_s + 1e-9
+    if not ok.any():
+        raise SolverError("exact: no route visits every required hotspot within the budget")
+    obj = np.where(ok, obj, np.inf)
+    mask = int(np.argmin(obj))
+    route = []
+    j = int(last[mask]) if mask else -1
+    while mask:
+        route.append(j)
+        pj = int(parent[mask, j])
+        mask ^= 1 << j
+        j = pj
+    return np.array(route[::-1], dtype=np.int64)

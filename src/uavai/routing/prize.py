@@ -1,0 +1,135 @@
+"""The prize-collecting step shared by the heuristic solvers (paper eq. 2; SPEC §2).
+
+A TSP tour over every hotspot is the starting point; then, in turn:
+
+1. budget: while the completion time exceeds ``budget_s``, drop the non-required hotspot with the
+   lowest prize per second saved (R_j / (detour_j / v + tau_j)), the "worst prize/detour ratio";
+2. drop: while some non-required hotspot has alpha * detour_km > beta * R_j, drop the one where the
+   difference (the gain in eq. 2) is largest;
+3. add: while some skipped hotspot has beta * R_j > alpha * (cheapest insertion detour, km) and fits
+   the budget, insert the most profitable one at its cheapest edge;
+4. when anything changed, the route is re-optimised by the caller's ``reoptimise`` and the step
+   repeats (at most ``max_rounds`` times).
+
+Every accepted change lowers the eq. 2 objective, so the step terminates; ``detour_j`` is
+c(prev, j) + c(j, next) - c(prev, next) on the route's open path origin -> route -> depot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from uavai.errors import SolverError
+from uavai.routing.tspwp import Problem
+
+_EPS = 1e-12
+
+
+def extended_dist_m(problem: Problem) -> np.ndarray:
+    """(N + 2)^2 distances: node 0 the depot, 1..N the hotspots, N + 1 the origin (start or depot)."""
+    n = problem.n
+    d = np.empty((n + 2, n + 2))
+    d[: n + 1, : n + 1] = problem.dist_m
+    origin = problem.dist_m[0] if problem.start_dist_m is None else problem.start_dist_m
+    d[n + 1, : n + 1] = origin
+    d[: n + 1, n + 1] = origin
+    d[n + 1, n + 1] = 0.0
+    return d
+
+
+def _path(route: np.ndarray, n: int) -> np.ndarray:
+    return np.concatenate([[n + 1], route + 1, [0]])
+
+
+def _detours(d: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Detour (m) of every inner node of ``path``."""
+    prev, cur, nxt = path[:-2], path[1:-1], path[2:]
+    return d[prev, cur] + d[cur, nxt] - d[prev, nxt]
+
+
+def _time_s(problem: Problem, d: np.ndarray, route: np.ndarray) -> float:
+    path = _path(route, problem.n)
+    return float(d[path[:-1], path[1:]].sum()) / problem.speed_mps + float(problem.service_s[route].sum())
+
+
+def _required_mask(problem: Problem) -> np.ndarray:
+    mask = np.zeros(problem.n, dtype=bool)
+    if problem.required is not None and len(problem.required):
+        mask[np.asarray(problem.required, dtype=np.int64)] = True
+    return mask
+
+
+def _fit_budget(problem: Problem, d: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    budget = problem.weights.budget_s
+    if budget is None:
+        return route
+    while _time_s(problem, d, route) > budget + 1e-9:
+        free = ~required[route]
+        if not free.any():
+            raise SolverError("no route visits every required hotspot within the budget "
+                              f"({budget:g} s)")
+        saved_s = _detours(d, _path(route, problem.n)) / problem.speed_mps + problem.service_s[route]
+        ratio = np.where(free, problem.prize_mbps[route] / np.maximum(saved_s, _EPS), np.inf)
+        route = np.delete(route, int(np.argmin(ratio)))
+    return route
+
+
+def _drop(problem: Problem, d: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    w = problem.weights
+    while len(route):
+        gain = w.alpha * _detours(d, _path(route, problem.n)) / 1000.0 - w.beta * problem.prize_mbps[route]
+        gain[required[route]] = -np.inf
+        k = int(np.argmax(gain))
+        if gain[k] <= _EPS:
+            break
+        route = np.delete(route, k)
+    return route
+
+
+def _add(problem: Problem, d: np.ndarray, route: np.ndarray) -> np.ndarray:
+    w = problem.weights
+    budget = problem.weights.budget_s
+    n = problem.n
+    while True:
+        skipped = np.setdiff1d(np.arange(n), route)
+        if skipped.size == 0:
+            return route
+        path = _path(route, n)
+        a, b = path[:-1], path[1:]
+        v = skipped + 1
+        ins = d[v][:, a] + d[v][:, b] - d[a, b][None, :]                  # (skipped, edges) metres
+        if budget is not None:
+            slack = budget - _time_s(problem, d, route)
+            extra = ins / problem.speed_mps + problem.service_s[skipped][:, None]
+            ins = np.where(extra <= slack + 1e-9, ins, np.inf)
+        edge = np.argmin(ins, axis=1)
+        best = ins[np.arange(len(skipped)), edge]
+        profit = w.beta * problem.prize_mbps[skipped] - w.alpha * best / 1000.0
+        k = int(np.argmax(profit))
+        if not profit[k] > _EPS:
+            return route
+        route = np.insert(route, int(edge[k]), skipped[k])
+
+
+def prize_collect(problem: Problem, route: np.ndarray,
+                  reoptimise: Callable[[np.ndarray], np.ndarray] | None = None,
+                  max_rounds: int = 10) -> np.ndarray:
+    """Budget, drop and add steps on a route (hotspot indices), re-optimising after each change.
+
+    ``reoptimise(route) -> route`` reorders a route over the same hotspots (never longer).
+    Raises SolverError when the required hotspots alone do not fit the budget.
+    """
+    d = extended_dist_m(problem)
+    required = _required_mask(problem)
+    route = np.asarray(route, dtype=np.int64)
+    for _ in range(max_rounds):
+        new = _add(problem, d, _drop(problem, d, _fit_budget(problem, d, route, required), required))
+        changed = not np.array_equal(new, route)
+        route = new
+        if not changed:
+            break
+        if reoptimise is not None and len(route) > 2:
+            route = reoptimise(route)
+    return route

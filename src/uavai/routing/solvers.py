@@ -1,0 +1,118 @@
+"""TSPWP optimizers behind one interface (SPEC §2).
+
+``solve(problem, solver, seed=...)`` runs a registered solver, validates its route with the one
+route validator, and returns a :class:`Solution`. Solvers are functions
+``(problem, seed, **options) -> route``; register new ones with :func:`register`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uavai.errors import SolverError
+from uavai.routing import references as _refs
+from uavai.routing.exact import MAX_EXACT, solve_exact
+from uavai.routing.heuristics import solve_ils, solve_two_opt
+from uavai.routing.tspwp import Problem, RouteMetrics, route_metrics, validate_route, within_budget
+
+SolverFn = Callable[..., np.ndarray]
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """A registered solver: its function, a one-line description, whether it can run here."""
+
+    name: str
+    fn: SolverFn
+    description: str
+    available: Callable[[], bool] = field(default=lambda: True)
+    max_n: int | None = None
+    requires: str | None = None
+
+
+_REGISTRY: dict[str, SolverSpec] = {}
+
+
+def register(name: str, fn: SolverFn, description: str, *,
+             available: Callable[[], bool] | None = None, max_n: int | None = None,
+             requires: str | None = None) -> None:
+    """Add a solver to the registry under ``name``; ``requires`` names the package it needs."""
+    _REGISTRY[name] = SolverSpec(name, fn, description, available or (lambda: True), max_n, requires)
+
+
+def solvers() -> dict[str, SolverSpec]:
+    """Every registered solver, available here or not."""
+    return dict(_REGISTRY)
+
+
+def available_solvers() -> list[str]:
+    return [name for name, spec in _REGISTRY.items() if spec.available()]
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    route: np.ndarray
+    metrics: RouteMetrics
+    solver: str
+    time_s: float
+    n_hotspots: int
+
+    @property
+    def skipped(self) -> np.ndarray:
+        """Hotspot indices the route does not visit."""
+        return np.setdiff1d(np.arange(self.n_hotspots), self.route)
+
+
+def solve(problem: Problem, solver: str = "default", *, seed: int = 0, **options) -> Solution:
+    """Solve ``problem`` with the named solver; the route is validated and checked for the budget."""
+    spec = _REGISTRY.get(solver)
+    if spec is None:
+        raise SolverError(f"unknown solver {solver!r}; expected one of {', '.join(_REGISTRY)}")
+    if not spec.available():
+        needs = f" (needs the {spec.requires} package)" if spec.requires else ""
+        raise SolverError(f"solver {solver!r} is not installed{needs}: pip install 'uavai[solvers]'")
+    try:
+        inspect.signature(spec.fn).bind(problem, seed, **options)
+    except TypeError:
+        params = [p for p in inspect.signature(spec.fn).parameters.values()
+                  if p.kind is p.KEYWORD_ONLY]
+        allowed = ", ".join(p.name for p in params) or "none"
+        raise SolverError(f"solver {solver!r}: unknown option(s) {', '.join(sorted(options))}; "
+                          f"expected: {allowed}") from None
+    if spec.max_n is not None and problem.n > spec.max_n:
+        raise SolverError(f"solver {solver!r}: at most {spec.max_n} hotspots, got {problem.n}")
+    start = time.perf_counter()
+    route = spec.fn(problem, seed, **options)
+    elapsed = time.perf_counter() - start
+    route = validate_route(route, problem.n, problem.required)
+    if not within_budget(problem, route):
+        raise SolverError(f"solver {solver!r} returned a route over the budget")
+    return Solution(route, route_metrics(problem, route), solver, elapsed, problem.n)
+
+
+def _solve_default(problem: Problem, seed: int = 0, *, kicks: int | None = None,
+                   time_limit_s: float | None = None) -> np.ndarray:
+    """Exact below its size limit, else ``ils`` (options go to ``ils``; docs/optimizer.md says why)."""
+    if problem.n <= MAX_EXACT:
+        return solve_exact(problem, seed)
+    return solve_ils(problem, seed, kicks=kicks, time_limit_s=time_limit_s)
+
+
+register("exact", solve_exact, "Held-Karp dynamic programming, prize collecting (N <= 12)",
+         max_n=MAX_EXACT)
+register("default", _solve_default, "exact up to 12 hotspots, else iterated local search (ils)")
+register("two-opt", solve_two_opt, "the paper's optimizer: nearest neighbour + 2-opt, prize collecting")
+register("ils", solve_ils, "2-opt + Or-opt with neighbour lists, double-bridge kicks, prize collecting")
+register("ortools", _refs.solve_ortools, "OR-Tools routing, disjunction penalties, guided local search "
+         "(time limit)", available=lambda: _refs.has_module("ortools"), requires="ortools")
+register("elkai", _refs.solve_elkai, "LKH-3 via elkai (non-commercial licence), then prize collecting",
+         available=lambda: _refs.has_module("elkai"), requires="elkai")
+register("pyvrp", _refs.solve_pyvrp, "PyVRP native prize collecting, iteration stop",
+         available=lambda: _refs.has_module("pyvrp"), requires="pyvrp")
+register("fast-tsp", _refs.solve_fast_tsp, "fast-tsp (16-bit distances, time budget, not deterministic), "
+         "then prize collecting", available=lambda: _refs.has_module("fast_tsp"), requires="fast-tsp")

@@ -1,0 +1,176 @@
+"""The travelling salesman problem with profits (paper eq. 2; SPEC §2), its routes and their metrics.
+
+A *route* is a 1-D integer array of hotspot indices (0..N-1) in visit order; the depot is implied at
+both ends and never appears in it. Hotspots not in the route are *skipped*. Every route is checked
+by :func:`validate_route` before it is scored.
+
+With ``Problem.start`` set (online replanning from where the UAV is), a route is the OPEN path
+start -> route -> depot instead: its length counts the leg from the start to the first hotspot (or,
+for an empty route, straight back to the depot) and never a leg from the depot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from uavai.errors import RouteError
+from uavai.network.scenario import Scenario
+from uavai.params import TSPWPParams
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A TSPWP instance: depot, hotspot centres (m), prizes R_n (Mbit/s), service times (s).
+
+    ``required`` marks hotspots that every route must visit (none by default). ``start`` (x, y) in
+    metres, default None (= the depot, a closed tour), is where the route begins: the route is then the
+    open path start -> route -> depot.
+    """
+
+    depot: np.ndarray
+    centres: np.ndarray
+    prize_mbps: np.ndarray
+    service_s: np.ndarray
+    speed_mps: float = 10.0
+    weights: TSPWPParams = field(default_factory=TSPWPParams)
+    required: np.ndarray | None = None
+    start: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
+        object.__setattr__(self, "centres", np.asarray(self.centres, dtype=float).reshape(-1, 2))
+        object.__setattr__(self, "prize_mbps", np.asarray(self.prize_mbps, dtype=float))
+        object.__setattr__(self, "service_s", np.asarray(self.service_s, dtype=float))
+        n = len(self.centres)
+        if self.prize_mbps.shape != (n,) or self.service_s.shape != (n,):
+            raise RouteError(f"problem: prize and service arrays must have shape ({n},)")
+        if self.start is not None:
+            start = np.asarray(self.start, dtype=float).reshape(-1)
+            if start.shape != (2,) or not np.isfinite(start).all():
+                raise RouteError(f"problem: start must be a finite (x, y) pair, got {self.start!r}")
+            object.__setattr__(self, "start", start)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, weights: TSPWPParams | None = None) -> Problem:
+        return cls(scenario.depot, scenario.centres, scenario.sum_rate_mbps, scenario.service_s,
+                   scenario.uav.speed_mps, weights or TSPWPParams())
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """(N + 1, 2): the depot at row 0, then the hotspots."""
+        return np.vstack([self.depot[None, :], self.centres])
+
+    @cached_property
+    def dist_m(self) -> np.ndarray:
+        """(N + 1, N + 1) Euclidean distances c_ij in metres; node 0 is the depot."""
+        diff = self.points[:, None, :] - self.points[None, :, :]
+        return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+
+    @cached_property
+    def start_dist_m(self) -> np.ndarray | None:
+        """(N + 1,) distances from ``start`` to every node (node 0 = the depot); None without a start."""
+        if self.start is None:
+            return None
+        diff = self.points - self.start[None, :]
+        return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+    def length_m(self, route: np.ndarray) -> float:
+        """Flight distance of ``route``: closed depot tour, or the open path from ``start``."""
+        return route_length_m(self.dist_m, route, self.start_dist_m)
+
+
+def validate_route(route: Sequence[int] | np.ndarray, n: int,
+                   required: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
+    """Check a route and return it as an int64 array.
+
+    Valid: integer hotspot indices in [0, n), no repeats, every ``required`` index present. The
+    depot is implied at both ends and must not appear.
+    """
+    arr = np.asarray(route)
+    if arr.size == 0:
+        arr = np.zeros(0, dtype=np.int64)
+    if arr.ndim != 1:
+        raise RouteError(f"route: expected a 1-D sequence of hotspot indices, got shape {arr.shape}")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise RouteError(f"route: expected integer hotspot indices, got dtype {arr.dtype}")
+    arr = arr.astype(np.int64)
+    bad = arr[(arr < 0) | (arr >= n)]
+    if bad.size:
+        raise RouteError(f"route: hotspot index {int(bad[0])} outside 0..{n - 1}")
+    if len(np.unique(arr)) != len(arr):
+        vals, counts = np.unique(arr, return_counts=True)
+        raise RouteError(f"route: hotspot index {int(vals[counts > 1][0])} visited twice")
+    if required is not None:
+        missing = np.setdiff1d(np.asarray(required, dtype=np.int64), arr)
+        if missing.size:
+            raise RouteError(f"route: required hotspot index {int(missing[0])} not visited")
+    return arr
+
+
+def route_length_m(dist_m: np.ndarray, route: np.ndarray, start_dist_m: np.ndarray | None = None) -> float:
+    """Closed tour length depot -> route -> depot on a node distance matrix (node = index + 1).
+
+    With ``start_dist_m`` ((N + 1,) distances from a start point to every node, see
+    :attr:`Problem.start_dist_m`), the open path start -> route -> depot instead.
+    """
+    route = np.asarray(route, dtype=np.int64)
+    if start_dist_m is not None:
+        if len(route) == 0:
+            return float(start_dist_m[0])
+        nodes = np.concatenate([route + 1, [0]])
+        return float(start_dist_m[nodes[0]] + dist_m[nodes[:-1], nodes[1:]].sum())
+    if len(route) == 0:
+        return 0.0
+    nodes = np.concatenate([[0], route + 1, [0]])
+    return float(dist_m[nodes[:-1], nodes[1:]].sum())
+
+
+def objective(problem: Problem, route: np.ndarray) -> float:
+    """Eq. 2: alpha * (km flown) - beta * (sum of R_j over visited hotspots, Mbit/s).
+
+    km flown: the closed tour from the depot, or the open path from ``problem.start``.
+    """
+    w = problem.weights
+    return (w.alpha * problem.length_m(route) / 1000.0
+            - w.beta * float(problem.prize_mbps[route].sum()))
+
+
+@dataclass(frozen=True)
+class RouteMetrics:
+    """What a route achieves (SPEC §6)."""
+
+    distance_m: float
+    completion_time_s: float
+    sum_rate_mbps: float
+    objective: float
+    served: int
+
+
+def route_metrics(problem: Problem, route: Sequence[int] | np.ndarray) -> RouteMetrics:
+    """Distance, completion time (flight / v + service), total sum-rate and eq. 2 of a route."""
+    r = validate_route(route, problem.n, problem.required)
+    dist = problem.length_m(r)
+    return RouteMetrics(
+        distance_m=dist,
+        completion_time_s=dist / problem.speed_mps + float(problem.service_s[r].sum()),
+        sum_rate_mbps=float(problem.prize_mbps[r].sum()),
+        objective=objective(problem, r),
+        served=len(r),
+    )
+
+
+def within_budget(problem: Problem, route: np.ndarray) -> bool:
+    """True when there is no budget or the completion time fits in it."""
+    budget = problem.weights.budget_s
+    if budget is None:
+        return True
+    dist = problem.length_m(route)
+    return dist / problem.speed_mps + float(problem.service_s[route].sum()) <= budget + 1e-9

@@ -1,0 +1,169 @@
+"""ain-paper: the literal steps (split, probable words, Levenshtein reference, surprise insertion)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from uavai.learning.demonstrations import Demonstrations, make_demonstrations
+from uavai.learning.surprise import bhattacharyya
+from uavai.learning.world_model import learn_world_model
+from uavai.network.scenario import Scenario, draw_users, random_scenario
+from uavai.planners import make_planner
+from uavai.planners.active_inference import (
+    insert_by_surprise,
+    insertion_surprise,
+    levenshtein_to_dictionary,
+    probable_words,
+    reference_word,
+    split_letters,
+)
+from uavai.routing.tspwp import validate_route
+
+
+def tiny_world(words: list[tuple[str, ...]], ids=("a", "b", "c", "d", "e")):
+    """A world model learned from hand-written words over five letters on a circle."""
+    k = max(len(w) for w in words)
+    index = {h: i for i, h in enumerate(ids)}
+    routes = np.full((len(words), k), -1, dtype=np.int64)
+    for m, w in enumerate(words):
+        routes[m, :len(w)] = [index[h] for h in w]
+    angle = np.linspace(0, 2 * np.pi, len(ids), endpoint=False)
+    centres = 1000 + 600 * np.column_stack([np.cos(angle), np.sin(angle)])
+    rate = np.where(routes >= 0, 50.0, 0.0)
+    service = np.where(routes >= 0, 200.0, 0.0)
+    demos = Demonstrations(list(words), routes, rate, service, np.maximum(routes, 0), tuple(ids), centres,
+                           seed=0, hotspots=k)
+    return learn_world_model(demos, prior_samples=200)
+
+
+def levenshtein(a, b) -> int:
+    """Textbook dynamic programme, independent of rapidfuzz."""
+    d = np.arange(len(b) + 1)
+    for i, x in enumerate(a, 1):
+        prev, d[0] = d[0], i
+        for j, y in enumerate(b, 1):
+            prev, d[j] = d[j], min(d[j] + 1, d[j - 1] + 1, prev + (x != y))
+    return int(d[-1])
+
+
+@pytest.fixture(scope="module")
+def world():
+    return learn_world_model(make_demonstrations(200, 1, workers=1, progress=False))
+
+
+def test_levenshtein_selection_on_tiny_dictionary():
+    world = tiny_world([("a", "b", "c"), ("d", "e"), ("a", "b", "c")])
+    cands = [("b", "a", "d", "c"), ("a", "b", "c", "d"), ("d", "c", "b", "a"), ("e", "d", "c")]
+    got = levenshtein_to_dictionary(world, cands)
+    expect = [min(levenshtein(o, w) for w in world.dictionary for o in (c, c[::-1])) for c in cands]
+    assert got.tolist() == expect == [2, 1, 1, 1]
+    assert reference_word(world, cands) == ("a", "b", "c", "d")   # least distance, first on ties
+    # ids the model never saw are letters like any other for the distance
+    assert levenshtein_to_dictionary(world, [("x", "y")]).tolist() == [2]
+
+
+def test_probable_words_follow_pi():
+    world = tiny_world([("a", "b", "c", "d")] * 3)
+    # Pi is a deterministic chain depot -> a -> b -> c -> d -> depot
+    words = probable_words(world, ["d", "c", "b", "a"], 5, np.random.default_rng(0))
+    assert words == [("a", "b", "c", "d")] * 5
+    # without d the chain breaks at c (its row has mass only on d): the rest is drawn uniformly
+    words = probable_words(world, ["a", "b", "c", "e"], 20, np.random.default_rng(1))
+    assert all(w[:3] == ("a", "b", "c") and w[3] == "e" for w in words)
+    assert probable_words(world, [], 3, np.random.default_rng(0)) == [(), (), ()]
+
+
+def test_probable_words_are_permutations_and_seeded(world):
+    known = list(world.letters[1:21])
+    a = probable_words(world, known, 30, np.random.default_rng(4))
+    b = probable_words(world, known, 30, np.random.default_rng(4))
+    assert a == b
+    assert all(sorted(w) == sorted(known) for w in a)
+    assert len(set(a)) > 1
+    # transitions never seen in training are only taken when no seen one is left
+    for w in a:
+        seq = [0, *(world.letter_index[h] for h in w)]
+        for t in range(len(seq) - 1):
+            if world.pi[seq[t], seq[t + 1]] == 0:
+                rest = [world.letter_index[h] for h in w[t:]]
+                assert world.pi[seq[t], rest].sum() == 0
+
+
+def test_split_letters(world):
+    mask = split_letters(world, [world.letters[1], "nope", world.letters[5], "depot-like"])
+    assert mask.tolist() == [True, False, True, False]
+    # a hotspot of the training map that no demonstration visited is not in the dictionary: novel
+    tiny = tiny_world([("a", "b", "c"), ("b", "d")])
+    assert split_letters(tiny, ["a", "b", "c", "d", "e"]).tolist() == [True, True, True, True, False]
+
+
+def test_insertion_is_the_argmin_of_eq7(world):
+    sc = random_scenario(12, 3)
+    mean, cov = world.node_tables(sc.ids, sc.centres, sc.depot)
+    seq = np.array([0, 3, 1, 7, 5, 0])
+    ups = insertion_surprise(mean, cov, seq, 9, world.obs_var)
+    # independent: predict each candidate word by summing its generalized letters, general eq. 7
+    r = world.obs_var * np.eye(2)
+    ref_mu = sum(mean[a, b] for a, b in itertools.pairwise(seq))
+    ref_p = sum(cov[a, b] for a, b in itertools.pairwise(seq))
+    for t in range(len(seq) - 1):
+        cand = np.insert(seq, t + 1, 9)
+        mu = sum(mean[a, b] for a, b in itertools.pairwise(cand))
+        p = sum(cov[a, b] for a, b in itertools.pairwise(cand))
+        assert ups[t] == pytest.approx(float(bhattacharyya(ref_mu, ref_p + r, mu, p + r)), rel=1e-9)
+    out = insert_by_surprise(mean, cov, seq, [9], world.obs_var)
+    assert out.tolist() == np.insert(seq, int(np.argmin(ups)) + 1, 9).tolist()
+
+
+def test_pooled_insertion_is_cheapest_detour(world):
+    sc = random_scenario(15, 8)
+    mean, cov = world.node_tables(sc.ids, sc.centres, sc.depot, mode="pooled")
+    seq = np.array([0, 2, 4, 6, 8, 10, 0])
+    pts = np.vstack([sc.depot, sc.centres])
+    for new in (1, 3, 12):
+        ups = insertion_surprise(mean, cov, seq, new, world.obs_var)
+        d = np.linalg.norm
+        detour = [d(pts[a] - pts[new]) + d(pts[new] - pts[b]) - d(pts[a] - pts[b])
+                  for a, b in itertools.pairwise(seq)]
+        assert int(np.argmin(ups)) == int(np.argmin(detour))
+
+
+def _custom_scenario(xy, ids, seed=0) -> Scenario:
+    xy = np.asarray(xy, dtype=float)
+    return Scenario(np.array([1000.0, 1000.0]), ids, xy, draw_users(xy, np.random.default_rng(seed)))
+
+
+@pytest.mark.parametrize("method", ["ain-paper", "ain"])
+def test_edge_cases(world, method):
+    planner = make_planner(method, world, seed=3)
+    cases = {
+        "only novel": _custom_scenario([[200, 300], [1800, 1700], [400, 1500], [1500, 250]],
+                                       ("my-a", "my-b", "my-c", "my-d")),
+        "no novel": random_scenario(15, 4, which="train"),
+        "single": _custom_scenario([[300, 300]], ("solo",)),
+        "single known": random_scenario(1, 2, which="train"),
+        "far": _custom_scenario([[1000, 1100], [1100, 1000], [1950, 1950]], ("n1", "n2", "corner")),
+        "mixed": random_scenario(30, 5),
+        "empty": _custom_scenario(np.zeros((0, 2)), ()),
+    }
+    for name, sc in cases.items():
+        route = validate_route(planner.plan(sc), sc.n)
+        assert sorted(route.tolist()) == list(range(sc.n)), name
+    sc = cases["mixed"]
+    route = planner.plan(sc)
+    remaining, added = route[10:], route[3:6]
+    rest = np.setdiff1d(remaining, added)
+    new = validate_route(planner.replan(sc, sc.centres[route[9]], rest, added), sc.n)
+    assert sorted(new.tolist()) == sorted(np.union1d(rest, added).tolist())
+    assert planner.replan(sc, sc.centres[0], np.array([], dtype=np.int64), np.array([4])).tolist() == [4]
+    assert planner.replan(sc, sc.centres[0], rest, np.array([], dtype=np.int64)).tolist() == rest.tolist()
+
+
+def test_same_seed_same_plan(world):
+    sc = random_scenario(40, 9)
+    a = make_planner("ain-paper", world, seed=5).plan(sc)
+    assert np.array_equal(a, make_planner("ain-paper", world, seed=5).plan(sc))
+    assert np.array_equal(a, make_planner("ain-paper", world, seed=5).plan(sc))

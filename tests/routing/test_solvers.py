@@ -1,0 +1,158 @@
+"""The heuristic solvers two-opt, ils and default: validity, quality against exact, prize collecting,
+budget, required hotspots, open paths from a start, determinism, bad options."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavai.errors import SolverError
+from uavai.network.scenario import random_scenario
+from uavai.params import TSPWPParams
+from uavai.routing.heuristics import nearest_neighbour_route
+from uavai.routing.prize import prize_collect
+from uavai.routing.solvers import available_solvers, register, solve, solvers
+from uavai.routing.tspwp import Problem, objective, validate_route
+
+HEURISTICS = ["two-opt", "ils", "default"]
+
+
+def uniform_problem(n: int, seed: int, *, prize: float = 50.0, start=None, budget=None,
+                    required=None) -> Problem:
+    rng = np.random.default_rng(seed)
+    return Problem([1000.0, 1000.0], rng.uniform(0, 2000, (n, 2)), rng.uniform(0.5, 1.5, n) * prize,
+                   rng.uniform(10, 100, n), weights=TSPWPParams(budget_s=budget), required=required,
+                   start=start)
+
+
+@pytest.mark.parametrize("solver", HEURISTICS)
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 5, 13, 60])
+def test_valid_route_every_size(solver: str, n: int) -> None:
+    for start in (None, (150.0, 1800.0)):
+        p = uniform_problem(n, n, start=start)
+        sol = solve(p, solver, seed=1)
+        assert validate_route(sol.route, n).tolist() == sol.route.tolist()
+        assert sol.metrics.objective == pytest.approx(objective(p, sol.route))
+
+
+@pytest.mark.parametrize("solver", HEURISTICS)
+@pytest.mark.parametrize("seed", range(4))
+def test_never_worse_than_nearest_neighbour(solver: str, seed: int) -> None:
+    for start in (None, (300.0, 200.0)):
+        p = uniform_problem(80, seed, start=start)
+        nn = nearest_neighbour_route(p)
+        assert sorted(nn.tolist()) == list(range(80))
+        sol = solve(p, solver, seed=seed)
+        assert sol.metrics.objective <= objective(p, nn) + 1e-9
+
+
+def test_nearest_neighbour_route_by_hand() -> None:
+    p = Problem([0.0, 0.0], [[100.0, 0.0], [10.0, 0.0], [50.0, 0.0]], np.ones(3), np.zeros(3))
+    assert nearest_neighbour_route(p).tolist() == [1, 2, 0]
+    q = Problem([0.0, 0.0], [[100.0, 0.0], [10.0, 0.0], [50.0, 0.0]], np.ones(3), np.zeros(3),
+                start=[120.0, 0.0])
+    assert nearest_neighbour_route(q).tolist() == [0, 2, 1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("n", [10, 12])
+def test_close_to_exact(seed: int, n: int) -> None:
+    for start in (None, tuple(np.random.default_rng(seed).uniform(0, 2000, 2))):
+        p = uniform_problem(n, 50 + seed, start=start)
+        opt = solve(p, "exact").metrics.objective
+        base = objective(p, np.zeros(0, dtype=np.int64))     # scale: objective of staying home
+        ils = solve(p, "ils", seed=seed).metrics.objective
+        two = solve(p, "two-opt").metrics.objective
+        assert ils == pytest.approx(opt, abs=1e-9 + 0.005 * abs(base - opt))
+        assert opt - 1e-9 <= two <= opt + 0.05 * abs(base - opt)
+        assert solve(p, "default").metrics.objective == pytest.approx(opt, abs=1e-9)
+
+
+def test_scenario_problems_close_to_exact() -> None:
+    for seed in range(3):
+        p = Problem.from_scenario(random_scenario(11, seed=seed))
+        exact = solve(p, "exact").metrics
+        ils = solve(p, "ils", seed=seed).metrics
+        assert ils.distance_m <= exact.distance_m * 1.005
+
+
+@pytest.mark.parametrize("solver", HEURISTICS)
+def test_drops_far_cheap_hotspots_and_keeps_required(solver: str) -> None:
+    # 40 hotspots in a 200 m cluster worth 50 Mbit/s each, three 3 km away worth 1 Mbit/s:
+    # 0.9 * ~6 km detour >> 0.1 * 1: the optimum skips them unless required
+    rng = np.random.default_rng(0)
+    centres = np.vstack([rng.uniform(900, 1100, (40, 2)), [[4000, 1000], [1000, 4000], [4000, 4000]]])
+    prize = np.r_[np.full(40, 50.0), 1.0, 1.0, 1.0]
+    p = Problem([1000.0, 1000.0], centres, prize, np.full(43, 5.0))
+    sol = solve(p, solver)
+    assert sorted(sol.route.tolist()) == list(range(40))
+    req = Problem([1000.0, 1000.0], centres, prize, np.full(43, 5.0), required=np.array([41]))
+    sol = solve(req, solver)
+    assert sorted(sol.route.tolist()) == [*range(40), 41]
+
+
+def test_prize_step_readds_profitable_hotspot() -> None:
+    # start from the empty route: every hotspot on the 100 m line is worth far more than its detour
+    p = Problem([0.0, 0.0], [[100.0, 0.0], [200.0, 0.0], [5000.0, 0.0]], [10.0, 10.0, 0.1], np.zeros(3))
+    route = prize_collect(p, np.zeros(0, dtype=np.int64))
+    assert sorted(route.tolist()) == [0, 1]
+
+
+def test_budget_drops_worst_prize_per_second_first() -> None:
+    # depot at 0; A, B, C on a line; the budget fits two of the three hover times
+    p = Problem([0.0, 0.0], [[10.0, 0.0], [20.0, 0.0], [30.0, 0.0]], [30.0, 5.0, 40.0],
+                [100.0, 100.0, 100.0], speed_mps=10.0, weights=TSPWPParams(budget_s=206.0))
+    route = prize_collect(p, np.array([0, 1, 2]))
+    assert sorted(route.tolist()) == [0, 2]                            # B: least Mbit/s per second
+    for solver in HEURISTICS:
+        sol = solve(p, solver)
+        assert sol.metrics.completion_time_s <= 206.0
+        assert sorted(sol.route.tolist()) == [0, 2]
+
+
+@pytest.mark.parametrize("solver", HEURISTICS)
+def test_budget_respected_on_random_instances(solver: str) -> None:
+    for seed in range(3):
+        p = uniform_problem(30, seed, budget=1500.0, start=(200.0, 200.0) if seed else None)
+        sol = solve(p, solver, seed=seed)
+        assert sol.metrics.completion_time_s <= 1500.0
+        assert 0 < sol.metrics.served < 30
+
+
+def test_required_over_budget_is_a_solver_error() -> None:
+    p = uniform_problem(15, 0, budget=100.0, required=np.arange(15))
+    for solver in HEURISTICS:
+        with pytest.raises(SolverError, match="required"):
+            solve(p, solver)
+
+
+@pytest.mark.parametrize("solver", ["ils", "default", "two-opt"])
+def test_same_seed_same_route(solver: str) -> None:
+    p = uniform_problem(120, 9, start=(10.0, 10.0))
+    a = solve(p, solver, seed=4).route
+    b = solve(p, solver, seed=4).route
+    assert np.array_equal(a, b)
+
+
+def test_ils_options_and_kicks_help() -> None:
+    p = uniform_problem(150, 3)
+    none = solve(p, "ils", kicks=0).metrics.distance_m
+    some = solve(p, "ils", kicks=5000, seed=0).metrics.distance_m
+    assert some < none
+    assert solve(p, "ils", kicks=100, time_limit_s=5.0).metrics.served == 150
+    with pytest.raises(SolverError, match="kicks >= 0"):
+        solve(p, "ils", kicks=-1)
+    with pytest.raises(SolverError, match="unknown option"):
+        solve(p, "ils", iterations=10)
+
+
+def test_unknown_and_unavailable_solvers(monkeypatch) -> None:
+    p = uniform_problem(5, 0)
+    with pytest.raises(SolverError, match="unknown solver 'nope'"):
+        solve(p, "nope")
+    monkeypatch.setattr("uavai.routing.solvers._REGISTRY", dict(solvers()))
+    register("ghost", lambda problem, seed: np.zeros(0, dtype=np.int64), "never here",
+             available=lambda: False, requires="ghostpkg")
+    assert "ghost" not in available_solvers()
+    with pytest.raises(SolverError, match="needs the ghostpkg package"):
+        solve(p, "ghost")
