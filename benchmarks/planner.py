@@ -1,4 +1,4 @@
-"""Benchmark the active-inference planners against the best-known route (issue 3, item 5).
+"""Benchmark the active-inference planners against the best-known route (docs/planner.md).
 
 For N in {10, 20, ..., 100} and 50 test-map instances each (users drawn anew): the flight-distance
 and completion-time ratios of ``ain-paper`` and ``ain`` to the best-known route (the ``default``

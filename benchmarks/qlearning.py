@@ -1,11 +1,11 @@
-"""Modified Q-learning (SPEC §5) and planner ``ql``: training time and quality, planning time and
+"""Modified Q-learning (docs/model.md §5) and planner ``ql``: training time and quality, planning time and
 flight-distance ratio.
 
 1. Training on M demonstrations (default 5000, seed 0; solved once, cached in a temporary folder):
    wall time of ``train_qtable`` (first call in the process, which loads or compiles the numba kernel,
    then the median of 5 more), the match share of the last 10 % of episodes, and how many training
    words the greedy policy reproduces (either orientation), for each orientation and 1, 3, 10 epochs.
-2. Planning, N in {10, 20, ..., 100}, ``--instances`` test-map instances each (SPEC §6 seeds): median
+2. Planning, N in {10, 20, ..., 100}, ``--instances`` test-map instances each (docs/model.md §6 seeds): median
    and p90 of the flight-distance ratio of ``ql`` and ``ain-paper`` to the ``default`` optimizer's route
    (a ratio > 1 is longer), and the ``ql`` plan time (whole plan) and one online insertion time (the
    first hotspot inserted by ``replan`` into the remaining route from the first hotspot).

@@ -1,4 +1,4 @@
-"""Replanning time per event at N = 100 for every method (issue 5 target: ``ain`` <= 1 ms p50), with
+"""Replanning time per event at N = 100 for every method (target: ``ain`` <= 1 ms p50, docs/mission.md), with
 the optimizer's re-solve time beside it.
 
 Each instance is a dynamic instance of :mod:`uavai.experiments.dynamic` (the static evaluation's instance

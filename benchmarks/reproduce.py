@@ -1,4 +1,5 @@
-"""Time `uavai reproduce` end to end (issue 4 targets: --quick <= 60 s, full <= 10 min on 2 cores).
+"""Time `uavai reproduce` end to end (targets in docs/reproduce.md: --quick <= 60 s, full <= 10 min on
+2 cores).
 
 Runs into a temporary folder with a fresh model cache (and, with --cold, a fresh numba cache, as on a
 fresh clone), then prints the wall time and the report's time per stage.

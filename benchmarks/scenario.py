@@ -1,7 +1,7 @@
 """Time to build scenarios with their rates and service times, and to save and load scenario files.
 
 Run: ``python benchmarks/scenario.py [--repeats 200]``. Prints medians (ms); the target for building
-a 100-hotspot x 25-user scenario with its rates and service times is < 5 ms (issue 2). Never part of
+a 100-hotspot x 25-user scenario with its rates and service times is < 5 ms (docs/scenario.md). Never part of
 the test suite.
 """
 

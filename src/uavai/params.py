@@ -1,6 +1,6 @@
-"""Validated parameter dataclasses (SPEC §1, §2). Ranges are checked at construction.
+"""Validated parameter dataclasses (docs/model.md §1, §2). Ranges are checked at construction.
 
-Every default reproduces the paper's setting as fixed by SPEC.md.
+Every default reproduces the paper's setting; docs/model.md gives each one's source.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 
 from uavai.errors import ParameterError
 
-#: Al-Hourani sigmoid presets (a, b) for the LoS probability (SPEC §1).
+#: Al-Hourani sigmoid presets (a, b) for the LoS probability (docs/model.md §1).
 AL_HOURANI_PRESETS: dict[str, tuple[float, float]] = {
     "suburban": (4.88, 0.43),
     "urban": (9.61, 0.16),
@@ -22,7 +22,7 @@ AL_HOURANI_PRESETS: dict[str, tuple[float, float]] = {
 }
 LOS_MODELS = ("mozaffari", *AL_HOURANI_PRESETS)
 
-#: Upper bounds that keep a drawn scenario within memory (the SPEC means are 25 users and 20 requests):
+#: Upper bounds that keep a drawn scenario within memory (the default means are 25 users and 20 requests):
 #: users of one hotspot (``ScenarioParams.users_mean``, a file's ``n_users``) and mean requests per user.
 MAX_USERS_PER_HOTSPOT = 10_000
 MAX_REQUESTS_MEAN = 1e6
@@ -96,7 +96,7 @@ class UAVParams(_Params):
 
 @dataclass(frozen=True)
 class ChannelParams(_Params):
-    """Air-to-ground channel and OFDMA uplink (paper eq. 1 and the gain after it; SPEC §1)."""
+    """Air-to-ground channel and OFDMA uplink (paper eq. 1 and the gain after it; docs/model.md §1)."""
 
     carrier_hz: float = 2e9
     light_mps: float = 3e8
@@ -130,7 +130,7 @@ class ChannelParams(_Params):
 
 @dataclass(frozen=True)
 class ScenarioParams(_Params):
-    """The world and how scenarios are drawn (SPEC §1).
+    """The world and how scenarios are drawn (docs/model.md §1).
 
     Hotspot centres are uniform in the area shrunk by ``user_radius_m`` on every side, so that every
     user disk lies inside the area. ``map_seed`` fixes the training and test maps: a world model and
@@ -166,7 +166,7 @@ class ScenarioParams(_Params):
 
 @dataclass(frozen=True)
 class TSPWPParams(_Params):
-    """Weights of the TSPWP objective (paper eq. 2; SPEC §2): alpha on km flown, beta on Mbit/s.
+    """Weights of the TSPWP objective (paper eq. 2; docs/model.md §2): alpha on km flown, beta on Mbit/s.
 
     ``budget_s`` is an optional hard bound on the completion time (flight + service).
     """

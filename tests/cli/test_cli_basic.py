@@ -1,4 +1,4 @@
-"""``uavai scenario`` and ``uavai solve``: files written, SPEC §7 JSON, one-line errors (exit 2)."""
+"""``uavai scenario`` and ``uavai solve``: files written, docs/model.md §7 JSON, one-line errors (exit 2)."""
 
 from __future__ import annotations
 

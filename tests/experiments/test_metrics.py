@@ -1,4 +1,4 @@
-"""Similarity to the optimizer's word (SPEC §6) and the per-route metrics."""
+"""Similarity to the optimizer's word (docs/model.md §6) and the per-route metrics."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Modified Q-learning (SPEC §5): hand-worked updates, the kernel against a plain-Python transcription,
-determinism, the softmax table and the ``qtable`` section's round trip and broken sections."""
+"""Modified Q-learning (docs/model.md §5): hand-worked updates, the kernel against a plain-Python
+transcription, determinism, the softmax table and the ``qtable`` section's round trip and broken sections."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
-"""Channel model (paper eq. 1 and the gain after it; SPEC §1) against numbers worked out by hand.
+"""Channel model (paper eq. 1 and the gain after it; docs/model.md §1) against numbers worked out by hand.
 
-Hand calculation with the SPEC defaults (h = 200 m, f_c = 2 GHz, a = 2, mu = 3 / 23 dB, b1 = 0.36,
-b2 = 0.21, p = 1 W, B = 180 kHz, sigma^2 = -104 dBm = 10^-13.4 W = 3.981e-14 W):
+Hand calculation with the default parameters of docs/model.md §1 (h = 200 m, f_c = 2 GHz, a = 2,
+mu = 3 / 23 dB, b1 = 0.36, b2 = 0.21, p = 1 W, B = 180 kHz, sigma^2 = -104 dBm = 10^-13.4 W = 3.981e-14 W):
 
 K0 = (4 pi 2e9 / 3e8)^2 = 83.776^2 = 7018.4;  mu_LoS = 10^0.3 = 1.9953;  mu_NLoS = 10^2.3 = 199.53.
 

@@ -1,4 +1,5 @@
-"""Hotspot maps and scenarios (SPEC §1): determinism, user disks, counts, train map inside the test map."""
+"""Hotspot maps and scenarios (docs/model.md §1): determinism, user disks, counts, train map inside the
+test map."""
 
 from __future__ import annotations
 

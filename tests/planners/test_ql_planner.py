@@ -1,4 +1,4 @@
-"""Planner ``ql`` (SPEC §5): the ain-paper reference word, novel letters inserted by Q-probabilities
+"""Planner ``ql`` (docs/model.md §5): the ain-paper reference word, novel letters inserted by Q-probabilities
 (checked against a brute force over positions), edge cases, replanning, the model file section."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Route results for the commands that print one (``solve``, ``plan``, ``mission``): SPEC §7 keys.
+"""Route results for the commands that print one (``solve``, ``plan``, ``mission``): docs/model.md §7 keys.
 
 :func:`route_result` turns a route into a plain dict of JSON types; :func:`print_result` prints it as
 exactly one JSON object on stdout (``--json``) or as a short readable summary.
@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from uavai.network.scenario import Scenario
     from uavai.routing.tspwp import Problem
 
-#: Keys every route result has (SPEC §7), in the order they are printed.
+#: Keys every route result has (docs/model.md §7), in the order they are printed.
 RESULT_KEYS = ("route", "skipped", "distance_m", "completion_time_s", "sum_rate_mbps", "objective",
                "plan_time_ms", "n_hotspots")
 

@@ -15,7 +15,7 @@ from uavai.cli import cli
               help="Planner: ain (default), ain-paper, ql, or any registered planner.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner's randomness (probable words, kicks).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SPEC §7 keys).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
 def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, as_json: bool) -> None:
     """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics."""
     import time

@@ -1,4 +1,4 @@
-"""``uavai solve SCENARIO``: solve the TSPWP of a scenario file (SPEC §7)."""
+"""``uavai solve SCENARIO``: solve the TSPWP of a scenario file (docs/model.md §7)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from uavai.cli import cli
               help="Seed of the solver's randomness.")
 @click.option("--budget", "budget_s", type=float, default=None,
               help="Hard bound on the completion time in seconds (default: none).")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (SPEC §7 keys).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
 def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None, as_json: bool) -> None:
     """Solve the scenario in SCENARIO with an optimizer and print the route and its metrics."""
     from uavai.cli._output import print_result, route_result

@@ -1,4 +1,4 @@
-"""The dynamic-mission experiment (issue 5; paper Fig. 1, §3.2 last paragraph; SPEC §6 "time-varying
+"""The dynamic-mission experiment (paper Fig. 1, §3.2 last paragraph; docs/model.md §6 "time-varying
 missions"): every method flies the same missions in which hotspots appear and disappear, replanning
 online, and we compare completion time, hotspots served and replanning time per event.
 

@@ -1,11 +1,11 @@
-"""Evaluation metrics of a planned route (paper §4, Figs. 5-6; SPEC §6).
+"""Evaluation metrics of a planned route (paper §4, Figs. 5-6; docs/model.md §6).
 
 Per route: total sum-rate (Mbit/s), completion time (s), flight distance (m), from
 :func:`uavai.routing.tspwp.route_metrics`; and the similarity of its word to the optimizer's word,
 
 .. math:: S(w, w_{opt}) = 100 \\left(1 - \\frac{D_{lev}(w, w_{opt})}{\\max(|w|, |w_{opt}|)}\\right)
 
-taken as the larger over both orientations of ``w`` (a reversed tour is the same tour, SPEC §3).
+taken as the larger over both orientations of ``w`` (a reversed tour is the same tour, docs/model.md §3).
 A word here is the sequence of hotspot letters in visit order; the depot letter, which starts every
 word and would be a free match, is left out. Two empty words are identical (100).
 """
@@ -31,7 +31,7 @@ def _letters(word: Sequence[Hashable] | np.ndarray) -> list[Hashable]:
 
 
 def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
-    """Similarity (%) of ``word`` to the optimizer's ``word_opt`` over both orientations (SPEC §6).
+    """Similarity (%) of ``word`` to the optimizer's ``word_opt`` over both orientations (docs/model.md §6).
 
     Letters may be hotspot ids or indices (any hashable), as long as both words use the same kind.
     """
@@ -46,7 +46,7 @@ def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashabl
 
 @dataclass(frozen=True)
 class RouteScore:
-    """Every SPEC §6 metric of one route (planning time is measured by the caller)."""
+    """Every docs/model.md §6 metric of one route (planning time is measured by the caller)."""
 
     sum_rate_mbps: float
     completion_time_s: float

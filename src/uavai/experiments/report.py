@@ -1,8 +1,8 @@
 """``report.md`` of a reproduction: tables behind the figures, the parameters, and a computed reading.
 
 Every number in the report is computed here from the results rows (nothing is hand-written): per
-(N, method) summaries of each SPEC §6 metric, paired per-instance comparisons of the methods, the
-paper's claims (§4) each checked against the results, and the SPEC §6 sanity anchor.
+(N, method) summaries of each docs/model.md §6 metric, paired per-instance comparisons of the methods, the
+paper's claims (§4) each checked against the results, and the docs/model.md §6 sanity anchor.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ METRICS = (
     ("similarity_pct", "Similarity to the optimizer's word", "%", 1, True),
     ("plan_time_ms", "Planning time", "ms", 2, False),
 )
-#: SPEC §6 sanity anchor at N = 100, read from the paper's figures.
+#: docs/model.md §6 sanity anchor at N = 100, read from the paper's figures.
 ANCHOR_N = 100
 ANCHOR_SUM_RATE = (1000.0, 6000.0)
 ANCHOR_COMPLETION = (6000.0, 24000.0)
@@ -233,13 +233,13 @@ def _equal_but_different(rows: Sequence[Row], method: str) -> str | None:
 
 
 def _anchor(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
-    """SPEC §6 sanity anchor at N = 100 (paper's axes)."""
+    """docs/model.md §6 sanity anchor at N = 100 (paper's axes)."""
     if not any(r["n_hotspots"] == ANCHOR_N for r in rows):
         return [f"- No run at N = {ANCHOR_N}: the sanity anchor is not checked (run without --quick)."]
     rate = summarise(rows, "sum_rate_mbps")
     time_ = summarise(rows, "completion_time_s")
     sim = summarise(rows, "similarity_pct")
-    out = ["- The ranges are the paper's plot axes, read by eye (SPEC §6), not reported values."]
+    out = ["- The ranges are the paper's plot axes, read by eye (docs/model.md §6), not reported values."]
 
     def check(value: float, bounds: tuple[float, float]) -> str:
         return "inside" if bounds[0] <= value <= bounds[1] else "OUTSIDE"
@@ -289,7 +289,7 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
             f"{', '.join(label(m) for m in methods)}. Every number below is computed from `results.csv`.", ""]
     out += ["## Reading, beside the paper's claims", ""]
     out += _claims(rows, methods) or ["- Only the optimizer was run: nothing to compare."]
-    out += ["", "Sanity anchor (SPEC §6):", "", *_anchor(rows, methods)]
+    out += ["", "Sanity anchor (docs/model.md §6):", "", *_anchor(rows, methods)]
     if test_map_size is not None and test_map_size in ns:
         out += ["", f"At N = {test_map_size} every hotspot of the test map is active: the instances differ "
                 "only in their users (hence the small spread of the flight distance there)."]

@@ -1,5 +1,5 @@
 """The whole evaluation of the paper (§4, Figs. 4-6) in one call: train or load the model, run every
-method on the SPEC §6 test instances, draw the figures from the results, write the report.
+method on the docs/model.md §6 test instances, draw the figures from the results, write the report.
 
 Outputs in ``out_dir``: ``results.csv`` (one row per instance and method), ``run.json`` (every
 parameter of the run; a rerun with other parameters into the same folder is refused, a rerun with
@@ -34,7 +34,7 @@ from uavai.experiments.runner import PAPER_METHODS, REFERENCE, ExperimentConfig,
 from uavai.fileio import atomic_write, write_json
 from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
 
-#: The paper's configuration (SPEC §3, §6).
+#: The paper's configuration (docs/model.md §3, §6).
 FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
 #: ``--quick``: a small configuration that finishes in under a minute on 2 cores.
 QUICK = {"examples": 500, "hotspots": (10, 20, 50), "instances": 5}
@@ -219,8 +219,8 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     return figs
 
 
-#: The dynamic-mission experiment's sizes (issue 5): these N when the run has them, else its largest N,
-#: with at most this many instances per N.
+#: The dynamic-mission experiment's sizes (docs/reproduce.md): these N when the run has them, else its
+#: largest N, with at most this many instances per N.
 DYNAMIC_HOTSPOTS = (20, 50, 100)
 DYNAMIC_INSTANCES = 10
 
@@ -402,7 +402,7 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     timings["dynamic experiment"] = time.perf_counter() - t0
     if dyn is None:
         sections.append(("Dynamic missions", "Not run: this version has no dynamic-mission experiment "
-                         "(`uavai.experiments.dynamic`, issue 5)."))
+                         "(`uavai.experiments.dynamic`)."))
     else:
         body, dyn_figs = dyn
         body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in dyn_figs)

@@ -1,4 +1,4 @@
-"""The experiment runner of the static evaluation (paper §4, Figs. 4-6; SPEC §6).
+"""The experiment runner of the static evaluation (paper §4, Figs. 4-6; docs/model.md §6).
 
 Test instances: for every N in ``config.hotspots`` and every instance i < ``config.instances``, N
 hotspots drawn from the test map with users drawn anew, from the seed of
@@ -300,7 +300,7 @@ def _loaded(context: RunContext) -> _Loaded:
 
 
 def run_instance(task: InstanceTask) -> list[Row]:
-    """Plan instance ``task`` with each of its methods and score every route (SPEC §6).
+    """Plan instance ``task`` with each of its methods and score every route (docs/model.md §6).
 
     The optimizer's route (planned here or given) is the reference word of the similarity.
     """

@@ -1,4 +1,4 @@
-"""Demonstrations: training examples solved offline by the TSPWP optimizer (paper §3.1; SPEC §3).
+"""Demonstrations: training examples solved offline by the TSPWP optimizer (paper §3.1; docs/model.md §3).
 
 The training set D holds M examples; each is ``hotspots`` (5) hotspots drawn from the training map
 with their users drawn anew, solved by ``uavai.routing.solvers.solve(problem, "exact")``. The solution's
@@ -92,7 +92,7 @@ class Demonstrations:
 
 
 def canonical(route: np.ndarray) -> np.ndarray:
-    """The route or its reverse, whichever starts with the smaller index (SPEC §3 orientation)."""
+    """The route or its reverse, whichever starts with the smaller index (docs/model.md §3 orientation)."""
     route = np.asarray(route)
     if len(route) > 1 and route[0] > route[-1]:
         return route[::-1].copy()

@@ -57,7 +57,7 @@ def adjacency_counts(rows: np.ndarray, weights: np.ndarray, n_letters: int) -> n
 
 
 def transition_matrix(counts: np.ndarray) -> np.ndarray:
-    """Global Pi (eq. 3b): the summed adjacency counts with rows normalised (SPEC §3).
+    """Global Pi (eq. 3b): the summed adjacency counts with rows normalised (docs/model.md §3).
 
     A row with no counts (a letter never left in training) becomes uniform over the other letters.
     """

@@ -6,7 +6,7 @@ last increment. With the increment u_{e+1} of the generalized letter l~_{e+1} as
     x_{e+1} = A x_e + B u_{e+1} + eta,   A = [[I, 0], [0, 0]],  B = [[I], [I]],  eta ~ N(0, B Q B^T)
     z_{e+1} = H x_{e+1} + nu,            H = I,                 nu  ~ N(0, r I)
 
-(SPEC §3): the increment is added to the cumulated part and becomes the derivative part. Q is the
+(docs/model.md §3): the increment is added to the cumulated part and becomes the derivative part. Q is the
 empirical covariance of the generalized letter's increments, r a small observation noise.
 """
 

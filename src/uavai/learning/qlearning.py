@@ -1,4 +1,4 @@
-"""Modified Q-learning baseline (paper §4; SPEC §5), after Watkins and Dayan (1992).
+"""Modified Q-learning baseline (paper §4; docs/model.md §5), after Watkins and Dayan (1992).
 
 The agent learns, from the same demonstrations as the world model, which letter the optimizer visits
 next. One *episode* is one demonstration word ``w = (l_1, ..., l_k)`` flown from the depot and back:
@@ -8,7 +8,7 @@ next. One *episode* is one demonstration word ``w = (l_1, ..., l_k)`` flown from
   action is the return to the depot, which ends the episode;
 - the agent moves to the letter it chose (it is not pulled back onto the optimizer's word);
 - reward ``r = +1`` when ``(s, a)`` is a transition of the optimizer's tour (depot at both ends),
-  ``-1`` otherwise. A reversed tour is the same tour (SPEC §3), so by default
+  ``-1`` otherwise. A reversed tour is the same tour (docs/model.md §3), so by default
   (``orientation="both"``) a transition of the reversed word earns +1 too; ``orientation="canonical"``
   rewards only the stored orientation, which a table whose state is the current letter alone cannot
   tell apart (measured: 14 % of the training words reproduced instead of 39 %, docs/qlearning.md);
@@ -52,7 +52,7 @@ CURVE_COLUMNS = ("epsilon", "mean_reward", "match_share")
 
 @dataclass(frozen=True)
 class QLearningParams(_Params):
-    """Modified Q-learning (SPEC §5): learning rate, discount, linear epsilon schedule, softmax
+    """Modified Q-learning (docs/model.md §5): learning rate, discount, linear epsilon schedule, softmax
     temperature of the probabilistic Q-table.
 
     ``epochs`` passes over the demonstrations, each in an order drawn from the generator when
@@ -342,7 +342,7 @@ class QTable:
 def train_qtable(words: Sequence[Sequence[str]], rng: np.random.Generator,
                  params: QLearningParams | None = None,
                  letters: Sequence[str] | None = None) -> QTable:
-    """Train the modified Q-learning on demonstration ``words`` (paper §4; SPEC §5).
+    """Train the modified Q-learning on demonstration ``words`` (paper §4; docs/model.md §5).
 
     Parameters
     ----------

@@ -1,5 +1,5 @@
 """Training, end to end: demonstrations (paper §3.1) -> world model (eqs. 3a-3d) and the modified-QL
-Q-table (SPEC §5) -> one model file.
+Q-table (docs/model.md §5) -> one model file.
 
 ``uavai train`` and ``uavai reproduce`` both call :func:`train_model`, so the same (examples, seed)
 give the same model, array for array, whichever command made it (only the header's ``trained_by``

@@ -154,7 +154,7 @@ class WorldModel:
         id and place (:meth:`letter_indices`). Entry [a, b] is the generalized
         letter (node a, edge a -> b): u = [R_a, tau_a + c_ab / v] / scale.
 
-        ``mode="generalized"`` (literal, SPEC §3): a generalized letter seen in training gets its
+        ``mode="generalized"`` (literal, docs/model.md §3): a generalized letter seen in training gets its
         learned mean (and its covariance from MIN_COV_SAMPLES observations on, else its letter's);
         any other edge gets the prior: its letter's learned [R, tau] (the channel-model prior for a
         novel letter) plus the geometric flight time. ``mode="pooled"``: every edge gets its letter's
@@ -351,7 +351,7 @@ def learn_increments(demos: Demonstrations, letter_index: dict[str, int], centre
 def channel_prior(scenario: ScenarioParams, uav: UAVParams, channel: ChannelParams, scale: np.ndarray,
                   *, samples: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Prior [R, tau] (scaled) of a hotspot never seen: mean and covariance of the channel model's
-    sum-rate (eq. 1) and service time over ``samples`` hotspots with users drawn as in SPEC §1."""
+    sum-rate (eq. 1) and service time over ``samples`` hotspots with users drawn as in docs/model.md §1."""
     from uavai.network.channel import hotspot_sum_rates, service_times_s
     from uavai.network.scenario import draw_users
 

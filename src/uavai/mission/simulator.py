@@ -98,7 +98,7 @@ class Visit:
 
 @dataclass(frozen=True, eq=False)
 class MissionResult:
-    """What a mission achieved, in the SPEC §6 metrics, plus its path and events.
+    """What a mission achieved, in the docs/model.md §6 metrics, plus its path and events.
 
     ``distance_m`` is the length flown, ``completion_time_s`` = ``takeoff_s`` + distance / v + total
     hover time (once airborne the UAV is always flying or hovering until it is back; ``takeoff_s`` is

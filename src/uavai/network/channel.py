@@ -1,4 +1,4 @@
-"""Air-to-ground channel and OFDMA uplink sum-rate (paper §2, eq. 1; SPEC §1).
+"""Air-to-ground channel and OFDMA uplink sum-rate (paper §2, eq. 1; docs/model.md §1).
 
 Pure functions over numpy arrays; every function is vectorised over users (and hotspots).
 The UAV hovers at altitude h over the hotspot centre while it serves the hotspot's users.
@@ -81,7 +81,7 @@ def hotspot_sum_rates(
 
 
 def service_times_s(demand_mbit: np.ndarray, sum_rate_mbps: np.ndarray) -> np.ndarray:
-    """Hover time tau_n = (total demand of the hotspot's users) / R_n (SPEC §1); 0 with no demand."""
+    """Hover time tau_n = (total demand of the hotspot's users) / R_n (docs/model.md §1); 0 with no demand."""
     demand = np.asarray(demand_mbit, dtype=float)
     rate = np.asarray(sum_rate_mbps, dtype=float)
     out = np.zeros_like(rate)

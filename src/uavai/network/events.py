@@ -1,4 +1,4 @@
-"""Event schedules of a dynamic mission (paper §2, Fig. 1; SPEC §6 "time-varying missions").
+"""Event schedules of a dynamic mission (paper §2, Fig. 1; docs/model.md §6 "time-varying missions").
 
 An *event* happens at time ``s`` (seconds after take-off) to one hotspot ``h``:
 
@@ -53,7 +53,7 @@ class Event:
     """One scenario event: at ``time_s``, hotspot ``hotspot`` appears, disappears or changes users.
 
     ``centre`` (2,) is given for ``appear`` only; ``user_xy`` (K, 2) and ``user_demand_mbit`` (K,)
-    for ``appear`` and ``users`` only, with K >= 1 (SPEC §1: at least one user per hotspot).
+    for ``appear`` and ``users`` only, with K >= 1 (docs/model.md §1: at least one user per hotspot).
     """
 
     time_s: float
@@ -220,7 +220,7 @@ def default_window_s(scenario: Scenario) -> tuple[float, float]:
     """The default window of event times: [0, sum of tau_n over the hotspots active at take-off].
 
     Any plan that serves them all takes at least that long, so the events fall during the mission
-    whatever the method (about 1.9e4 s at N = 100 with the SPEC §1 defaults).
+    whatever the method (about 1.9e4 s at N = 100 with the default parameters (docs/model.md §1)).
     """
     return 0.0, float(np.sum(scenario.service_s))
 
@@ -245,7 +245,7 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     """A random schedule for ``scenario`` (paper Fig. 1: hotspots that appear or disappear).
 
     ``n_appear`` hotspots of ``hmap`` (the test map) not active in ``scenario`` appear, with users
-    drawn as in SPEC §1; ``n_fresh`` further hotspots appear that are on no map (ids ``new000``, ...,
+    drawn as in docs/model.md §1; ``n_fresh`` further hotspots appear that are on no map (ids ``new000``, ...,
     centres uniform in the area shrunk by the user radius, as the maps' are: novel letters for any
     world model; needed when the map has no inactive hotspot left, e.g. N = 100 on the test map);
     ``n_disappear`` active hotspots disappear; ``n_users`` other active hotspots get new users.

@@ -1,4 +1,4 @@
-"""Hotspot maps and scenarios (paper §2, §4; SPEC §1).
+"""Hotspot maps and scenarios (paper §2, §4; docs/model.md §1).
 
 A *map* is a fixed set of hotspot centres with ids: the training map (50 hotspots) and the test map
 (those 50 plus 50 new ones), both fixed by ``ScenarioParams.map_seed``. A *scenario* is one

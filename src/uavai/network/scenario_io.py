@@ -1,4 +1,4 @@
-"""Scenario files: JSON read and write (SPEC §7; format in docs/scenario.md).
+"""Scenario files: JSON read and write (docs/model.md §7; format in docs/scenario.md).
 
 A file holds the depot and the active hotspots (``id``, ``x``, ``y``); everything else is optional
 and takes a documented default: ``seed`` (of the users drawn for hotspots without explicit users),

@@ -1,5 +1,5 @@
-"""The planner protocol (STYLE practice 4): the experiment runner and the mission simulator know
-only this.
+"""The planner protocol (one small ``Protocol``, plan and replan): the experiment runner and the mission
+simulator know only this.
 
 Routes are hotspot indices into the scenario given (depot implied at both ends, see
 :mod:`uavai.routing.tspwp`).

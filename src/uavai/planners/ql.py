@@ -1,4 +1,4 @@
-"""Planner ``ql``: the modified Q-learning baseline at test time (paper §4; SPEC §5).
+"""Planner ``ql``: the modified Q-learning baseline at test time (paper §4; docs/model.md §5).
 
 Like ``ain-paper`` it first builds the reference word over the mission's normal letters (the same
 :func:`~uavai.planners.ain_paper.split_letters`, :func:`~uavai.planners.ain_paper.probable_words` and

@@ -1,4 +1,4 @@
-"""Exact TSPWP by Held-Karp dynamic programming, prize collecting included (SPEC §2).
+"""Exact TSPWP by Held-Karp dynamic programming, prize collecting included (docs/model.md §2).
 
 For every subset S of hotspots, the DP gives the shortest closed tour depot -> S -> depot; the best
 route is the subset (and its order) of least eq. 2 objective among those that hold every required

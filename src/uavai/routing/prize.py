@@ -1,4 +1,4 @@
-"""The prize-collecting step shared by the heuristic solvers (paper eq. 2; SPEC §2).
+"""The prize-collecting step shared by the heuristic solvers (paper eq. 2; docs/model.md §2).
 
 A TSP tour over every hotspot is the starting point; then, in turn:
 

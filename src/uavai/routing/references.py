@@ -1,4 +1,4 @@
-"""Reference solvers from the optional extra ``uavai[solvers]``, for benchmarks (SPEC §2).
+"""Reference solvers from the optional extra ``uavai[solvers]``, for benchmarks (docs/model.md §2).
 
 - ``ortools``: OR-Tools routing; profits as disjunction penalties (a skipped hotspot costs beta * R_j),
   guided local search under a time limit (``time_limit_s``, default 1 s): not repeatable exactly.

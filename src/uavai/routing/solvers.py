@@ -1,4 +1,4 @@
-"""TSPWP optimizers behind one interface (SPEC §2).
+"""TSPWP optimizers behind one interface (docs/model.md §2).
 
 ``solve(problem, solver, seed=...)`` runs a registered solver, validates its route with the one
 route validator, and returns a :class:`Solution`. Solvers are functions

@@ -1,4 +1,4 @@
-"""The travelling salesman problem with profits (paper eq. 2; SPEC §2), its routes and their metrics.
+"""The travelling salesman problem with profits (paper eq. 2; docs/model.md §2), its routes and their metrics.
 
 A *route* is a 1-D integer array of hotspot indices (0..N-1) in visit order; the depot is implied at
 both ends and never appears in it. Hotspots not in the route are *skipped*. Every route is checked
@@ -145,7 +145,7 @@ def objective(problem: Problem, route: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class RouteMetrics:
-    """What a route achieves (SPEC §6)."""
+    """What a route achieves (docs/model.md §6)."""
 
     distance_m: float
     completion_time_s: float
