@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "reproduce",
     "train",
     "plan",
+    "planners",
 ]
 
 

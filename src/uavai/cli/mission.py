@@ -63,7 +63,8 @@ def _summary(result, n_known: int) -> str:
 @click.argument("scenario_file", metavar="SCENARIO", type=click.Path(dir_okay=False))
 @click.option("--model", "model_path", type=click.Path(dir_okay=False), default=None,
               help="World-model file (uavai train); not needed for --method optimizer.")
-@click.option("--method", default="ain", show_default=True, help="Planner: ain, ain-paper, ql, optimizer.")
+@click.option("--method", default="ain", show_default=True,
+              help="Planner: a name of `uavai planners` or package.module:factory.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner.")
 @click.option("--deadline", "deadline_s", type=float, default=None,

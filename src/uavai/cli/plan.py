@@ -12,7 +12,7 @@ from uavai.cli import cli
 @click.option("--model", "model_file", type=click.Path(dir_okay=False), default=None,
               help="Model file written by `uavai train` (not needed for --method optimizer).")
 @click.option("--method", default="ain", show_default=True,
-              help="Planner: ain (default), ain-paper, ql, or any registered planner.")
+              help="Planner: a name of `uavai planners` or package.module:factory.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner's randomness (probable words, kicks).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")

@@ -29,6 +29,13 @@ def _name_list(text: str | None, name: str) -> tuple[str, ...] | None:
     values = tuple(x for x in text.replace(" ", "").split(",") if x)
     if not values:
         raise ParameterError(f"{name}: expected at least one method, got {text!r}")
+    from uavai.planners import PlannerError, planner_info
+
+    for v in values:
+        try:
+            planner_info(v)
+        except PlannerError as exc:
+            raise ParameterError(f"{name}: {exc}") from None
     return values
 
 
@@ -48,7 +55,8 @@ def _name_list(text: str | None, name: str) -> tuple[str, ...] | None:
 @click.option("--instances", type=click.IntRange(min=1), default=None,
               help="Test instances per N [default: 50; 5 with --quick].")
 @click.option("--methods", default=None, metavar="M,M,...",
-              help="Methods to compare [default: optimizer,ain,ain-paper,ql].")
+              help="Methods to compare: names (uavai planners) or package.module:factory "
+                   "[default: optimizer,ain,ain-paper,ql].")
 @click.option("--cache", "cache_dir", default=None, type=click.Path(file_okay=False),
               help="Model cache folder [default: $UAVAI_CACHE_DIR or ~/.cache/uavai].")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")

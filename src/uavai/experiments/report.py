@@ -155,11 +155,41 @@ def _ratio_rows(rows: Sequence[Row], metric: str) -> list[Row]:
     return out
 
 
+def method_kinds(methods: Sequence[str]) -> dict[str, str]:
+    """The kind each method declares (``optimizer``, ``learned``, ``other``; docs/plugins.md); a method
+    whose planner cannot be imported here any more counts as ``other``."""
+    from uavai.errors import UavaiError
+    from uavai.planners import planner_info
+
+    kinds = {}
+    for m in methods:
+        try:
+            kinds[m] = planner_info(m).kind
+        except UavaiError:
+            kinds[m] = "other"
+    return kinds
+
+
+def _by_kind(methods: Sequence[str]) -> str:
+    """``methods`` grouped by declared kind, e.g. "optimizer: X; learned from demonstrations: A, B"."""
+    from uavai.planners import KINDS
+
+    kinds = method_kinds(methods)
+    groups = [(KINDS[k], [label(m) for m in methods if kinds[m] == k]) for k in KINDS]
+    return "; ".join(f"{name}: {', '.join(ms)}" for name, ms in groups if ms)
+
+
 def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
-    """The paper's claims (§4), each checked against the results."""
+    """The paper's claims (§4), each checked against the results; the claims about learned methods
+    cover the methods that declare they are learned from demonstrations, the others get their own line."""
     lines = []
-    learned = [m for m in methods if m != REFERENCE]
-    if learned:
+    kinds = method_kinds(methods)
+    groups = (("learned", "The learned methods approach the optimizer's sum-rate"),
+              ("other", "Other methods (not learned from demonstrations), for comparison"))
+    for kind, claim in groups:
+        learned = [m for m in methods if m != REFERENCE and (kinds[m] == "learned") == (kind == "learned")]
+        if not learned:
+            continue
         sr = summarise(_ratio_rows(rows, "sum_rate_mbps"), "ratio")
         served = summarise([{**r, "all": float(r["skipped"] == 0)} for r in rows], "all")
         parts = []
@@ -174,8 +204,7 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
                          f"sum-rate per N and visits every hotspot on at least {100 * every:.0f} % of "
                          "instances at every N")
         if parts:
-            lines.append("- *The learned methods approach the optimizer's sum-rate* (Fig. 5a; mean of "
-                         "per-instance ratios): " + "; ".join(parts) + ".")
+            lines.append(f"- *{claim}* (Fig. 5a; mean of per-instance ratios): " + "; ".join(parts) + ".")
     for a in ("ain", "ain-paper"):
         if a not in methods or "ql" not in methods:
             continue
@@ -285,8 +314,8 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
     if workers is not None:
         made += f" with {workers} worker process(es)"
     out += [made + f": {len(rows)} rows (instance, method), N = {_ns(ns)}, "
-            f"{'/'.join(str(c) for c in per)} instances per N, methods "
-            f"{', '.join(label(m) for m in methods)}. Every number below is computed from `results.csv`.", ""]
+            f"{'/'.join(str(c) for c in per)} instances per N, methods by kind ({_by_kind(methods)}). "
+            "Every number below is computed from `results.csv`.", ""]
     out += ["## Reading, beside the paper's claims", ""]
     out += _claims(rows, methods) or ["- Only the optimizer was run: nothing to compare."]
     out += ["", "Sanity anchor (docs/model.md §6):", "", *_anchor(rows, methods)]
@@ -314,11 +343,11 @@ def build_report(rows: Sequence[Row], *, methods: Sequence[str], parameters: dic
                     *_table(rows, metric, dec, ms, ns, quantiles=True), ""]
         else:
             out += [f"### {heading} ({unit})", "", *_table(rows, metric, dec, ms, ns), ""]
-    learned = [m for m in methods if m != REFERENCE]
-    if learned:
+    compared = [m for m in methods if m != REFERENCE]
+    if compared:
         for metric, heading in (("completion_time_s", "Completion time"), ("distance_m", "Flight distance")):
             out += [f"### {heading}, ratio to the optimizer on the same instance", ""]
-            out += [*_table(_ratio_rows(rows, metric), "ratio", 3, learned, ns), ""]
+            out += [*_table(_ratio_rows(rows, metric), "ratio", 3, compared, ns), ""]
     for heading, body in sections:
         out += [f"## {heading}", "", body.rstrip(), ""]
     out += ["## Parameters", "", "```json", json.dumps(parameters, indent=2, sort_keys=True, default=str),

@@ -81,7 +81,10 @@ class ReproduceConfig:
 
     @property
     def needs_model(self) -> bool:
-        return any(m != REFERENCE for m in self.experiment.methods)
+        """True when a method declares it needs the world model (docs/plugins.md)."""
+        from uavai.planners import planner_info
+
+        return any(planner_info(m).needs_model for m in self.experiment.methods)
 
     def model_key(self) -> dict[str, Any]:
         """Everything that shapes the trained model (the training code's own digest included)."""

@@ -40,7 +40,7 @@ from uavai.experiments.metrics import score_route
 from uavai.fileio import atomic_write
 from uavai.network.scenario import Scenario, make_maps, random_scenario
 from uavai.params import ScenarioParams, check_int
-from uavai.planners import PLANNERS, make_planner
+from uavai.planners import PlannerError, make_planner, planner_info
 from uavai.routing.tspwp import Problem, validate_route
 
 #: The method every other one is compared with (similarity, ratios).
@@ -90,10 +90,11 @@ class ExperimentConfig:
             methods = (REFERENCE, *methods)
         else:
             methods = (REFERENCE, *(m for m in methods if m != REFERENCE))
-        unknown = [m for m in methods if m not in PLANNERS]
-        if unknown:
-            raise ParameterError(f"ExperimentConfig.methods: unknown method {unknown[0]!r}; expected some of "
-                                 f"{', '.join(PLANNERS)}")
+        for m in methods:
+            try:
+                planner_info(m)     # a built-in, an entry point or module:factory that can be imported
+            except PlannerError as exc:
+                raise ParameterError(f"ExperimentConfig.methods: {exc}") from None
         object.__setattr__(self, "methods", methods)
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,37 +1,27 @@
 """Planners: everything that turns a scenario into a route, behind one small protocol.
 
-Planners are made by name with :func:`make_planner`; each entry of :data:`PLANNERS` is imported only
-when asked for, so ``uavai`` starts fast and optional parts stay optional.
+Planners are made by method with :func:`make_planner`: a built-in name (:data:`PLANNERS`), a name
+registered by an installed package in the entry-point group ``uavai.planners``, or
+``package.module:factory`` (docs/plugins.md). Each is imported only when asked for, so ``uavai``
+starts fast and optional parts stay optional (:mod:`uavai.planners.registry`).
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 from uavai.planners.base import Planner, PlannerError
+from uavai.planners.registry import (
+    ENTRY_POINT_GROUP,
+    KINDS,
+    PLANNERS,
+    PlannerInfo,
+    list_planners,
+    load_factory,
+    make_planner,
+    planner_factory,
+    planner_info,
+    planner_names,
+)
 
-#: name -> "module:factory". A factory is called as ``factory(model, seed=seed, **options)``.
-PLANNERS: dict[str, str] = {
-    "optimizer": "uavai.planners.optimizer:make_optimizer_planner",
-    "ain": "uavai.planners.ain:factory",
-    "ain-paper": "uavai.planners.ain_paper:factory",
-    "ql": "uavai.planners.ql:factory",
-}
-
-
-def planner_names() -> list[str]:
-    return list(PLANNERS)
-
-
-def make_planner(name: str, model: Any = None, *, seed: int = 0, **options: Any) -> Planner:
-    """The planner called ``name`` (see :data:`PLANNERS`), built on ``model`` where it needs one."""
-    target = PLANNERS.get(name)
-    if target is None:
-        raise PlannerError(f"unknown method {name!r}; expected one of {', '.join(PLANNERS)}")
-    module, attr = target.split(":")
-    factory = getattr(importlib.import_module(module), attr)
-    return factory(model, seed=seed, **options)
-
-
-__all__ = ["PLANNERS", "Planner", "PlannerError", "make_planner", "planner_names"]
+__all__ = ["ENTRY_POINT_GROUP", "KINDS", "PLANNERS", "Planner", "PlannerError", "PlannerInfo",
+           "list_planners", "load_factory", "make_planner", "planner_factory", "planner_info",
+           "planner_names"]

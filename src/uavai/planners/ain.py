@@ -40,6 +40,7 @@ from uavai.planners.active_inference import (
     world_of,
 )
 from uavai.planners.base import check_seed, replan_inputs
+from uavai.planners.registry import planner_factory
 from uavai.routing.local_search import improve_path, improve_tour
 
 REFERENCES = ("efe", "levenshtein", "none")
@@ -135,6 +136,8 @@ class AInPlanner:
         return seq[1:-1] - 1
 
 
+@planner_factory(kind="learned", needs_model=True,
+                 description="AIn: active inference on the world model, improved (docs/planner.md)")
 def factory(bundle: Any, *, seed: int = 0, **options: Any) -> AInPlanner:
     """``make_planner("ain", bundle, seed=...)``; options as :class:`AInPlanner`."""
     return AInPlanner(world_of(bundle), seed=seed, **options)

@@ -24,6 +24,7 @@ from uavai.network.scenario import Scenario
 from uavai.params import check_int
 from uavai.planners.active_inference import N_WORDS, insert_by_surprise, known_reference, world_of
 from uavai.planners.base import check_seed, replan_inputs
+from uavai.planners.registry import planner_factory
 
 
 class AInPaperPlanner:
@@ -75,6 +76,8 @@ class AInPaperPlanner:
         return seq[1:-1] - 1
 
 
+@planner_factory(kind="learned", needs_model=True,
+                 description="AIn as literally written in paper §3.2")
 def factory(bundle: Any, *, seed: int = 0, **options: Any) -> AInPaperPlanner:
     """``make_planner("ain-paper", bundle, seed=...)``: options ``n_words``, ``mode``."""
     return AInPaperPlanner(world_of(bundle), seed=seed, **options)

@@ -15,6 +15,7 @@ import numpy as np
 
 from uavai.network.scenario import Scenario
 from uavai.planners.base import PlannerError
+from uavai.planners.registry import planner_factory
 from uavai.routing.solvers import solve, solvers
 from uavai.routing.tspwp import Problem
 
@@ -61,6 +62,8 @@ class OptimizerPlanner:
         return pending[sol.route]
 
 
+@planner_factory(kind="optimizer", needs_model=False,
+                 description="TSPWP optimizer (exact up to 12 hotspots, then ILS); replans by re-solving")
 def make_optimizer_planner(model: Any = None, *, seed: int = 0, **options: Any) -> OptimizerPlanner:
     """Factory for :data:`uavai.planners.PLANNERS`; ``model`` is ignored (the optimizer needs none)."""
     del model

@@ -42,6 +42,7 @@ from uavai.network.scenario import Scenario
 from uavai.params import check_int, check_range
 from uavai.planners.active_inference import N_WORDS, known_reference
 from uavai.planners.base import PlannerError, check_seed, replan_inputs
+from uavai.planners.registry import planner_factory
 
 INSERTIONS = ("argmax", "sample")
 #: Options of :func:`factory` (``make_planner("ql", model, seed=..., **options)``).
@@ -214,6 +215,8 @@ def _reference_route(world: Any, scenario: Scenario, rng: np.random.Generator,
     return word, novel
 
 
+@planner_factory(kind="learned", needs_model=True,
+                 description="modified Q-learning baseline (paper §4) on the trained Q-table")
 def factory(bundle: Any, *, seed: int = 0, **options: Any) -> QLPlanner:
     """Planner ``ql`` on a loaded model bundle (:func:`uavai.learning.model_io.load_model`)."""
     if bundle is None:

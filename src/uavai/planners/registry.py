@@ -1,0 +1,207 @@
+"""Where planners come from: built-in names, the ``uavai.planners`` entry-point group, module paths.
+
+A *method* (what ``--method`` takes) is one of
+
+- a built-in name (:data:`PLANNERS`: ``optimizer``, ``ain``, ``ain-paper``, ``ql``);
+- the name of an entry point in the group ``uavai.planners`` of an installed package (its value is
+  ``package.module:factory``; a built-in name wins over an entry point of the same name);
+- ``package.module:factory`` (an importable module) or ``path/to/file.py:factory`` (a file).
+
+A factory is called as ``factory(model, seed=seed, **options)`` and returns an object with ``plan``
+and ``replan`` (the :class:`~uavai.planners.base.Planner` protocol). It declares, as attributes (set
+by :func:`planner_factory` or by hand; a class may carry them as class attributes):
+
+- ``kind``: ``optimizer``, ``learned`` (learned from demonstrations) or ``other`` (default ``other``);
+- ``needs_model``: whether it needs the world-model file of ``uavai train`` (default False);
+- ``description``: one line (default: the first line of the factory's docstring).
+
+Nothing here is imported before it is asked for: modules are imported when a method is resolved, and
+the entry points are read only for a name that is not built in (or to list them). Every failure of a
+plug-in (cannot be imported, no such factory, the factory raises, the object has no ``plan`` or
+``replan``) is one :class:`~uavai.planners.base.PlannerError` naming the plug-in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from uavai.errors import UavaiError
+from uavai.planners.base import PlannerError
+
+#: Built-in planners: name -> "module:factory".
+PLANNERS: dict[str, str] = {
+    "optimizer": "uavai.planners.optimizer:make_optimizer_planner",
+    "ain": "uavai.planners.ain:factory",
+    "ain-paper": "uavai.planners.ain_paper:factory",
+    "ql": "uavai.planners.ql:factory",
+}
+
+#: The entry-point group third-party packages register planners in.
+ENTRY_POINT_GROUP = "uavai.planners"
+
+#: Declared kinds -> how reports name them.
+KINDS: dict[str, str] = {"optimizer": "optimizer", "learned": "learned from demonstrations",
+                         "other": "other"}
+
+BUILT_IN, ENTRY_POINT, MODULE_PATH = "built-in", "entry point", "module path"
+
+
+@dataclass(frozen=True)
+class PlannerInfo:
+    """What a method is: its name, ``module:factory`` target, source and declarations."""
+
+    name: str
+    target: str
+    source: str
+    kind: str
+    needs_model: bool
+    description: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def planner_factory(*, kind: str = "other", needs_model: bool = False,
+                    description: str | None = None) -> Callable[[Callable], Callable]:
+    """Decorator declaring a factory's ``kind``, ``needs_model`` and ``description``."""
+    if kind not in KINDS:
+        raise PlannerError(f"planner_factory: kind must be one of {', '.join(KINDS)}, got {kind!r}")
+
+    def mark(factory: Callable) -> Callable:
+        factory.kind = kind
+        factory.needs_model = bool(needs_model)
+        if description is not None:
+            factory.description = description
+        return factory
+
+    return mark
+
+
+def entry_points() -> dict[str, str]:
+    """Entry points of the group ``uavai.planners``: name -> value (the first of a name wins)."""
+    from importlib.metadata import entry_points as _eps
+
+    out: dict[str, str] = {}
+    for ep in _eps(group=ENTRY_POINT_GROUP):
+        out.setdefault(ep.name, ep.value)
+    return out
+
+
+def planner_names() -> list[str]:
+    """The built-in names, then the entry points' (module paths are not listed)."""
+    return list(dict.fromkeys([*PLANNERS, *entry_points()]))
+
+
+def resolve(method: Any) -> tuple[str, str]:
+    """``(target, source)`` of ``method``: ``module:factory`` and where it comes from."""
+    if not isinstance(method, str) or not method.strip():
+        raise PlannerError(f"method: expected a planner name or package.module:factory, got {method!r}")
+    if method in PLANNERS:
+        return PLANNERS[method], BUILT_IN
+    eps = entry_points() if ":" not in method else {}
+    if method in eps:
+        return eps[method], ENTRY_POINT
+    if ":" in method:
+        return method, MODULE_PATH
+    known = ", ".join(planner_names())
+    raise PlannerError(f"unknown method {method!r}; expected one of {known}, or package.module:factory")
+
+
+def _import(method: str, module: str) -> Any:
+    if module.endswith(".py") or os.sep in module or "/" in module:
+        path = os.path.abspath(module)
+        if not os.path.isfile(path):
+            raise PlannerError(f"planner plug-in {method!r}: no such file {module!r}")
+        name = "uavai_plugin_" + hashlib.sha256(path.encode()).hexdigest()[:12]
+        if name in sys.modules:
+            return sys.modules[name]
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[name]
+            raise
+        return mod
+    return importlib.import_module(module)
+
+
+_FACTORIES: dict[tuple[str, str], Callable] = {}
+
+
+def load_factory(method: str) -> tuple[Callable, PlannerInfo]:
+    """The factory of ``method`` and what it declares; PlannerError naming the plug-in on failure."""
+    target, source = resolve(method)
+    module, sep, attr = target.rpartition(":")
+    if not sep or not module or not attr:
+        raise PlannerError(f"planner plug-in {method!r}: expected package.module:factory, got {target!r}")
+    factory = _FACTORIES.get((target, source))
+    if factory is None:
+        try:
+            mod = _import(method, module)
+        except UavaiError:
+            raise
+        except Exception as exc:
+            raise PlannerError(f"planner plug-in {method!r}: cannot import {module!r} "
+                               f"({type(exc).__name__}: {exc})") from None
+        factory = getattr(mod, attr, None)
+        if factory is None:
+            raise PlannerError(f"planner plug-in {method!r}: module {module!r} has no attribute {attr!r}")
+        if not callable(factory):
+            raise PlannerError(f"planner plug-in {method!r}: {target!r} is not callable")
+        _FACTORIES[(target, source)] = factory
+    kind = getattr(factory, "kind", "other")
+    if kind not in KINDS:
+        raise PlannerError(f"planner plug-in {method!r}: kind must be one of {', '.join(KINDS)}, "
+                           f"got {kind!r}")
+    description = getattr(factory, "description", None) or (factory.__doc__ or "").strip().split("\n")[0]
+    info = PlannerInfo(method, target, source, kind, bool(getattr(factory, "needs_model", False)),
+                       " ".join(str(description).split()))
+    return factory, info
+
+
+def planner_info(method: str) -> PlannerInfo:
+    """What ``method`` declares (its module is imported)."""
+    return load_factory(method)[1]
+
+
+def make_planner(method: str, model: Any = None, *, seed: int = 0, **options: Any) -> Any:
+    """The planner ``method`` (a built-in name, an entry point or ``module:factory``), built on
+    ``model`` where it needs one: ``factory(model, seed=seed, **options)``."""
+    factory, info = load_factory(method)
+    if info.source == BUILT_IN:
+        planner = factory(model, seed=seed, **options)
+    else:
+        try:
+            planner = factory(model, seed=seed, **options)
+        except UavaiError as exc:
+            raise PlannerError(f"planner plug-in {method!r}: {exc}") from None
+        except Exception as exc:
+            raise PlannerError(f"planner plug-in {method!r}: its factory raised {type(exc).__name__}: "
+                               f"{exc}") from None
+    missing = [m for m in ("plan", "replan") if not callable(getattr(planner, m, None))]
+    if missing:
+        raise PlannerError(f"planner plug-in {method!r}: its factory returned a value of type "
+                           f"{type(planner).__name__} without {' and '.join(missing)} (a planner needs plan "
+                           "and replan methods)")
+    return planner
+
+
+def list_planners() -> list[PlannerInfo | tuple[str, str, str]]:
+    """Every built-in and entry-point planner: its :class:`PlannerInfo`, or ``(name, source, error)``
+    for one that cannot be loaded."""
+    out: list[PlannerInfo | tuple[str, str, str]] = []
+    for name in planner_names():
+        try:
+            out.append(planner_info(name))
+        except UavaiError as exc:
+            out.append((name, resolve(name)[1], str(exc)))
+    return out
