@@ -125,7 +125,8 @@ def test_builtin_names_win_and_list_declares_every_builtin() -> None:
            r"package.module:factory"),
     ("missing/file.py:factory", r"planner plug-in 'missing/file.py:factory': no such file"),
 ])
-def test_a_bad_plug_in_is_one_error_line_naming_it(plugin_dir, scenario_file, capsys, method, message) -> None:
+def test_a_bad_plug_in_is_one_error_line_naming_it(plugin_dir, scenario_file, capsys, method,
+                                                   message) -> None:
     with pytest.raises(PlannerError, match=message):
         make_planner(method)
     for command in (["plan", scenario_file, "--method", method],
@@ -152,7 +153,8 @@ def test_reproduce_with_a_factory_that_raises_is_one_error_line(plugin_dir, tmp_
                  "--hotspots", "4", "--instances", "1", "--workers", "1", "--no-progress",
                  "--methods", "optimizer,uavai_test_plugin:raises"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == "error: planner plug-in 'uavai_test_plugin:raises': its factory raised RuntimeError: boom"
+    assert err[-1] == ("error: planner plug-in 'uavai_test_plugin:raises': its factory raised "
+                       "RuntimeError: boom")
 
 
 def test_example_nearest_neighbour_plans_and_replans() -> None:
@@ -203,7 +205,8 @@ def test_reproduce_quick_with_the_example_plug_in(tmp_path, capsys, monkeypatch)
 
 def test_importing_planners_stays_light() -> None:
     code = ("import sys, uavai.planners; "
-            "print(sorted(m for m in ('importlib.metadata', 'uavai.planners.ain', 'numba') if m in sys.modules))")
+            "print(sorted(m for m in ('importlib.metadata', 'uavai.planners.ain', 'numba') "
+            "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"})
     assert out.stdout.strip() == "[]"
