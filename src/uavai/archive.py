@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from uavai import __version__
-from uavai.errors import ModelFileError
+from uavai.errors import ModelFileError, ParameterError
 from uavai.fileio import write_with
 
 FORMAT = "uavai-archive"
@@ -38,14 +38,15 @@ def write_archive(path: str | os.PathLike, kind: str, arrays: dict[str, np.ndarr
     with ``allow_pickle=False``.
     """
     if HEADER_KEY in arrays:
-        raise ValueError(f"array name {HEADER_KEY!r} is reserved")
+        raise ParameterError(f"archive: array name {HEADER_KEY!r} is reserved")
     header = {"format": FORMAT, "kind": kind, "version": VERSION, "uavai_version": __version__,
               "meta": meta or {}}
     payload: dict[str, np.ndarray] = {}
     for name, value in arrays.items():
         arr = np.asarray(value)
         if arr.dtype == object:
-            raise ValueError(f"array {name!r}: object arrays cannot be stored without pickle")
+            raise ParameterError(f"archive: array {name!r} holds Python objects ({arr.dtype}); only numeric, "
+                                 "boolean and string arrays can be stored (files are read without pickle)")
         payload[name] = arr
     payload[HEADER_KEY] = np.frombuffer(json.dumps(header, allow_nan=False).encode("utf-8"),
                                         dtype=np.uint8)

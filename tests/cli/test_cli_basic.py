@@ -148,7 +148,8 @@ def test_real_entry_point_no_traceback() -> None:
                            "--json"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
-        f"error: {BROKEN_DIR / 'nan_x.json'}: hotspots[3].x: expected a number in [0, 2000], got NaN"]
+        f"error: {BROKEN_DIR / 'nan_x.json'}: hotspots[3].x: expected a number in [0, 2000] "
+        "(the area's width, params.width_m), got NaN"]
 
 
 def test_help_does_not_import_heavy_modules() -> None:
@@ -156,3 +157,22 @@ def test_help_does_not_import_heavy_modules() -> None:
             "'jsonschema') if m in sys.modules]; print(','.join(heavy))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == ""
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["solve"], "error: Missing argument 'SCENARIO'. (see 'uavai solve --help')"),
+    (["solve", "--bogus", "x"], "error: No such option '--bogus'. (see 'uavai solve --help')"),
+    (["frob"], "error: No such command 'frob'."),
+    (["reproduce", "--instances", "0"],
+     "error: Invalid value for '--instances': 0 is not in the range x>=1. (see 'uavai reproduce --help')"),
+    (["reproduce", "--quick", "--hotspots", "0"],
+     "error: --hotspots: expected N in [1, 100] (the test map), got 0"),
+    (["reproduce", "--quick", "--methods", "nope"], "error: --methods: unknown method 'nope'"),
+])
+def test_usage_errors_are_one_line_naming_the_option(capsys: pytest.CaptureFixture, tmp_path: Path,
+                                                     args: list[str], message: str) -> None:
+    if args[0] == "reproduce":
+        args = [*args, "--out", str(tmp_path / "r")]
+    code, out, err = run(capsys, *args)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and err.startswith(message)

@@ -72,7 +72,7 @@ def test_report_text_is_computed_from_rows(rows) -> None:
     assert "sum-rate 4500 Mbit/s (inside" in text
     assert "similarity 80.0 % (inside" in text
     # ql skipped a hotspot on one of the two N = 100 instances
-    assert "visits every hotspot on at least 50 % of instances" in text
+    assert "visits every hotspot on at least 50 % of the instances at every N" in text
     assert "every hotspot of the test map is active" in text
     assert ("AIn's word is the optimizer's on 0 of 2 instances; on the other 2 its tour is 0.00 % longer "
             "(median; at most 0.00 %) while its mean similarity is only 80.0 %") in text
@@ -84,3 +84,11 @@ def test_nearest_sizes() -> None:
     assert nearest_sizes([4, 7], (20, 50)) == [7]
     assert nearest_sizes([10, 30, 60], (20, 50)) == [10, 60]
     assert nearest_sizes([], (20,)) == []
+
+
+def test_a_range_of_one_value_is_said_once(rows) -> None:
+    from uavai.experiments.report import build_report
+
+    text = build_report(rows, methods=["optimizer", "ain", "ql"], parameters={"seed": 1}, test_map_size=100)
+    assert " % to 100.0 %" not in text and "at least 100 %" not in text
+    assert "AIn collects" in text and "visits every hotspot on every instance" in text

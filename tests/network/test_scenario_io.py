@@ -28,6 +28,10 @@ from uavai.params import LOS_MODELS, ChannelParams, ScenarioParams, UAVParams
 DATA = Path(__file__).parent / "data"
 BROKEN_DIR = DATA / "broken"
 
+#: How out-of-area errors name the field that sets the area.
+W = r" \(the area's width, params\.width_m\)"
+H = r" \(the area's height, params\.height_m\)"
+
 #: Every file in tests/network/data/broken/ and the message it must give (after "<path>: ").
 BROKEN = {
     "malformed.json": r"not valid JSON: Expecting ',' delimiter at line 4 column 5$",
@@ -38,28 +42,29 @@ BROKEN = {
     "missing_hotspots.json": r'missing key "hotspots"$',
     "missing_x.json": r'hotspots\[0\]: missing key "x"$',
     "missing_id.json": r'hotspots\[0\]: missing key "id"$',
-    "nan_x.json": r"hotspots\[3\]\.x: expected a number in \[0, 2000\], got NaN$",
-    "infinity_y.json": r"hotspots\[0\]\.y: expected a number in \[0, 2000\], got -Infinity$",
-    "overflow.json": r"depot\.x: expected a number in \[0, 2000\], got 1e999 \(overflows to infinity\)$",
+    "nan_x.json": r"hotspots\[3\]\.x: expected a number in \[0, 2000\]" + W + r", got NaN$",
+    "infinity_y.json": r"hotspots\[0\]\.y: expected a number in \[0, 2000\]" + H + r", got -Infinity$",
+    "overflow.json": (r"depot\.x: expected a number in \[0, 2000\]" + W
+                      + r", got 1e999 \(overflows to infinity\)$"),
     "nan_demand.json": r"hotspots\[0\]\.users\[0\]\.demand_mbit: expected a finite number, got NaN$",
-    "string_x.json": r'hotspots\[0\]\.x: expected a number in \[0, 2000\], got "12"$',
-    "bool_depot.json": r"depot\.x: expected a number in \[0, 2000\], got true$",
-    "null_y.json": r"hotspots\[0\]\.y: expected a number in \[0, 2000\], got null$",
+    "string_x.json": r'hotspots\[0\]\.x: expected a number in \[0, 2000\]' + W + r', got "12"$',
+    "bool_depot.json": r"depot\.x: expected a number in \[0, 2000\]" + W + r", got true$",
+    "null_y.json": r"hotspots\[0\]\.y: expected a number in \[0, 2000\]" + H + r", got null$",
     "numeric_id.json": r"hotspots\[0\]\.id: expected a string, got 7$",
     "empty_id.json": r'hotspots\[0\]\.id: expected a non-empty string, got ""$',
     "depot_id.json": r'hotspots\[0\]\.id: "depot" is reserved for the depot$',
     "duplicate_ids.json": r'hotspots\[2\]\.id: duplicate id "h1" \(first at hotspots\[0\]\)$',
     "duplicate_key.json": r'duplicate key "x" in a JSON object$',
-    "outside_x.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\], got 2500$",
-    "outside_small_area.json": r"hotspots\[0\]\.y: expected a number in \[0, 500\], got 600$",
-    "depot_outside.json": r"depot\.x: expected a number in \[0, 2000\], got -1$",
+    "outside_x.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\]" + W + r", got 2500$",
+    "outside_small_area.json": r"hotspots\[0\]\.y: expected a number in \[0, 500\]" + H + r", got 600$",
+    "depot_outside.json": r"depot\.x: expected a number in \[0, 2000\]" + W + r", got -1$",
     "depot_disagrees.json": r"params\.depot_x: 500 disagrees with depot\.x = 1000; omit it",
     "hotspots_object.json": r"hotspots: expected a list, got an object$",
     "unknown_top_key.json": r'unknown key "hotspot"; expected some of channel, depot, ',
     "unknown_hotspot_key.json": r'hotspots\[0\]: unknown key "n_user"; expected some of id, n_users, users',
     "negative_n_users.json": r"hotspots\[0\]\.n_users: expected an integer >= 0, got -3$",
-    "huge_integer.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\], got 111111111111\.\.\. "
-                         r"\(5000 digits, overflows to infinity\)$",
+    "huge_integer.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\]" + W
+                         + r", got 111111111111\.\.\. \(5000 digits, overflows to infinity\)$",
     "params_huge_area.json": r"params\.width_m: expected a number <= 1e\+08, got 1e\+308$",
     "huge_n_users.json": r"hotspots\[0\]\.n_users: expected an integer <= 10000, got 1000000000000$",
     "params_users_mean_huge.json": r"params\.users_mean: expected a number <= 10000, got 1000000000000\.0$",
@@ -124,7 +129,8 @@ def test_permission_denied_is_one_line(tmp_path: Path, monkeypatch: pytest.Monke
 
 def test_python_nan_is_rejected_too() -> None:
     doc = {"depot": {"x": 1000.0, "y": float("nan")}, "hotspots": []}
-    with pytest.raises(ScenarioError, match=r"^mine: depot\.y: expected a number in \[0, 2000\], got NaN$"):
+    with pytest.raises(ScenarioError,
+                       match=r"^mine: depot\.y: expected a number in \[0, 2000\]" + H + r", got NaN$"):
         scenario_from_dict(doc, source="mine")
 
 

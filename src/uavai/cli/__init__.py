@@ -42,6 +42,13 @@ def main(argv: list[str] | None = None) -> int:
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         return 130
+    except click.exceptions.NoArgsIsHelpError as exc:   # bare ``uavai``: the help, as click shows it
+        exc.show()
+        return exc.exit_code
+    except click.UsageError as exc:   # a wrong option or argument: one line, like every other error
+        hint = f" (see 'uavai {exc.ctx.info_name} --help')" if exc.ctx and exc.ctx.parent else ""
+        click.echo(f"error: {exc.format_message()}{hint}".replace("\n", " "), err=True)
+        return 2
     except click.ClickException as exc:
         exc.show()
         return exc.exit_code

@@ -39,6 +39,12 @@ def _name_list(text: str | None, name: str) -> tuple[str, ...] | None:
     return values
 
 
+#: Configuration fields (as their errors name them) -> the option that sets them.
+_OPTIONS = {"ExperimentConfig.hotspots": "--hotspots", "ExperimentConfig.instances": "--instances",
+            "ExperimentConfig.seed": "--seed", "ExperimentConfig.methods": "--methods",
+            "examples": "--examples"}
+
+
 @cli.command("reproduce")
 @click.option("--quick", is_flag=True,
               help="Small configuration (500 examples, N in 10,20,50, 5 instances): under a minute.")
@@ -70,7 +76,15 @@ def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: 
     overrides = {"examples": examples, "seed": seed, "hotspots": _int_list(hotspots, "--hotspots"),
                  "instances": instances,
                  "methods": _name_list(methods, "--methods")}
-    config = ReproduceConfig.quick(**overrides) if quick else ReproduceConfig.full(**overrides)
+    try:
+        config = ReproduceConfig.quick(**overrides) if quick else ReproduceConfig.full(**overrides)
+    except ParameterError as exc:   # name the option the user typed, not the configuration's field
+        message = str(exc)
+        for field, option in _OPTIONS.items():
+            if message.startswith(field):
+                message = option + message[len(field):]
+                break
+        raise ParameterError(message) from None
     command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai reproduce"
     try:
         report = reproduce(out_dir, config, workers=workers, cache_dir=cache_dir, progress=not no_progress,

@@ -261,24 +261,25 @@ def dynamic_table(rows: Sequence[Row]) -> str:
 def plot_dynamic(rows: Sequence[Row]):
     """A matplotlib Figure: completion time, flight distance, % of hotspots served (of all that were
     ever active) and replanning time per event (log), each against N, one line per method."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from uavai.experiments.figures import label, method_style
 
     summary = summarise_dynamic(rows)
     methods = list(dict.fromkeys(s["method"] for s in summary))
-    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), constrained_layout=True)
+    fig = Figure(figsize=(14, 3.4), layout="constrained")
+    axes = fig.subplots(1, 4)
     panels = (("completion_time_s", "completion time (s)", False),
               ("distance_m", "flight distance (m)", False),
               ("served_pct", "hotspots served (%)", False),
               ("replan_ms_p50", "replanning per event, p50 (ms)", True))
-    for ax, (key, label, log) in zip(axes, panels, strict=True):
+    for ax, (key, ylabel, log) in zip(axes, panels, strict=True):
         for m in methods:
             mine = [s for s in summary if s["method"] == m]
-            ax.plot([s["n_hotspots"] for s in mine], [s[key] for s in mine], marker="o", label=m)
+            ax.plot([s["n_hotspots"] for s in mine], [s[key] for s in mine], label=label(m),
+                    **method_style(m))
         ax.set_xlabel("N (hotspots at take-off)")
-        ax.set_ylabel(label)
+        ax.set_ylabel(ylabel)
         if log:
             ax.set_yscale("log")
         if key == "served_pct":
@@ -291,15 +292,10 @@ def plot_dynamic(rows: Sequence[Row]):
 
 def save_dynamic_figure(rows: Sequence[Row], path) -> None:
     """Draw :func:`plot_dynamic` and write it as PNG, atomically."""
-    import matplotlib.pyplot as plt
-
     from uavai.fileio import write_with
 
     fig = plot_dynamic(rows)
-    try:
-        write_with(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
-    finally:
-        plt.close(fig)
+    write_with(path, lambda fh: fig.savefig(fh, format="png", dpi=110))
 
 
 __all__ = ["COLUMNS", "TIMING", "DynamicConfig", "DynamicTask", "dynamic_instance", "dynamic_table",

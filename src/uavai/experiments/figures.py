@@ -8,6 +8,7 @@ one atomically. Hotspot positions come from the test map, fixed by ``ScenarioPar
 from __future__ import annotations
 
 import os
+import zlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,18 +20,31 @@ from uavai.fileio import write_with
 #: How each method is named in figures and the report (the paper's names).
 LABELS = {"optimizer": "TSPWP optimizer", "ain": "AIn", "ain-paper": "AIn (literal §3.2)",
           "ql": "modified-QL"}
+#: One colour and marker per method, the same in every figure (the optimizer is the grey reference).
 _COLOURS = {"optimizer": "#444444", "ain": "#1f77b4", "ain-paper": "#17becf", "ql": "#d62728"}
 _MARKERS = {"optimizer": "s", "ain": "o", "ain-paper": "^", "ql": "v"}
+_FALLBACK_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#ff7f0e")
+_FALLBACK_MARKERS = ("D", "P", "X", "h", "<", ">")
 
 
 def label(method: str) -> str:
     return LABELS.get(method, method)
 
 
-def _style(method: str, k: int) -> dict:
-    fallback = ["#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22"]
-    return {"color": _COLOURS.get(method, fallback[k % len(fallback)]),
-            "marker": _MARKERS.get(method, "D")}
+def method_style(method: str) -> dict:
+    """Colour and marker of ``method``: fixed for the built-in methods; for any other name derived from
+    the name itself (not from its position in a list), so one method looks the same in every figure."""
+    if method in _COLOURS:
+        return {"color": _COLOURS[method], "marker": _MARKERS[method]}
+    h = zlib.crc32(method.encode("utf-8"))
+    return {"color": _FALLBACK_COLOURS[h % len(_FALLBACK_COLOURS)],
+            "marker": _FALLBACK_MARKERS[(h // 7) % len(_FALLBACK_MARKERS)]}
+
+
+def sum_rates_coincide(rows: Sequence[Row]) -> bool:
+    """True when every method serves every hotspot on every instance: the total sum-rate (eq. 1) does
+    not depend on the visiting order, so the methods' sum-rate curves are then identical."""
+    return bool(rows) and all(int(r["skipped"]) == 0 for r in rows)
 
 
 def _methods(rows: Sequence[Row], methods: Sequence[str] | None) -> list[str]:
@@ -71,9 +85,9 @@ def trajectory_figure(rows: Sequence[Row], config: ExperimentConfig, *, sizes: S
             ax = axes[a][b]
             ax.scatter(scen.centres[:, 0], scen.centres[:, 1], s=8 + 60 * rate / max(rate.max(), 1e-9),
                        c="#bbbbbb", edgecolors="#666666", linewidths=0.5, zorder=2, label="hotspots")
-            tours = [(method, dict(ls="-", lw=1.6, color=_style(method, b)["color"]))]
+            tours = [(method, dict(ls="-", lw=1.6, color=method_style(method)["color"]))]
             if method != REFERENCE:
-                tours.insert(0, (REFERENCE, dict(ls="--", lw=1.2, color="#444444")))
+                tours.insert(0, (REFERENCE, dict(ls="--", lw=1.2, color=method_style(REFERENCE)["color"])))
             for name, style in tours:
                 row = by.get((n, instance, name))
                 if row is None:
@@ -85,6 +99,8 @@ def trajectory_figure(rows: Sequence[Row], config: ExperimentConfig, *, sizes: S
             ax.set_xlim(0, config.scenario.width_m)
             ax.set_ylim(0, config.scenario.height_m)
             ax.set_aspect("equal")
+            ax.set_xlabel("x (m)", fontsize=8)
+            ax.set_ylabel("y (m)", fontsize=8)
             panel = letters[(a * len(shown) + b) % len(letters)]
             ax.set_title(f"({panel}) {label(method)} ({n} hotspots)", fontsize=10)
             ax.tick_params(labelsize=7)
@@ -102,7 +118,7 @@ def _vs_n(ax, rows: Sequence[Row], metric: str, methods: Sequence[str], scale: f
             continue
         mean = np.array([stats[(m, n)].mean for n in ns]) * scale
         std = np.array([stats[(m, n)].std for n in ns]) * scale
-        st = _style(m, k)
+        st = method_style(m)
         dodge = (k - (len(methods) - 1) / 2) * 0.008 * (max(ns) - min(ns) or 1)   # error bars side by side
         lo, hi = mean - std, mean + std
         if bounds is not None:
@@ -125,6 +141,10 @@ def performance_figure(rows: Sequence[Row], methods: Sequence[str] | None = None
     _vs_n(ax1, rows, "sum_rate_mbps", ms)
     ax1.set_ylabel("total sum-rate (Mbit/s)")
     ax1.set_title("(a) Sum-rate")
+    if sum_rates_coincide(rows):
+        ax1.text(0.02, 0.98, "every method serves every hotspot:\nthe sum-rates coincide (eq. 1 does not\n"
+                 "depend on the visiting order)", transform=ax1.transAxes, va="top", fontsize=7,
+                 color="#555555")
     _vs_n(ax2, rows, "completion_time_s", ms)
     ax2.set_ylabel("completion time (s)")
     ax2.set_title("(b) Completion time")

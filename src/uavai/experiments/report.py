@@ -200,9 +200,14 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
             lo = min(sr[(m, n)].mean for n in keys)
             hi = max(sr[(m, n)].mean for n in keys)
             every = min(served[(m, n)].mean for n in keys)
-            parts.append(f"{label(m)} collects {100 * lo:.1f} % to {100 * hi:.1f} % of the optimizer's "
-                         f"sum-rate per N and visits every hotspot on at least {100 * every:.0f} % of "
-                         "instances at every N")
+            share = (f"{100 * lo:.1f} % of the optimizer's sum-rate at every N"
+                     if round(100 * lo, 1) == round(100 * hi, 1)
+                     else f"between {100 * lo:.1f} % and {100 * hi:.1f} % of the optimizer's sum-rate "
+                          "(mean per N)")
+            visits = ("visits every hotspot on every instance" if every == 1.0
+                      else f"visits every hotspot on at least {100 * every:.0f} % of the instances at "
+                           "every N")
+            parts.append(f"{label(m)} collects {share} and {visits}")
         if parts:
             lines.append(f"- *{claim}* (Fig. 5a; mean of per-instance ratios): " + "; ".join(parts) + ".")
     for a in ("ain", "ain-paper"):

@@ -192,6 +192,7 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
         performance_figure,
         save_png,
         similarity_figure,
+        sum_rates_coincide,
         trajectory_figure,
     )
 
@@ -204,8 +205,11 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     figs.append((f"Fig. 4: trajectories at {' and '.join(map(str, sizes))} hotspots (instance 0), "
                  "each method (solid) against the TSPWP optimizer (dashed)", "trajectories.png"))
     save_png(performance_figure(rows, methods), out_dir / "sum_rate_completion.png")
-    figs.append(("Fig. 5: total sum-rate and completion time against N (mean ± one standard deviation)",
-                 "sum_rate_completion.png"))
+    caption5 = "Fig. 5: total sum-rate and completion time against N (mean ± one standard deviation)"
+    if sum_rates_coincide(rows):
+        caption5 += ("; every method serves every hotspot, so the sum-rate curves of (a) coincide (the "
+                     "total sum-rate does not depend on the visiting order)")
+    figs.append((caption5, "sum_rate_completion.png"))
     if any(m != REFERENCE for m in methods):
         save_png(similarity_figure(rows, methods), out_dir / "similarity.png")
         figs.append(("Fig. 6: similarity of each method's word to the optimizer's (mean ± std)",

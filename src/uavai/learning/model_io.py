@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uavai.archive import read_archive, write_archive
-from uavai.errors import ModelFileError
+from uavai.errors import ModelFileError, ParameterError
 
 if TYPE_CHECKING:
     from uavai.learning.world_model import WorldModel
@@ -32,6 +32,10 @@ class ModelBundle:
     meta: dict[str, Any] = field(default_factory=dict)
     path: str | None = None
 
+    def __repr__(self) -> str:
+        sections = ", ".join(sorted(self.extra)) or "none"
+        return f"ModelBundle(path={self.path!r}, {self.world!r}, extra sections: {sections})"
+
 
 def save_model(path: str | os.PathLike, world: WorldModel,
                extra: dict[str, dict[str, np.ndarray]] | None = None,
@@ -40,10 +44,20 @@ def save_model(path: str | os.PathLike, world: WorldModel,
     arrays: dict[str, np.ndarray] = {}
     for name, value in world.to_arrays().items():
         arrays[_WORLD_PREFIX + name] = value
+    if extra is not None and not isinstance(extra, dict):
+        raise ParameterError(f"save_model: extra expected a dict of section name -> dict of arrays, "
+                             f"got {type(extra).__name__}")
     for section, content in (extra or {}).items():
-        if not section or "/" in section:
-            raise ValueError(f"extra section name {section!r}: expected a non-empty name without '/'")
+        if not isinstance(section, str) or not section or "/" in section:
+            raise ParameterError(f"save_model: extra section name {section!r}: expected a non-empty "
+                                 "string without '/'")
+        if not isinstance(content, dict):
+            raise ParameterError(f"save_model: extra section {section!r} expected a dict of array name -> "
+                                 f"array, got {type(content).__name__}")
         for name, value in content.items():
+            if not isinstance(name, str) or not name or "/" in name:
+                raise ParameterError(f"save_model: extra section {section!r}: array name {name!r} expected a "
+                                     "non-empty string without '/'")
             arrays[f"{_EXTRA_PREFIX}{section}/{name}"] = value
     header_meta = {"world": world.meta, "sections": sorted(extra or {}), **(meta or {})}
     write_archive(path, MODEL_KIND, arrays, header_meta)

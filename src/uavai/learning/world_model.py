@@ -73,6 +73,10 @@ class WorldModel:
     obs_noise: float = 1e-2
     meta: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        return (f"WorldModel({self.n_letters - 1} letters and the depot, {len(self.words)} distinct words "
+                f"from {int(self.word_counts.sum())} demonstrations, speed {self.speed_mps:g} m/s)")
+
     # ---- the dictionary -------------------------------------------------------------------
     @property
     def n_letters(self) -> int:

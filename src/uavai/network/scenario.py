@@ -113,6 +113,11 @@ class Scenario:
     channel: ChannelParams = field(default_factory=ChannelParams)
     seed: int | None = None
 
+    def __repr__(self) -> str:
+        p = self.params
+        return (f"Scenario({self.n} hotspots, {len(self.users.hotspot)} users, area {p.width_m:g} x "
+                f"{p.height_m:g} m, depot ({self.depot[0]:g}, {self.depot[1]:g}), seed {self.seed})")
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
         object.__setattr__(self, "centres", np.asarray(self.centres, dtype=float).reshape(-1, 2))

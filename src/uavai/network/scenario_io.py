@@ -163,6 +163,10 @@ def _show(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+#: Which scenario-file field sets the area's extent along each axis (named in out-of-area errors).
+_AREA_NOTE = {"x": " (the area's width, params.width_m)", "y": " (the area's height, params.height_m)"}
+
+
 def _area(data: Any) -> tuple[float, float, float]:
     """Width, height and user radius as the document gives them (defaults where it does not)."""
     defaults = ScenarioParams()
@@ -188,6 +192,17 @@ def _coordinate_range(path: tuple, area: tuple[float, float, float]) -> tuple[fl
     if len(path) == 5 and path[0] == "hotspots" and path[2] == "users":
         return -radius, size + radius
     return None
+
+
+def _range_words(path: tuple, area: tuple[float, float, float]) -> str | None:
+    """'a number in [lo, hi] (which field sets that range)' for a coordinate at ``path``, else None."""
+    rng = _coordinate_range(path, area)
+    if rng is None:
+        return None
+    note = _AREA_NOTE[path[-1]]
+    if len(path) == 5:
+        note = note[:-1] + ", widened by params.user_radius_m)"
+    return f"a number in [{rng[0]:g}, {rng[1]:g}]{note}"
 
 
 def _find_non_finite(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, Any]]:
@@ -258,9 +273,7 @@ def _schema_message(error: Any, area: tuple[float, float, float]) -> str:
     kind, expected, got = error.validator, error.validator_value, error.instance
     if kind == "type":
         words = " or ".join(_TYPE_WORDS.get(t, t) for t in np.atleast_1d(expected))
-        rng = _coordinate_range(tuple(error.absolute_path), area)
-        if rng is not None:
-            words = f"a number in [{rng[0]:g}, {rng[1]:g}]"
+        words = _range_words(tuple(error.absolute_path), area) or words
         return f"expected {words}, got {_show(got)}"
     if kind == "required":
         missing = [k for k in expected if k not in got]
@@ -315,8 +328,7 @@ def _check_document(data: Any, source: str) -> None:
     """Steps 3 and 4 of the validation: no non-finite number anywhere, then the JSON Schema."""
     area = _area(data)
     for path, value in _find_non_finite(data):
-        rng = _coordinate_range(path, area)
-        words = f"a number in [{rng[0]:g}, {rng[1]:g}]" if rng else "a finite number"
+        words = _range_words(path, area) or "a finite number"
         raise _fail(source, path, f"expected {words}, got {_show(value)}")
 
     import jsonschema.exceptions
@@ -337,8 +349,8 @@ def _read_parameters(data: dict[str, Any], source: str
                         f"{_show(given)} disagrees with depot.{axis} = {_show(depot[axis])};"
                         " omit it (the depot is given by depot)")
     area = _params_section(data, "params", source, {"depot_x": 0.0, "depot_y": 0.0})
-    x = _check_range(source, ("depot", "x"), depot["x"], 0.0, area.width_m)
-    y = _check_range(source, ("depot", "y"), depot["y"], 0.0, area.height_m)
+    x = _check_range(source, ("depot", "x"), depot["x"], 0.0, area.width_m, _AREA_NOTE["x"])
+    y = _check_range(source, ("depot", "y"), depot["y"], 0.0, area.height_m, _AREA_NOTE["y"])
     params = _params_section(data, "params", source, {"depot_x": x, "depot_y": y})
     return (np.array([x, y]), params, _params_section(data, "uav", source, {}),
             _params_section(data, "channel", source, {}))
@@ -359,7 +371,7 @@ def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, sourc
                         f"duplicate id {json.dumps(h['id'])} (first at hotspots[{first_at[h['id']]}])")
         first_at[h["id"]] = i
         for j, (axis, size) in enumerate(sizes):
-            centres[i, j] = _check_range(source, ("hotspots", i, axis), h[axis], 0.0, size)
+            centres[i, j] = _check_range(source, ("hotspots", i, axis), h[axis], 0.0, size, _AREA_NOTE[axis])
         if "users" in h and "n_users" in h:
             raise _fail(source, ("hotspots", i), "give users or n_users, not both")
         if "users" in h:
