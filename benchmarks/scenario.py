@@ -1,15 +1,19 @@
 """Time to build scenarios with their rates and service times, and to save and load scenario files.
 
-Run: ``python benchmarks/scenario.py [--repeats 200]``. Prints medians (ms); the target for building
-a 100-hotspot x 25-user scenario with its rates and service times is < 5 ms (docs/scenario.md). Never part of
-the test suite.
+Run: ``python benchmarks/scenario.py [--repeats 200]``. Prints medians (ms); the targets: building
+a 100-hotspot x 25-user scenario with its rates and service times < 5 ms, and the whole command
+``uavai scenario --hotspots 10000`` (a fresh process: imports, map, users, rates, file) <= 2 s.
+Never part of the test suite.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -61,13 +65,36 @@ def main() -> None:
         rows.append(("load_scenario, 100 hotspots, explicit users + rates",
                      _median_ms(lambda: load_scenario(path).sum_rate_mbps, max(10, args.repeats // 10))))
         size_kb = path.stat().st_size / 1024
+        big = random_scenario(10_000, 1)
+        rows.append(("random_scenario(10000) + rates (in process)",
+                     _median_ms(lambda: random_scenario(10_000, 1).sum_rate_mbps, 5)))
+        rows.append(("save_scenario, 10000 hotspots (~250,000 users)",
+                     _median_ms(lambda: save_scenario(path, big), 3)))
+        cli = _cli_seconds(Path(tmp) / "big.json", 5)
+        big_mb = (Path(tmp) / "big.json").stat().st_size / 1e6
     print(f"# {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, numpy {np.__version__},"
           f" {platform.machine()}; {args.repeats} repeats, median")
     for label, ms in rows:
         print(f"{label:<68} {ms:8.3f} ms")
     print(f"{'file size, 100 hotspots':<68} {size_kb:8.1f} KiB")
+    print(f"{'uavai scenario --hotspots 10000 (fresh process), median of 5':<68} {cli:8.3f} s")
+    print(f"{'file size, 10000 hotspots':<68} {big_mb:8.1f} MB")
     target = rows[0][1]
     print(f"target < 5 ms for the 100 x 25 build: {'met' if target < 5 else 'MISSED'} ({target:.3f} ms)")
+    verdict = "met" if cli <= 2 else "MISSED"
+    print(f"target <= 2 s for uavai scenario --hotspots 10000: {verdict} ({cli:.2f} s)")
+    print(f"load average: {os.getloadavg()[0]:.2f} (2 cores)")
+
+
+def _cli_seconds(out: Path, repeats: int) -> float:
+    """Median wall time of ``uavai scenario --hotspots 10000`` in a fresh interpreter."""
+    cmd = [sys.executable, "-m", "uavai", "scenario", "--hotspots", "10000", "--out", str(out)]
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
 
 
 if __name__ == "__main__":

@@ -108,7 +108,8 @@ def test_broken_file_exit_2_one_line(name: str, capsys: pytest.CaptureFixture) -
 
 @pytest.mark.parametrize(("args", "message"), [
     (["solve", "nowhere.json"], r"^error: nowhere\.json: no such file\n$"),
-    (["scenario", "--hotspots", "0", "--out", "x.json"], r"^error: hotspots: expected 1\.\.100 .* got 0\n$"),
+    (["scenario", "--hotspots", "0", "--out", "x.json"],
+     r"^error: --hotspots: expected 1\.\.100,000, got 0\n$"),
     (["scenario", "--hotspots", "60", "--map", "train", "--out", "x.json"], r"1\.\.50 for the train map"),
 ])
 def test_user_errors_exit_2_one_line(args, message, tmp_path: Path, capsys: pytest.CaptureFixture,

@@ -98,7 +98,7 @@ def test_subset_keeps_each_hotspots_users() -> None:
 def test_random_scenario_rejects_bad_arguments() -> None:
     with pytest.raises(ScenarioError, match=r"hotspots: expected 1\.\.50 for the train map, got 51"):
         random_scenario(51, seed=0, which="train")
-    with pytest.raises(ScenarioError, match=r"map: expected 'train' or 'test', got 'dev'"):
+    with pytest.raises(ScenarioError, match=r"map: expected one of test, train, uniform, clustered, got 'd"):
         random_scenario(5, seed=0, which="dev")
 
 

@@ -79,6 +79,22 @@ def format_result(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def model_novelty(bundle: Any, scenario: Scenario, ids: list[str] | None = None,
+                  centres: Any = None) -> float:
+    """The share of novel hotspots (``scenario``'s, or ``ids`` at ``centres``) for the model in
+    ``bundle``; prints ONE ``warning: ...`` line on stderr when the scenario is mostly novel or on
+    another area than the training map (:mod:`uavai.learning.novelty`)."""
+    from uavai.learning.novelty import novelty
+
+    found = novelty(bundle, scenario.ids if ids is None else ids,
+                    scenario.centres if centres is None else centres,
+                    (scenario.params.width_m, scenario.params.height_m))
+    message = found.warning()
+    if message:
+        click.echo(f"warning: {message}", err=True)
+    return found.novel_share
+
+
 def print_result(result: dict[str, Any], as_json: bool) -> None:
     """Print ``result``: one JSON object on one line of stdout, or the human summary."""
     if as_json:

@@ -92,6 +92,15 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
 
         model = load_model(model_path)
     planner = make_planner(method, model, seed=seed)
+    novel_share = None
+    if model is not None:
+        import numpy as np
+
+        from uavai.cli._output import model_novelty
+
+        appear = [e for e in schedule if e.kind == "appear"]
+        centres = np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in appear)])
+        novel_share = model_novelty(model, scenario, [*scenario.ids, *(e.hotspot for e in appear)], centres)
     result = simulate_mission(scenario, planner, schedule, params)
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
@@ -100,7 +109,10 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
 
         animate_mission(gif_path, scenario, result, schedule, frames=frames)
     if as_json:
-        click.echo(json.dumps(result.to_dict(), allow_nan=False))
+        doc = result.to_dict()
+        if novel_share is not None:
+            doc["novel_share"] = novel_share
+        click.echo(json.dumps(doc, allow_nan=False))
     else:
         n_known = scenario.n + sum(e.kind == "appear" for e in schedule)
         click.echo(_summary(result, n_known))

@@ -37,6 +37,9 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     elapsed = time.perf_counter() - start
     extra: dict = {"method": method}
     if bundle is not None:
+        from uavai.cli._output import model_novelty
+
         known = bundle.world.known(scenario.ids, scenario.centres)
         extra["novel"] = [h for h, k in zip(scenario.ids, known, strict=True) if not k]
+        extra["novel_share"] = model_novelty(bundle, scenario)
     print_result(route_result(scenario, Problem.from_scenario(scenario), route, elapsed, **extra), as_json)

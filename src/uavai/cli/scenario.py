@@ -1,4 +1,4 @@
-"""``uavai scenario``: draw a scenario from the training or test map and write it to a file."""
+"""``uavai scenario``: draw a scenario from a map (any kind, any size, any area) and write it to a file."""
 
 from __future__ import annotations
 
@@ -6,34 +6,86 @@ import click
 
 from uavai.cli import cli
 
+# Restated from uavai.network.maps so that `uavai --help` imports no numpy (a test checks they agree).
+MAP_KINDS = ("test", "train", "uniform", "clustered")
+MAX_MAP_HOTSPOTS = 100_000
+DEFAULT_CLUSTERS = 8
+
+
+def map_options(fn):
+    """The map options shared by ``uavai scenario`` and ``uavai train`` (docs/scenario.md)."""
+    options = [
+        click.option("--map", "which", type=click.Choice(MAP_KINDS), default="test", show_default=True,
+                     help="Map kind: the paper's test map (100 hotspots, grows beyond), its train map"
+                          " (50), uniform or clustered (Gaussian clusters)."),
+        click.option("--map-size", "map_size", type=int, default=None,
+                     help="Hotspots on the map (default: test 100, train 50, uniform/clustered: as many"
+                          " as asked for).", metavar="M"),
+        click.option("--area", "area", default=None, metavar="WxH",
+                     help="Area in metres, e.g. 5000x3000 (default 2000x2000); the depot is at its centre."),
+        click.option("--clusters", type=int, default=DEFAULT_CLUSTERS, show_default=True,
+                     help="Clusters of a clustered map."),
+        click.option("--cluster-sigma", "cluster_sigma", type=float, default=None, metavar="M",
+                     help="Spread (standard deviation, m) of a cluster (default: 1/16 of the shorter side)."),
+    ]
+    for option in reversed(options):
+        fn = option(fn)
+    return fn
+
+
+def map_from_options(which: str, map_size: int | None, area: str | None, clusters: int,
+                     cluster_sigma: float | None):
+    """(MapSpec, ScenarioParams) of the map options; a bad value is one ScenarioError naming it."""
+    from uavai.errors import ScenarioError
+    from uavai.network.maps import MapSpec, area_params
+
+    params = area_params(area)
+    if map_size is not None and not 1 <= map_size <= MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"--map-size: expected 1..{MAX_MAP_HOTSPOTS:,}, got {map_size:,}")
+    if not 1 <= clusters <= MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"--clusters: expected 1..{MAX_MAP_HOTSPOTS:,}, got {clusters:,}")
+    if cluster_sigma is not None and not (cluster_sigma > 0 and cluster_sigma < float("inf")):
+        raise ScenarioError(f"--cluster-sigma: expected a finite number of metres > 0, got {cluster_sigma}")
+    return MapSpec(which, map_size, clusters, cluster_sigma), params
+
 
 @cli.command("scenario")
 @click.option("--hotspots", "n_hotspots", type=int, required=True,
-              help="Number of active hotspots (1..50 on the train map, 1..100 on the test map).")
+              help=f"Number of active hotspots (1..{MAX_MAP_HOTSPOTS:,}; at most 50 on the train map).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the hotspot choice and of the users.")
-@click.option("--map", "which", type=click.Choice(["train", "test"]), default="test", show_default=True,
-              help="Map to draw the hotspots from.")
+@map_options
 @click.option("--out", "out", required=True, metavar="FILE", help="Scenario file to write (JSON).")
 @click.option("--appear", "n_appear", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Hotspots that appear during the mission (inactive test-map ones, then fresh ones).")
+              help="Hotspots that appear during the mission (inactive map ones, then fresh ones).")
 @click.option("--disappear", "n_disappear", type=click.IntRange(min=0), default=0, show_default=True,
               help="Active hotspots that disappear during the mission.")
 @click.option("--users-change", "n_users", type=click.IntRange(min=0), default=0, show_default=True,
               help="Other active hotspots whose users are drawn anew during the mission.")
-def scenario_command(n_hotspots: int, seed: int, which: str, out: str, n_appear: int,
+def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
+                     clusters: int, cluster_sigma: float | None, out: str, n_appear: int,
                      n_disappear: int, n_users: int) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
+    from uavai.errors import ScenarioError
     from uavai.network.scenario import random_scenario
     from uavai.network.scenario_io import save_scenario
 
-    scenario = random_scenario(n_hotspots, seed, which=which)
+    spec, params = map_from_options(which, map_size, area, clusters, cluster_sigma)
+    if not 1 <= n_hotspots <= MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"--hotspots: expected 1..{MAX_MAP_HOTSPOTS:,}, got {n_hotspots:,}")
+    try:
+        scenario = random_scenario(n_hotspots, seed, which=spec, params=params)
+    except ScenarioError as exc:
+        if str(exc).startswith("hotspots:"):   # name the option the user typed
+            raise ScenarioError(f"--{exc}") from None
+        raise
     events = None
     if n_appear or n_disappear or n_users:
         from uavai.network.events import generate_events_for
 
+        hmap = None if which == "test" else spec.build(params, spec.size_for(n_hotspots, params))
         events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
-                                     n_users=n_users).to_list()
+                                     n_users=n_users, hmap=hmap).to_list()
     save_scenario(out, scenario, events=events)
     click.echo(f"wrote {out}: {scenario.n} hotspots of the {which} map (seed {seed}),"
                f" {len(scenario.users.hotspot)} users,"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from uavai.cli import cli
+from uavai.cli.scenario import map_from_options, map_options
 
 
 @cli.command("train")
@@ -19,17 +20,37 @@ from uavai.cli import cli
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--no-ql", is_flag=True,
               help="Do not train the modified Q-learning baseline (the model cannot plan with `ql`).")
+@map_options
 @click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="Model file to write.")
 def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None, no_progress: bool,
-                  no_ql: bool, out: str) -> None:
-    """Solve M training examples with the optimizer and learn the world model from them."""
+                  no_ql: bool, which: str, map_size: int | None, area: str | None, clusters: int,
+                  cluster_sigma: float | None, out: str) -> None:
+    """Solve M training examples with the optimizer and learn the world model from them.
+
+    The examples are drawn from the training map: by default the paper's (the test map's first 50
+    hotspots); --map, --map-size (at most 1000) and --area choose another one (docs/scenario.md)."""
     import time
 
+    from uavai.errors import ParameterError, ScenarioError
     from uavai.learning.training import train_model
+    from uavai.network.maps import MAX_TRAINING_MAP
 
+    spec, params = map_from_options(which, map_size, area, clusters, cluster_sigma)
+    if map_size is not None and map_size > MAX_TRAINING_MAP:
+        raise ScenarioError(f"--map-size: a training map has 1..{MAX_TRAINING_MAP} hotspots,"
+                            f" got {map_size:,}")
+    if which == "train" and map_size not in (None, params.n_train_hotspots):
+        raise ScenarioError(f"--map-size: the train map has {params.n_train_hotspots} hotspots;"
+                            " use --map test, uniform or clustered for another size")
     start = time.perf_counter()
-    trained = train_model(out, m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress,
-                          ql=not no_ql, meta={"trained_by": "uavai train"})
+    try:
+        trained = train_model(out, m, seed, workers=workers, cache_dir=cache_dir, progress=not no_progress,
+                              ql=not no_ql, meta={"trained_by": "uavai train"}, scenario=params,
+                              training_map=spec)
+    except ParameterError as exc:
+        if str(exc).startswith("hotspots per example"):
+            raise ScenarioError(f"--map-size: a training map needs at least 5 hotspots ({exc})") from None
+        raise
     world, qtable = trained.world, trained.qtable
     letters = int((world.letter_n[1:] > 0).sum())     # hotspots in a word (the others are novel)
     click.echo(f"world model: {letters} letters, {len(world.words)} distinct words, "

@@ -59,6 +59,7 @@ class Demonstrations:
     uav: UAVParams = field(default_factory=UAVParams)
     channel: ChannelParams = field(default_factory=ChannelParams)
     weights: TSPWPParams = field(default_factory=TSPWPParams)
+    training_map: dict[str, Any] | None = None    # None: the paper's training map
 
     @property
     def m(self) -> int:
@@ -75,7 +76,7 @@ class Demonstrations:
 
     def meta(self) -> dict[str, Any]:
         return _key_dict(self.m, self.seed, self.hotspots, self.scenario, self.uav, self.channel,
-                         self.weights)
+                         self.weights, self.training_map)
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Demonstrations:
@@ -88,7 +89,7 @@ class Demonstrations:
                    np.asarray(arrays["map_centres"], dtype=float), int(meta["seed"]),
                    int(meta["hotspots"]), ScenarioParams.from_dict(meta["scenario"]),
                    UAVParams.from_dict(meta["uav"]), ChannelParams.from_dict(meta["channel"]),
-                   TSPWPParams.from_dict(meta["weights"]))
+                   TSPWPParams.from_dict(meta["weights"]), meta.get("map"))
 
 
 def canonical(route: np.ndarray) -> np.ndarray:
@@ -100,21 +101,40 @@ def canonical(route: np.ndarray) -> np.ndarray:
 
 
 def _key_dict(m: int, seed: int, hotspots: int, scenario: ScenarioParams, uav: UAVParams,
-              channel: ChannelParams, weights: TSPWPParams) -> dict[str, Any]:
-    return {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": "exact",
-            "scenario": scenario.to_dict(), "uav": uav.to_dict(), "channel": channel.to_dict(),
-            "weights": weights.to_dict()}
+              channel: ChannelParams, weights: TSPWPParams,
+              training_map: dict[str, Any] | None = None) -> dict[str, Any]:
+    key = {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": "exact",
+           "scenario": scenario.to_dict(), "uav": uav.to_dict(), "channel": channel.to_dict(),
+           "weights": weights.to_dict()}
+    if training_map is not None:       # another map than the paper's training map
+        key["map"] = training_map
+    return key
+
+
+def training_map_spec(spec: Any, scenario: ScenarioParams) -> tuple[Any, int, dict[str, Any] | None]:
+    """(MapSpec, size, description or None for the paper's training map) of a training map.
+
+    ``spec`` None is the paper's training map (the test map's first ``n_train_hotspots``); a spec
+    without a size has ``n_train_hotspots`` (50) hotspots; at most ``MAX_TRAINING_MAP``.
+    """
+    from uavai.network.maps import MAX_TRAINING_MAP, MapSpec
+
+    spec = spec or MapSpec("train")
+    size = spec.size if spec.size is not None else scenario.n_train_hotspots
+    if not 1 <= size <= MAX_TRAINING_MAP:
+        raise ParameterError(f"training map: expected 1..{MAX_TRAINING_MAP} hotspots, got {size:,}")
+    paper = spec.kind in ("train", "test") and size == scenario.n_train_hotspots
+    return spec, size, None if paper else {**spec.to_dict(scenario), "size": size}
 
 
 def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Draw and solve ``count`` examples from one chunk seed (runs in a worker process)."""
-    from uavai.network.scenario import draw_scenario, make_maps
+    from uavai.network.scenario import draw_scenario
     from uavai.routing.solvers import solve
     from uavai.routing.tspwp import Problem
 
-    seed_seq, count, hotspots, scenario, uav, channel, weights = args
+    seed_seq, count, hotspots, scenario, uav, channel, weights, train = args
     rng = np.random.default_rng(seed_seq)
-    train, _ = make_maps(scenario)
     routes = np.full((count, hotspots), -1, dtype=np.int64)
     rates = np.zeros((count, hotspots))
     service = np.zeros((count, hotspots))
@@ -150,8 +170,11 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
                         cache_dir: str | os.PathLike | None = None, progress: bool = True,
                         hotspots: int = 5, scenario: ScenarioParams | None = None,
                         uav: UAVParams | None = None, channel: ChannelParams | None = None,
-                        weights: TSPWPParams | None = None) -> Demonstrations:
+                        weights: TSPWPParams | None = None, training_map: Any = None) -> Demonstrations:
     """Draw and solve the training set D (paper §3.1): ``m`` examples of ``hotspots`` hotspots.
+
+    ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map, the
+    test map's first 50 hotspots); its ``size`` (default 50) hotspots form the training map.
 
     ``workers``: processes (None = every core, 1 = in this process); the result does not depend on
     it. ``cache_dir``: reuse (or store) the result keyed by every parameter. ``progress``: a tqdm bar
@@ -165,12 +188,14 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
     weights = weights or TSPWPParams()
     check_int("examples:", m, 1)
     check_int("seed:", seed)
-    if not isinstance(hotspots, int) or not 1 <= hotspots <= min(12, scenario.n_train_hotspots):
+    spec, map_size, map_key = training_map_spec(training_map, scenario)
+    if not isinstance(hotspots, int) or not 1 <= hotspots <= min(12, map_size):
         raise ParameterError(
-            f"hotspots per example: expected 1..{min(12, scenario.n_train_hotspots)}, got {hotspots!r}")
+            f"hotspots per example: expected 1..{min(12, map_size)}, got {hotspots!r}")
     if workers is not None:
         check_int("workers:", workers, 1)
-    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights)
+    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key)
+    train = spec.build(scenario, map_size)
     cache = _cache_path(cache_dir, key) if cache_dir is not None else None
     if cache is not None and cache.exists():
         from uavai.archive import read_archive
@@ -185,7 +210,8 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
             pass  # a broken cache entry, or one that does not fit its key, is recomputed and overwritten
     counts = [min(CHUNK, m - start) for start in range(0, m, CHUNK)]
     seeds = np.random.SeedSequence(seed).spawn(len(counts))
-    tasks = [(s, c, hotspots, scenario, uav, channel, weights) for s, c in zip(seeds, counts, strict=True)]
+    tasks = [(s, c, hotspots, scenario, uav, channel, weights, train)
+             for s, c in zip(seeds, counts, strict=True)]
     n_workers = min(workers or os.cpu_count() or 1, len(tasks))
     show = progress and sys.stderr.isatty()
     results = []
@@ -200,12 +226,9 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
                     results.append(res)
                     bar.update(task[1])
     routes, rates, service, active = (np.concatenate(parts) for parts in zip(*results, strict=True))
-    from uavai.network.scenario import make_maps
-
-    train, _ = make_maps(scenario)
     words = [tuple(train.ids[i] for i in row if i >= 0) for row in routes]
     demos = Demonstrations(words, routes, rates, service, active, train.ids, train.centres.copy(), seed,
-                           hotspots, scenario, uav, channel, weights)
+                           hotspots, scenario, uav, channel, weights, map_key)
     if cache is not None:
         from uavai.archive import write_archive
 

@@ -28,15 +28,20 @@ class TrainedModel:
 def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
                 cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
                 progress: bool = True, ql: bool = True,
-                meta: dict[str, Any] | None = None) -> TrainedModel:
+                meta: dict[str, Any] | None = None, training_map: Any = None) -> TrainedModel:
     """Solve ``examples`` training examples, learn the world model (and the Q-table unless ``ql`` is
-    False) and save them to ``path`` (atomically; the Q-table as the ``qtable`` extra section)."""
-    from uavai.learning.demonstrations import make_demonstrations
+    False) and save them to ``path`` (atomically; the Q-table as the ``qtable`` extra section).
+
+    ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map). The
+    file's header records it as ``training_map`` (kind, size, area, map seed)."""
+    from uavai.learning.demonstrations import make_demonstrations, training_map_spec
     from uavai.learning.model_io import save_model
     from uavai.learning.world_model import learn_world_model
 
+    params = scenario or ScenarioParams()
+    spec, size, _ = training_map_spec(training_map, params)
     demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
-                                scenario=scenario)
+                                scenario=scenario, training_map=training_map)
     world = learn_world_model(demos)
     extra: dict = {}
     qtable = None
@@ -45,5 +50,7 @@ def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: i
 
         qtable = train_qtable(demos.words, qlearning_generator(seed), letters=world.letters)
         extra["qtable"] = qtable.to_arrays()
-    save_model(path, world, extra, meta={"examples": examples, "seed": seed, **(meta or {})})
+    map_meta = {**spec.to_dict(params), "size": size}
+    save_model(path, world, extra, meta={"examples": examples, "seed": seed, "training_map": map_meta,
+                                         **(meta or {})})
     return TrainedModel(world, qtable, demos.m)

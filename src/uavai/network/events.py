@@ -298,18 +298,22 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
 
 
 def generate_events_for(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear: int = 0,
-                        n_users: int = 0, window_s: tuple[float, float] | None = None) -> EventSchedule:
+                        n_users: int = 0, window_s: tuple[float, float] | None = None,
+                        hmap: HotspotMap | None = None) -> EventSchedule:
     """The schedule ``uavai scenario --appear K --disappear J`` stores for scenario seed ``seed``.
 
     Drawn by :func:`generate_events` with :func:`events_rng` (``seed``): the K appearing hotspots are
-    the test map's inactive ones as far as there are any, the rest fresh ones (on no map).
+    the inactive ones of ``hmap`` (default: the test map) as far as there are any, the rest fresh ones
+    (on no map).
     """
-    test_map = make_maps(scenario.params)[1]
-    idle = sum(h not in set(scenario.ids) for h in test_map.ids)
+    test_map = hmap if hmap is not None else make_maps(scenario.params)[1]
+    active = set(scenario.ids)
+    idle = sum(h not in active for h in test_map.ids)
     check_int("appear:", n_appear, error=ScenarioError, numpy=True)
     from_map = min(n_appear, idle)
     if n_appear - from_map > MAX_FRESH:
-        raise ScenarioError(f"appear: {n_appear} hotspots asked for, but the test map has {idle} inactive"
+        where = "the test map" if hmap is None else "the map"
+        raise ScenarioError(f"appear: {n_appear} hotspots asked for, but {where} has {idle} inactive"
                             f" ones and at most {MAX_FRESH} fresh ones (on no map) are added")
     return generate_events(scenario, test_map, events_rng(seed), n_appear=from_map,
                            n_fresh=n_appear - from_map, n_disappear=n_disappear, n_users=n_users,

@@ -1,7 +1,7 @@
-"""Hotspot maps and scenarios (paper §2, §4; docs/model.md §1).
+"""Scenarios drawn on hotspot maps (paper §2, §4; docs/model.md §1).
 
-A *map* is a fixed set of hotspot centres with ids: the training map (50 hotspots) and the test map
-(those 50 plus 50 new ones), both fixed by ``ScenarioParams.map_seed``. A *scenario* is one
+A *map* is a fixed set of hotspot centres with ids (:mod:`uavai.network.maps`: the paper's training
+and test maps, uniform and clustered maps of any size). A *scenario* is one
 realisation: the depot plus the active hotspots, each with its users (Poisson count, at least 1,
 uniform in a disk) and their demands.
 """
@@ -16,49 +16,10 @@ import numpy as np
 
 from uavai.errors import ScenarioError
 from uavai.network.channel import hotspot_sum_rates, service_times_s
+from uavai.network.maps import MAX_MAP_HOTSPOTS, HotspotMap, MapSpec, hotspot_id, make_maps
 from uavai.params import ChannelParams, ScenarioParams, UAVParams
 
 DEPOT_ID = "depot"
-
-
-def hotspot_id(index: int) -> str:
-    """Id of the map's ``index``-th hotspot: ``h000``, ``h001``, ..."""
-    return f"h{index:03d}"
-
-
-@dataclass(frozen=True, eq=False)
-class HotspotMap:
-    """Hotspot ids and centres (m). ``ids[i]`` is at ``centres[i]``."""
-
-    ids: tuple[str, ...]
-    centres: np.ndarray
-
-    @property
-    def n_hotspots(self) -> int:
-        return len(self.ids)
-
-    def index(self, ids: Sequence[str]) -> np.ndarray:
-        """Positions of ``ids`` in this map; unknown ids are a :class:`ScenarioError`."""
-        pos = {h: i for i, h in enumerate(self.ids)}
-        missing = [h for h in ids if h not in pos]
-        if missing:
-            raise ScenarioError(f"unknown hotspot id(s) for this map: {', '.join(missing[:5])}")
-        return np.array([pos[h] for h in ids], dtype=np.int64)
-
-
-def make_maps(params: ScenarioParams | None = None) -> tuple[HotspotMap, HotspotMap]:
-    """The training map and the test map (training hotspots first, then the new ones)."""
-    p = params or ScenarioParams()
-    rng = np.random.default_rng(p.map_seed)
-    n = p.n_train_hotspots + p.n_new_hotspots
-    r = p.user_radius_m
-    xy = np.column_stack([
-        rng.uniform(r, p.width_m - r, n),
-        rng.uniform(r, p.height_m - r, n),
-    ])
-    ids = tuple(hotspot_id(i) for i in range(n))
-    train = HotspotMap(ids[: p.n_train_hotspots], xy[: p.n_train_hotspots].copy())
-    return train, HotspotMap(ids, xy)
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,18 +148,31 @@ def draw_scenario(hmap: HotspotMap, active: Sequence[int] | np.ndarray, rng: np.
     )
 
 
-def random_scenario(n_hotspots: int, seed: int, *, which: str = "test",
+def random_scenario(n_hotspots: int, seed: int, *, which: str | MapSpec = "test",
                     params: ScenarioParams | None = None) -> Scenario:
-    """``n_hotspots`` hotspots drawn without replacement from the train or test map, users drawn
-    anew; everything from ``seed`` (the map itself comes from ``params.map_seed``)."""
+    """``n_hotspots`` hotspots drawn without replacement from a map, users drawn anew; everything
+    from ``seed`` (the map itself comes from ``params.map_seed``).
+
+    ``which``: a map kind (``"test"``, ``"train"``, ``"uniform"``, ``"clustered"``) or a
+    :class:`MapSpec`. The map has ``MapSpec.size_for(n_hotspots)`` hotspots: the test map's 100 (grown
+    to ``n_hotspots`` beyond), the train map's 50, or exactly ``n_hotspots`` for uniform and clustered
+    maps without a size (every hotspot active), at most ``MAX_MAP_HOTSPOTS``.
+    """
     p = params or ScenarioParams()
-    train, test = make_maps(p)
-    hmap = {"train": train, "test": test}.get(which)
-    if hmap is None:
-        raise ScenarioError(f"map: expected 'train' or 'test', got {which!r}")
-    if not 1 <= n_hotspots <= hmap.n_hotspots:
+    spec = which if isinstance(which, MapSpec) else MapSpec(kind=which)
+    if isinstance(n_hotspots, bool) or not isinstance(n_hotspots, int | np.integer) or n_hotspots < 1:
+        raise ScenarioError(f"hotspots: expected an integer >= 1, got {n_hotspots!r}")
+    size = spec.size_for(int(n_hotspots), p)
+    if n_hotspots > MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"hotspots: at most {MAX_MAP_HOTSPOTS:,}, got {n_hotspots:,}")
+    if n_hotspots > size:
         raise ScenarioError(
-            f"hotspots: expected 1..{hmap.n_hotspots} for the {which} map, got {n_hotspots}")
+            f"hotspots: expected 1..{size} for the {spec.kind} map, got {n_hotspots}")
+    hmap = spec.build(p, size)
     rng = np.random.default_rng(seed)
     active = np.sort(rng.choice(hmap.n_hotspots, size=n_hotspots, replace=False))
     return draw_scenario(hmap, active, rng, p, seed=seed)
+
+
+__all__ = ["DEPOT_ID", "MAX_MAP_HOTSPOTS", "HotspotMap", "MapSpec", "Scenario", "Users", "draw_scenario",
+           "draw_users", "hotspot_id", "make_maps", "random_scenario"]

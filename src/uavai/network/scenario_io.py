@@ -503,6 +503,46 @@ def _dumps(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _dumps_scenario(scenario: Scenario, events: list[Any] | None) -> str:
+    """``_dumps(scenario_to_dict(scenario, events=events))``, the same bytes, written straight from the
+    arrays (10,000 hotspots x 25 users in a fraction of a second instead of seconds): ``json.dumps``
+    writes a finite float as its ``repr``."""
+    head = scenario_to_dict(scenario.subset(np.zeros(0, dtype=np.int64)), events=events)
+    del head["hotspots"]
+    events_doc = head.pop("events", None)
+    lines = _dumps(head).rstrip("\n").split("\n")[:-1]     # without the closing brace
+    lines[-1] += ","
+    users = scenario.users
+    order = np.argsort(users.hotspot, kind="stable")
+    bounds = np.searchsorted(users.hotspot[order], np.arange(scenario.n + 1)).tolist()
+    ux, uy = users.xy[order, 0].tolist(), users.xy[order, 1].tolist()
+    ud = users.demand_mbit[order].tolist()
+    if not all(math.isfinite(v) for v in ud) or not np.isfinite(users.xy).all():
+        raise ValueError("Out of range float values are not JSON compliant")
+    body: list[str] = []
+    if scenario.n:
+        body.append('  "hotspots": [')
+        for i, (hid, (x, y)) in enumerate(zip(scenario.ids, scenario.centres.tolist(), strict=True)):
+            end = "," if i + 1 < scenario.n else ""
+            lo, hi = bounds[i], bounds[i + 1]
+            start = f'    {{"id": {json.dumps(hid)}, "x": {x!r}, "y": {y!r}, "users": '
+            if lo == hi:
+                body.append(f"{start}[]}}{end}")
+                continue
+            body.append(start + "[")
+            body.extend([f'      {{"x": {ux[k]!r}, "y": {uy[k]!r}, "demand_mbit": {ud[k]!r}}},'
+                         for k in range(lo, hi)])
+            body[-1] = body[-1][:-1]
+            body.append(f"    ]}}{end}")
+        body.append("  ]" + ("," if events_doc is not None else ""))
+    else:
+        body.append('  "hotspots": []' + ("," if events_doc is not None else ""))
+    if events_doc is not None:
+        tail = _dumps({"events": events_doc}).rstrip("\n").split("\n")[1:-1]
+        body.extend(tail)
+    return "\n".join([*lines, *body, "}"]) + "\n"
+
+
 def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[Any] | None = None) -> None:
     """Write ``scenario`` (and ``events``, if given) to ``path`` atomically; reloads exactly.
 
@@ -512,7 +552,7 @@ def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[A
         When ``events`` cannot be written as JSON (e.g. it holds NaN) or ``path`` cannot be written.
     """
     try:
-        text = _dumps(scenario_to_dict(scenario, events=events))
+        text = _dumps_scenario(scenario, events)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{os.fspath(path)}: cannot write as JSON: {exc}") from None
     try:
