@@ -214,3 +214,56 @@ def test_negative_seed_is_a_usage_error(capsys, dynamic_file, model_file, method
     code, out, err = run(capsys, "mission", path, "--model", model_file, "--method", method, "--seed", -1)
     assert code == 2 and out == ""
     assert "Invalid value for '--seed'" in err
+
+
+def test_hidden_demand_mission_lists_observations_and_abnormalities(capsys, tmp_path, scenario):
+    model = tmp_path / "m.npz"
+    assert main(["train", "--examples", "100", "--workers", "1", "--no-progress", "--no-ql",
+                 "--out", str(model)]) == 0
+    capsys.readouterr()
+    path = tmp_path / "s.json"
+    save_scenario(path, scenario)
+    for extra in (["--hidden-demand"], ["--hidden-demand", "--open-loop"], ["--filter"]):
+        code, out, err = run(capsys, "mission", path, "--model", model, "--deadline", "1500", "--json",
+                             *extra)
+        assert code == 0, err
+        d = json.loads(out)
+        assert KEYS | {"hidden_demand", "filtering", "replan_on", "abnormality_threshold", "observations",
+                       "abnormalities", "novel_share"} == set(d)
+        assert d["deadline_met"] in (True, False)
+        assert [o["hotspot"] for o in d["observations"]][:len(d["served"])] == d["served"][:len(
+            d["observations"])]
+        assert d["filtering"] is ("--open-loop" not in extra)
+    code, out, err = run(capsys, "mission", path, "--model", model, "--method", "optimizer",
+                         "--hidden-demand", "--deadline", "1500", "--json")
+    assert code == 0, err
+    assert json.loads(out)["deadline_met"] is True
+    code, out, err = run(capsys, "mission", path, "--model", model, "--hidden-demand")
+    assert code == 0 and "in flight         Kalman-filtered, demand hidden" in out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--hidden-demand"], "--hidden-demand: needs --model"),
+    (["--filter"], "--filter: needs --model"),
+    (["--open-loop"], "--open-loop: only with --hidden-demand"),
+])
+def test_in_flight_option_errors(capsys, tmp_path, scenario, args, message):
+    path = tmp_path / "s.json"
+    save_scenario(path, scenario)
+    code, _out, err = run(capsys, "mission", path, *args)
+    assert code == 2 and err.strip().splitlines() == [f"error: {message}" + err.strip().split(message)[1]]
+
+
+def test_old_model_file_without_threshold_is_one_error(capsys, tmp_path, scenario):
+    from uavai.learning.demonstrations import make_demonstrations
+    from uavai.learning.model_io import save_model
+    from uavai.learning.world_model import learn_world_model
+
+    model = tmp_path / "old.npz"
+    save_model(model, learn_world_model(make_demonstrations(20, 1, workers=1, progress=False)))
+    path = tmp_path / "s.json"
+    save_scenario(path, scenario)
+    code, _out, err = run(capsys, "mission", path, "--model", model, "--filter")
+    assert code == 2
+    assert err.strip().startswith("error:") and "retrain it with uavai train" in err and len(
+        err.strip().splitlines()) == 1

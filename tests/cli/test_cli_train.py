@@ -20,3 +20,17 @@ def test_the_summary_counts_the_letters_of_the_dictionary(tmp_path, capsys) -> N
     assert letters <= 10
     assert re.search(rf"world model: {letters} letters, {len(world.words)} distinct words, "
                      rf"{len(world.generalized_letters)} generalized letters from 2 demonstrations", out)
+
+
+def test_demonstrator_and_quantile_are_recorded(tmp_path, capsys) -> None:
+    from uavai.cli import main
+
+    model = tmp_path / "m.npz"
+    assert main(["train", "--examples", "30", "--workers", "1", "--no-progress", "--no-ql",
+                 "--demonstrator", "two-opt", "--abnormality-quantile", "0.9", "--out", str(model)]) == 0
+    assert "(two-opt, seed 0)" in capsys.readouterr().out
+    bundle = load_model(model)
+    assert bundle.meta["demonstrator"] == "two-opt"
+    assert bundle.world.meta["demonstrations"]["solver"] == "two-opt"
+    assert float(bundle.extra["filter"]["quantile"]) == 0.9
+    assert main(["train", "--examples", "3", "--demonstrator", "lkh", "--out", str(model)]) == 2

@@ -8,7 +8,7 @@ import json
 import click
 
 from uavai.cli import cli
-from uavai.errors import ScenarioError
+from uavai.errors import ParameterError, ScenarioError
 
 
 def load_mission_file(path: str):
@@ -56,6 +56,13 @@ def _summary(result, n_known: int) -> str:
                      f"{'met' if d['deadline_met'] else 'NOT met'}")
     for m in d["missed"]:
         lines.append(f"missed            {m['hotspot']}: {m['reason']}")
+    if "observations" in d:
+        how = "open loop (no filtering)" if not d["filtering"] else "Kalman-filtered"
+        lines.append(f"in flight         {how}, demand {'hidden' if d['hidden_demand'] else 'known'},"
+                     f" {len(d['observations'])} hotspots observed")
+        for h in d["abnormalities"]:
+            ups = next(o["surprise"] for o in d["observations"] if o["hotspot"] == h)
+            lines.append(f"abnormal          {h}: surprise {ups:.2f} > {d['abnormality_threshold']:.2f}")
     return "\n".join(lines)
 
 
@@ -77,21 +84,52 @@ def _summary(result, n_known: int) -> str:
 @click.option("--animate", "gif_path", type=click.Path(dir_okay=False), default=None,
               help="Write an animated GIF of the mission.")
 @click.option("--frames", type=int, default=40, show_default=True, help="Frames of the GIF.")
+@click.option("--filter", "use_filter", is_flag=True,
+              help="Kalman filtering in flight: surprise of every hotspot's observation, replanning on "
+                   "abnormal ones (needs --model).")
+@click.option("--hidden-demand", is_flag=True,
+              help="The planner sees only hotspot positions and the world model's predictions; users and "
+                   "demand are seen on arrival (implies --filter unless --open-loop; needs --model).")
+@click.option("--open-loop", is_flag=True,
+              help="With --hidden-demand: never correct the belief by observations (no filtering).")
 def mission_command(scenario_file: str, model_path: str | None, method: str, seed: int,
                     deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
-                    gif_path: str | None, frames: int) -> None:
+                    gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
+                    open_loop: bool) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
     from uavai.mission.simulator import MissionParams, simulate_mission
     from uavai.planners import make_planner
 
     params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
+    if open_loop and not hidden_demand:
+        raise ParameterError("--open-loop: only with --hidden-demand (without it the UAV sees every "
+                             "hotspot's demand and has nothing to filter)")
+    if open_loop and use_filter:
+        raise ParameterError("--open-loop and --filter exclude each other")
+    inflight_wanted = use_filter or hidden_demand
+    if inflight_wanted and model_path is None:
+        flag = "--hidden-demand" if hidden_demand else "--filter"
+        raise ParameterError(f"{flag}: needs --model MODEL (the world model's predictions and threshold)")
     scenario, schedule = load_mission_file(scenario_file)
     model = None
     if model_path is not None:
         from uavai.learning.model_io import load_model
 
         model = load_model(model_path)
-    planner = make_planner(method, model, seed=seed)
+    inflight = None
+    if inflight_wanted:
+        from uavai.learning.filtering import model_obs_noise, model_threshold
+        from uavai.mission.belief import DeadlineOptimizer, InFlight
+
+        inflight = InFlight(model.world, threshold=model_threshold(model, model_path),
+                            filtering=not open_loop, hidden_demand=hidden_demand,
+                            replan="every" if method == "optimizer" else "abnormal",
+                            obs_noise=model_obs_noise(model))
+    if inflight is not None and method == "optimizer":
+        # the optimizer on the world model's expectations, re-solved at every hotspot from the belief
+        planner = DeadlineOptimizer(deadline_s, inflight=inflight if hidden_demand else None, seed=seed)
+    else:
+        planner = make_planner(method, model, seed=seed)
     novel_share = None
     if model is not None:
         import numpy as np
@@ -101,7 +139,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         appear = [e for e in schedule if e.kind == "appear"]
         centres = np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in appear)])
         novel_share = model_novelty(model, scenario, [*scenario.ids, *(e.hotspot for e in appear)], centres)
-    result = simulate_mission(scenario, planner, schedule, params)
+    result = simulate_mission(scenario, planner, schedule, params, inflight=inflight)
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
     if gif_path is not None:

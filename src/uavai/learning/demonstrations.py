@@ -1,7 +1,8 @@
 """Demonstrations: training examples solved offline by the TSPWP optimizer (paper §3.1; docs/model.md §3).
 
 The training set D holds M examples; each is ``hotspots`` (5) hotspots drawn from the training map
-with their users drawn anew, solved by ``uavai.routing.solvers.solve(problem, "exact")``. The solution's
+with their users drawn anew, solved by ``uavai.routing.solvers.solve(problem, solver)`` (the
+demonstrator: ``"exact"`` by default, or the paper's ``"two-opt"``). The solution's
 visit sequence is a *word* (hotspot ids, depot excluded; the depot is the letter ``"depot"`` at both
 ends when the world model builds its matrices).
 
@@ -60,6 +61,7 @@ class Demonstrations:
     channel: ChannelParams = field(default_factory=ChannelParams)
     weights: TSPWPParams = field(default_factory=TSPWPParams)
     training_map: dict[str, Any] | None = None    # None: the paper's training map
+    solver: str = "exact"                          # the demonstrator
 
     @property
     def m(self) -> int:
@@ -76,7 +78,7 @@ class Demonstrations:
 
     def meta(self) -> dict[str, Any]:
         return _key_dict(self.m, self.seed, self.hotspots, self.scenario, self.uav, self.channel,
-                         self.weights, self.training_map)
+                         self.weights, self.training_map, self.solver)
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Demonstrations:
@@ -89,7 +91,7 @@ class Demonstrations:
                    np.asarray(arrays["map_centres"], dtype=float), int(meta["seed"]),
                    int(meta["hotspots"]), ScenarioParams.from_dict(meta["scenario"]),
                    UAVParams.from_dict(meta["uav"]), ChannelParams.from_dict(meta["channel"]),
-                   TSPWPParams.from_dict(meta["weights"]), meta.get("map"))
+                   TSPWPParams.from_dict(meta["weights"]), meta.get("map"), str(meta.get("solver", "exact")))
 
 
 def canonical(route: np.ndarray) -> np.ndarray:
@@ -100,10 +102,15 @@ def canonical(route: np.ndarray) -> np.ndarray:
     return route
 
 
+#: Solvers that may make the demonstrations (``uavai train --demonstrator``): the exact optimum (ours,
+#: the default) or the paper's 2-opt (§3.1).
+DEMONSTRATORS = ("exact", "two-opt")
+
+
 def _key_dict(m: int, seed: int, hotspots: int, scenario: ScenarioParams, uav: UAVParams,
               channel: ChannelParams, weights: TSPWPParams,
-              training_map: dict[str, Any] | None = None) -> dict[str, Any]:
-    key = {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": "exact",
+              training_map: dict[str, Any] | None = None, solver: str = "exact") -> dict[str, Any]:
+    key = {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": solver,
            "scenario": scenario.to_dict(), "uav": uav.to_dict(), "channel": channel.to_dict(),
            "weights": weights.to_dict()}
     if training_map is not None:       # another map than the paper's training map
@@ -133,7 +140,7 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     from uavai.routing.solvers import solve
     from uavai.routing.tspwp import Problem
 
-    seed_seq, count, hotspots, scenario, uav, channel, weights, train = args
+    seed_seq, count, hotspots, scenario, uav, channel, weights, train, solver = args
     rng = np.random.default_rng(seed_seq)
     routes = np.full((count, hotspots), -1, dtype=np.int64)
     rates = np.zeros((count, hotspots))
@@ -142,7 +149,7 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     for k in range(count):
         act = np.sort(rng.choice(train.n_hotspots, size=hotspots, replace=False))
         sc = draw_scenario(train, act, rng, scenario, uav=uav, channel=channel)
-        route = canonical(solve(Problem.from_scenario(sc, weights), "exact").route)
+        route = canonical(solve(Problem.from_scenario(sc, weights), solver).route)
         n = len(route)
         routes[k, :n] = act[route]
         rates[k, :n] = sc.sum_rate_mbps[route]
@@ -170,8 +177,12 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
                         cache_dir: str | os.PathLike | None = None, progress: bool = True,
                         hotspots: int = 5, scenario: ScenarioParams | None = None,
                         uav: UAVParams | None = None, channel: ChannelParams | None = None,
-                        weights: TSPWPParams | None = None, training_map: Any = None) -> Demonstrations:
+                        weights: TSPWPParams | None = None, training_map: Any = None,
+                        solver: str = "exact") -> Demonstrations:
     """Draw and solve the training set D (paper §3.1): ``m`` examples of ``hotspots`` hotspots.
+
+    ``solver``: the demonstrator, one of :data:`DEMONSTRATORS` (``"exact"``, ours; ``"two-opt"``, the
+    paper's).
 
     ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map, the
     test map's first 50 hotspots); its ``size`` (default 50) hotspots form the training map.
@@ -194,7 +205,9 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
             f"hotspots per example: expected 1..{min(12, map_size)}, got {hotspots!r}")
     if workers is not None:
         check_int("workers:", workers, 1)
-    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key)
+    if solver not in DEMONSTRATORS:
+        raise ParameterError(f"demonstrator: expected one of {', '.join(DEMONSTRATORS)}, got {solver!r}")
+    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key, solver)
     train = spec.build(scenario, map_size)
     cache = _cache_path(cache_dir, key) if cache_dir is not None else None
     if cache is not None and cache.exists():
@@ -210,7 +223,7 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
             pass  # a broken cache entry, or one that does not fit its key, is recomputed and overwritten
     counts = [min(CHUNK, m - start) for start in range(0, m, CHUNK)]
     seeds = np.random.SeedSequence(seed).spawn(len(counts))
-    tasks = [(s, c, hotspots, scenario, uav, channel, weights, train)
+    tasks = [(s, c, hotspots, scenario, uav, channel, weights, train, solver)
              for s, c in zip(seeds, counts, strict=True)]
     n_workers = min(workers or os.cpu_count() or 1, len(tasks))
     show = progress and sys.stderr.isatty()
@@ -228,7 +241,7 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
     routes, rates, service, active = (np.concatenate(parts) for parts in zip(*results, strict=True))
     words = [tuple(train.ids[i] for i in row if i >= 0) for row in routes]
     demos = Demonstrations(words, routes, rates, service, active, train.ids, train.centres.copy(), seed,
-                           hotspots, scenario, uav, channel, weights, map_key)
+                           hotspots, scenario, uav, channel, weights, map_key, solver)
     if cache is not None:
         from uavai.archive import write_archive
 

@@ -41,25 +41,30 @@ def initial_state(cov_scale: float = 0.0) -> Gaussian:
 def predict(belief: Gaussian, u: np.ndarray, q: np.ndarray) -> Gaussian:
     """Eq. 3c: Pr(x_{e+1} | x_e, l~_{e+1}) with control ``u`` (2,) and increment covariance ``q`` (2, 2).
 
-    mean' = A mean + B u,  cov' = A cov A^T + B q B^T.
+    mean' = A mean + B u,  cov' = A cov A^T + B q B^T. Vectorised over leading axes (a batch of
+    beliefs: mean (..., 4), cov (..., 4, 4), u (..., 2), q (..., 2, 2)).
     """
-    mean = A @ belief.mean + B @ np.asarray(u, dtype=float)
-    cov = A @ belief.cov @ A.T + B @ np.asarray(q, dtype=float) @ B.T
+    mean = np.asarray(belief.mean, dtype=float) @ A.T + np.asarray(u, dtype=float) @ B.T
+    cov = A @ np.asarray(belief.cov, dtype=float) @ A.T + B @ np.asarray(q, dtype=float) @ B.T
     return Gaussian(mean, cov)
 
 
 def expected_observation(belief: Gaussian, obs_var: float) -> Gaussian:
     """Eq. 3d: Pr(z_{e+1} | x_{e+1}) marginalised over the predicted state: N(H mean, H cov H^T + r I)."""
-    return Gaussian(H @ belief.mean, H @ belief.cov @ H.T + obs_var * np.eye(4))
+    return Gaussian(np.asarray(belief.mean, dtype=float) @ H.T, H @ belief.cov @ H.T + obs_var * np.eye(4))
 
 
 def update(belief: Gaussian, z: np.ndarray, obs_var: float) -> Gaussian:
-    """The Kalman correction of the predicted ``belief`` by an observation ``z`` (4,)."""
-    s = H @ belief.cov @ H.T + obs_var * np.eye(4)
-    gain = np.linalg.solve(s.T, (belief.cov @ H.T).T).T
-    mean = belief.mean + gain @ (np.asarray(z, dtype=float) - H @ belief.mean)
-    cov = (np.eye(4) - gain @ H) @ belief.cov
-    return Gaussian(mean, 0.5 * (cov + cov.T))
+    """The Kalman correction of the predicted ``belief`` by an observation ``z`` (4,) (vectorised over
+    leading axes like :func:`predict`)."""
+    cov = np.asarray(belief.cov, dtype=float)
+    s = H @ cov @ H.T + obs_var * np.eye(4)
+    # K = P H^T S^-1, so K^T = S^-1 H P (P and S symmetric)
+    gain = np.swapaxes(np.linalg.solve(s, H @ cov), -1, -2)
+    innovation = np.asarray(z, dtype=float) - np.asarray(belief.mean, dtype=float) @ H.T
+    mean = belief.mean + (gain @ innovation[..., None])[..., 0]
+    cov = (np.eye(4) - gain @ H) @ cov
+    return Gaussian(mean, 0.5 * (cov + np.swapaxes(cov, -1, -2)))
 
 
 def predict_sequence(us: np.ndarray, qs: np.ndarray, start: Gaussian | None = None) -> list[Gaussian]:

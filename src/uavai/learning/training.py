@@ -28,22 +28,29 @@ class TrainedModel:
 def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: int | None = None,
                 cache_dir: str | os.PathLike | None = None, scenario: ScenarioParams | None = None,
                 progress: bool = True, ql: bool = True,
-                meta: dict[str, Any] | None = None, training_map: Any = None) -> TrainedModel:
-    """Solve ``examples`` training examples, learn the world model (and the Q-table unless ``ql`` is
-    False) and save them to ``path`` (atomically; the Q-table as the ``qtable`` extra section).
+                meta: dict[str, Any] | None = None, training_map: Any = None, demonstrator: str = "exact",
+                quantile: float | None = None) -> TrainedModel:
+    """Solve ``examples`` training examples with the ``demonstrator`` (``"exact"`` or the paper's
+    ``"two-opt"``), learn the world model (and the Q-table unless ``ql`` is False), calibrate the
+    in-flight abnormality threshold at ``quantile`` (docs/world_model.md) and save them to ``path``
+    (atomically; the Q-table as the ``qtable`` extra section, the threshold as ``filter``).
 
     ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map). The
     file's header records it as ``training_map`` (kind, size, area, map seed)."""
     from uavai.learning.demonstrations import make_demonstrations, training_map_spec
+    from uavai.learning.filtering import DEFAULT_QUANTILE, SECTION, calibrate_threshold
     from uavai.learning.model_io import save_model
     from uavai.learning.world_model import learn_world_model
+    from uavai.params import check_range
 
+    quantile = DEFAULT_QUANTILE if quantile is None else quantile
+    check_range("train", "quantile", quantile, 0.0, 1.0, lo_open=True, hi_open=True)
     params = scenario or ScenarioParams()
     spec, size, _ = training_map_spec(training_map, params)
     demos = make_demonstrations(examples, seed, workers=workers, cache_dir=cache_dir, progress=progress,
-                                scenario=scenario, training_map=training_map)
+                                scenario=scenario, training_map=training_map, solver=demonstrator)
     world = learn_world_model(demos)
-    extra: dict = {}
+    extra: dict = {SECTION: calibrate_threshold(world, demos, quantile)}
     qtable = None
     if ql:
         from uavai.learning.qlearning import qlearning_generator, train_qtable
@@ -52,5 +59,6 @@ def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: i
         extra["qtable"] = qtable.to_arrays()
     map_meta = {**spec.to_dict(params), "size": size}
     save_model(path, world, extra, meta={"examples": examples, "seed": seed, "training_map": map_meta,
+                                         "demonstrator": demonstrator, "abnormality_quantile": quantile,
                                          **(meta or {})})
     return TrainedModel(world, qtable, demos.m)

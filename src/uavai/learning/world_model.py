@@ -148,6 +148,26 @@ class WorldModel:
         return np.argmin(d, axis=-1) + 1
 
     # ---- the lower level: predictions ------------------------------------------------------
+    def _letter_parts(self, node_letter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Letter part [R, tau] (scaled) and its covariance per node: learned for a letter index >= 0,
+        the channel-model prior for -1 (novel), zero for -2 / -3 (the UAV's position, a foreign depot)."""
+        n = len(node_letter)
+        lm = np.tile(self.prior_mean, (n, 1))
+        lc = np.tile(self.prior_cov, (n, 1, 1))
+        known = node_letter >= 0
+        lm[known] = self.letter_mean[node_letter[known]]
+        lc[known] = self.letter_cov[node_letter[known]]
+        nothing = node_letter <= -2
+        lm[nothing] = 0.0
+        lc[nothing] = 0.0
+        return lm, lc
+
+    def letter_predictions(self, ids: Sequence[str], centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted [R, tau] of each hotspot (scaled; (N, 2)) and its covariance ((N, 2, 2)): the
+        letter's learned mean and covariance for a normal letter, the channel-model prior for a novel
+        one (the world model's belief before the hotspot's users are seen)."""
+        return self._letter_parts(self.letter_indices(ids, centres))
+
     def node_tables(self, ids: Sequence[str], centres: np.ndarray, depot_xy: np.ndarray, *,
                     mode: str = "generalized", start_xy: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
@@ -181,14 +201,8 @@ class WorldModel:
         x, y = pts_arr[:, 0], pts_arr[:, 1]
         flight = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) / (self.speed_mps * self.scale[1])
         # per-node letter part [R, tau] and its covariance
-        lm = np.tile(self.prior_mean, (n, 1))
-        lc = np.tile(self.prior_cov, (n, 1, 1))
+        lm, lc = self._letter_parts(node_letter)
         known = node_letter >= 0
-        lm[known] = self.letter_mean[node_letter[known]]
-        lc[known] = self.letter_cov[node_letter[known]]
-        start = node_letter <= -2
-        lm[start] = 0.0
-        lc[start] = 0.0
         mean = np.empty((n, n, 2))
         mean[:, :, 0] = lm[:, 0][:, None]
         mean[:, :, 1] = lm[:, 1][:, None] + flight

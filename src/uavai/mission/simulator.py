@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,6 +41,9 @@ from uavai.params import check_range
 from uavai.planners.base import Planner
 from uavai.routing.tspwp import validate_route
 
+if TYPE_CHECKING:
+    from uavai.mission.belief import InFlight
+
 #: Reasons a hotspot was not served.
 SKIPPED = "skipped by the planner"
 VANISHED = "vanished before service"
@@ -49,6 +52,9 @@ TOO_LATE = "appeared after the UAV returned"
 DEADLINE = "deadline"
 
 ARRIVE, RETURN = "arrive", "return"
+#: Mission events of the in-flight belief (docs/mission.md): a replan on an abnormal observation, or on
+#: every observation (``replan="every"``).
+ABNORMAL, OBSERVED = "abnormal", "observed"
 _EPS = 1e-9
 
 #: Most time slots :meth:`MissionResult.trajectory` samples (a slot far too short for the mission is an
@@ -119,6 +125,13 @@ class MissionResult:
     speed_mps: float
     params: MissionParams = field(default_factory=MissionParams)
     takeoff_s: float = 0.0
+    observations: tuple[Any, ...] = ()
+    inflight: dict[str, Any] | None = None
+
+    @property
+    def abnormalities(self) -> tuple[str, ...]:
+        """Hotspots whose observation was abnormal (in-flight filtering only)."""
+        return tuple(o.hotspot for o in self.observations if o.abnormal)
 
     @property
     def deadline_met(self) -> bool | None:
@@ -171,7 +184,15 @@ class MissionResult:
             "takeoff_s": self.takeoff_s,
             "visits": [{"hotspot": v.hotspot, "arrive_s": v.arrive_s, "depart_s": v.depart_s,
                         "sum_rate_mbps": v.sum_rate_mbps} for v in self.visits],
+            **({} if self.inflight is None else {
+                **self.inflight, "observations": [_finite(o.to_dict()) for o in self.observations],
+                "abnormalities": list(self.abnormalities)}),
         }
+
+
+def _finite(d: dict[str, Any]) -> dict[str, Any]:
+    """NaN (an open-loop surprise: nothing observed) as JSON null."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
 class _Hotspot:
@@ -194,8 +215,14 @@ def _distance(a: np.ndarray, b: np.ndarray) -> float:
 class _Mission:
     """The state of one simulation (see :func:`simulate_mission`)."""
 
-    def __init__(self, scenario: Scenario, planner: Planner, params: MissionParams) -> None:
+    def __init__(self, scenario: Scenario, planner: Planner, params: MissionParams,
+                 inflight: InFlight | None = None) -> None:
         self.base, self.planner, self.params = scenario, planner, params
+        self.inflight = inflight
+        self.observations: list[Any] = []
+        if inflight is not None:
+            inflight.know(scenario.ids, scenario.centres)
+            inflight.deadline_s = params.deadline_s
         self.v = scenario.uav.speed_mps
         self.depot = scenario.depot.copy()
         self.known: dict[str, _Hotspot] = {}
@@ -266,7 +293,23 @@ class _Mission:
         for h in self.base.ids:
             if h not in self.route:
                 self.missed[h] = SKIPPED
+        self.route = self.fit(self.route, self.depot)
         return ms
+
+    def fit(self, ids: list[str], start_xy: np.ndarray) -> list[str]:
+        """With an in-flight belief and a deadline: the route cut to fit the deadline on the belief."""
+        if self.inflight is None or self.params.deadline_s is None:
+            return ids
+        self.inflight.now_s = self.t
+        hs = [self.known[h] for h in ids]
+        kept = self.inflight.fit_deadline(
+            ids, np.array([h.centre for h in hs]).reshape(-1, 2), np.array([h.service for h in hs]),
+            np.array([float(h.demand.sum()) for h in hs]), self.depot, start_xy, self.v,
+            float(self.inflight.budget_left_s()))
+        for h in ids:
+            if h not in kept:
+                self.missed[h] = DEADLINE
+        return kept
 
     def replan(self, added: list[str]) -> float:
         """Replan the rest of the mission from where the UAV is; returns the planner's time (ms)."""
@@ -276,6 +319,8 @@ class _Mission:
         start_xy = self.known[self.hovering].centre if self.hovering else self.pos
         route = np.array([index[h] for h in remaining], dtype=np.int64)
         new = np.array([index[h] for h in added], dtype=np.int64)
+        if self.inflight is not None:
+            self.inflight.now_s = self.t
         t0 = time.perf_counter()
         out = self.planner.replan(scn, start_xy.copy(), route, new)
         ms = (time.perf_counter() - t0) * 1e3
@@ -283,12 +328,14 @@ class _Mission:
         for h in set(remaining) | set(added):
             if h not in ids:
                 self.missed[h] = SKIPPED
-        self.route = ids
+        self.route = self.fit(ids, start_xy)
         if self.hovering is None:
             self.next_target()
         if self.grounded and self.target is not None:
             self.grounded, self.takeoff_s = False, self.t
             self.waypoints.append((self.t, *self.pos))
+            if self.inflight is not None:
+                self.inflight.take_off(self.t)
         return ms
 
     # --- motion --------------------------------------------------------------------------------
@@ -302,7 +349,10 @@ class _Mission:
         while self.route:
             h = self.known[self.route.pop(0)]
             if deadline is not None:
-                need = (self.t + _distance(self.pos, h.centre) / self.v + h.service
+                now, service = self.t, h.service
+                if self.inflight is not None:      # decided on the belief (hidden demand, open loop)
+                    now, service = self.inflight.clock_s(self.t), self.inflight.service_s(h.id, h.service)
+                need = (now + _distance(self.pos, h.centre) / self.v + service
                         + _distance(h.centre, self.depot) / self.v)
                 if need > deadline + _EPS:
                     self.missed[h.id] = DEADLINE
@@ -347,6 +397,33 @@ class _Mission:
                 self.log.append(MissionEvent(self.t, ARRIVE, h.id))
                 self.hovering, self.target = h.id, None
                 self.hover_start, self.hover_end = self.t, self.t + h.service
+                if self.inflight is not None:
+                    self.observe(h)
+
+    def observe(self, h: _Hotspot) -> None:
+        """In-flight belief at an arrival: the users are seen; filter event (surprise, abnormality); the
+        service is not started if the UAV believes it could not finish it and be back by the deadline
+        (hidden demand); replan on an abnormality (or at every hotspot, by the belief's policy)."""
+        inf = self.inflight
+        assert inf is not None
+        event = inf.observe(h.id, self.t, self.t - inf.event_end_s, h.rate, h.service)
+        self.observations.append(event)
+        deadline = self.params.deadline_s
+        fits = (not inf.hidden_demand or deadline is None
+                or inf.clock_s(self.t) + _distance(h.centre, self.depot) / self.v <= deadline + _EPS)
+        if not fits:
+            inf.skip_service(self.t, h.rate, h.service)
+            self.hovering = None
+            self.missed[h.id] = DEADLINE
+        if inf.wants_replan(event):
+            # hotspots left out for the deadline (or by the planner) may fit the updated belief again
+            dropped = [x for x in self.alive if self.missed.get(x) in (DEADLINE, SKIPPED) and x != h.id
+                       and self.life_of[x] not in self.life_served and x not in self.route]
+            self.changed = True
+            ms = self.replan(dropped)
+            self.log.append(MissionEvent(self.t, ABNORMAL if event.abnormal else OBSERVED, h.id, ms))
+        elif not fits:
+            self.next_target()
 
     def finish_service(self) -> None:
         h = self.known[self.hovering]
@@ -376,6 +453,8 @@ class _Mission:
         if e.kind == APPEAR:
             self.known[h] = self._hotspot(h, e.centre, e.user_xy, e.user_demand_mbit)
             self.alive.append(h)
+            if self.inflight is not None:
+                self.inflight.know([h], np.asarray(e.centre, dtype=float).reshape(1, 2))
             added, affects = [h], True
         elif e.kind == DISAPPEAR:
             self.alive.remove(h)
@@ -429,15 +508,18 @@ class _Mission:
 
 
 def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedule | None = None,
-                     params: MissionParams | None = None) -> MissionResult:
+                     params: MissionParams | None = None, *,
+                     inflight: InFlight | None = None) -> MissionResult:
     """Fly ``planner``'s plan for ``scenario``, replanning at every event of ``schedule``.
 
     Without events the figures are those of :func:`uavai.routing.tspwp.route_metrics` for the plan.
+    ``inflight`` (:class:`uavai.mission.belief.InFlight`): the UAV's in-flight belief (hidden demand,
+    Kalman filtering, abnormality replanning, deadline decisions on the belief; docs/mission.md).
     """
     params = params or MissionParams()
     schedule = schedule or EventSchedule()
     schedule.check(scenario.ids)
-    m = _Mission(scenario, planner, params)
+    m = _Mission(scenario, planner, params, inflight)
     plan_ms = m.plan()
     m.next_target()
     m.grounded = m.target is None and len(schedule) > 0
@@ -456,9 +538,12 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
         served=tuple(m.served), missed=missed, events=tuple(m.log), visits=tuple(m.visits),
         waypoints=np.array(m.waypoints, dtype=float), distance_m=distance, completion_time_s=completion,
         sum_rate_mbps=float(np.sum(np.asarray(m.rates))) if m.rates else 0.0, plan_ms=plan_ms,
-        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s,
+        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s, observations=tuple(m.observations),
+        inflight=None if inflight is None else {
+            "hidden_demand": inflight.hidden_demand, "filtering": inflight.filtering,
+            "replan_on": inflight.replan_policy, "abnormality_threshold": inflight.filter.threshold},
     )
 
 
-__all__ = ["DEADLINE", "SKIPPED", "TOO_LATE", "VANISHED", "VANISHED_DURING", "MissionEvent",
-           "MissionParams", "MissionResult", "Visit", "simulate_mission"]
+__all__ = ["ABNORMAL", "DEADLINE", "OBSERVED", "SKIPPED", "TOO_LATE", "VANISHED", "VANISHED_DURING",
+           "MissionEvent", "MissionParams", "MissionResult", "Visit", "simulate_mission"]
