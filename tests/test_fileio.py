@@ -42,7 +42,7 @@ def test_os_errors_become_one_line_uavai_errors(tmp_path) -> None:
 
     folder = tmp_path / "taken"
     folder.mkdir()
-    with pytest.raises(UavaiError, match=r"cannot write .*taken: Is a directory"):
+    with pytest.raises(UavaiError, match=r"cannot write .*taken: it is a directory"):
         write_json(folder, {"x": 1})
     path = tmp_path / "a.txt"
     with pytest.raises(UavaiError, match=r"cannot write .*a\.txt: No space left on device"), \

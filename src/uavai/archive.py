@@ -28,6 +28,10 @@ FORMAT = "uavai-archive"
 #: Version of the archive layout; bump on any incompatible change of a kind's arrays.
 VERSION = 1
 HEADER_KEY = "__header__"
+#: Largest JSON header read (bytes) and largest archive (bytes of all arrays, uncompressed): beyond
+#: them a file is refused before it is unpacked (a default model is about 0.2 MB).
+MAX_HEADER_BYTES = 2**20
+MAX_ARCHIVE_BYTES = 2 * 2**30
 
 
 def write_archive(path: str | os.PathLike, kind: str, arrays: dict[str, np.ndarray],
@@ -74,6 +78,16 @@ def read_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarr
     if magic != b"PK\x03\x04":
         raise ModelFileError(f"{p}: not a uavai {kind} file (unknown format)")
     try:
+        import zipfile
+
+        with zipfile.ZipFile(p) as zf:
+            members = {info.filename: info.file_size for info in zf.infolist()}
+        if sum(members.values()) > MAX_ARCHIVE_BYTES:
+            raise ModelFileError(f"{p}: holds {sum(members.values()) / 2**30:.1f} GiB of arrays, more than"
+                                 f" the"
+                                 f" {MAX_ARCHIVE_BYTES // 2**30} GiB a {kind} file may (docs/limits.md)")
+        if members.get(HEADER_KEY + ".npy", 0) > MAX_HEADER_BYTES + 128:
+            raise ModelFileError(f"{p}: uavai header larger than {MAX_HEADER_BYTES // 2**10} KiB")
         with np.load(p, allow_pickle=False) as npz:
             names = list(npz.files)
             if HEADER_KEY not in names:
@@ -90,11 +104,13 @@ def read_archive(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarr
     except Exception as exc:  # zipfile, zlib, numpy header parsing: any failure here is a damaged file
         raise ModelFileError(f"{p}: truncated or corrupt file ({type(exc).__name__})") from exc
     try:
+        if raw_header.dtype != np.uint8 or raw_header.ndim != 1 or raw_header.size > MAX_HEADER_BYTES:
+            raise ValueError("header is not a short byte string")
         header = json.loads(raw_header.tobytes().decode("utf-8"))
         if not isinstance(header, dict):
             raise ValueError("header is not an object")
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"{p}: corrupt uavai header") from exc
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        raise ModelFileError(f"{p}: corrupt uavai header") from None
     if header.get("format") != FORMAT:
         raise ModelFileError(f"{p}: not a uavai {kind} file (format {header.get('format')!r})")
     if header.get("kind") != kind:

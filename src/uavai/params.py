@@ -28,18 +28,44 @@ MAX_USERS_PER_HOTSPOT = 10_000
 MAX_REQUESTS_MEAN = 1e6
 #: Largest side of the area (m), 100,000 km: beyond about 1e154 m the squared distances overflow to inf.
 MAX_SIDE_M = 1e8
+#: Largest demand of one user (Mbit) and size of one request (Mbit): sums over users stay finite.
+MAX_DEMAND_MBIT = 1e12
+MAX_REQUEST_MBIT = 1e5
+#: Largest time the model computes with (s, about 31.7 million years): one hover time tau_n, one
+#: flight leg, an event time, a deadline. Sums over MAX_HOTSPOTS of them stay finite.
+MAX_TIME_S = 1e15
+#: UAV altitude and speed ranges: beyond them the 3-D distances or flight times leave the float range.
+MAX_ALTITUDE_M = 1e6
+MIN_SPEED_MPS = 1e-3
+MAX_SPEED_MPS = 3e8
+#: Resource-block bandwidth bound (Hz): a user's rate B log2(1 + SNR) stays finite for any finite SNR.
+MAX_RB_HZ = 1e12
+#: Range of the free-space constant K0 = (4 pi f_c / c)^2 (a finite, positive number either way).
+K0_RANGE = (1e-200, 1e200)
+
+#: Sizes a user can ask for (docs/limits.md): hotspots of a scenario, users of a scenario, events of a
+#: schedule, training examples, worker processes, test instances per N.
+MAX_HOTSPOTS = 100_000
+MAX_USERS = 5_000_000
+MAX_EVENTS = 10_000
+MAX_EXAMPLES = 100_000
+MAX_WORKERS = 64
+MAX_INSTANCES = 10_000
 
 
 def check_int(what: str, value: Any, lo: int = 0, *, error: type[Exception] = ParameterError,
-              numpy: bool = False) -> int:
+              numpy: bool = False, hi: int | None = None) -> int:
     """``value`` as an ``int``, or ``error("<what> expected an integer >= <lo>, got <value>")``.
 
     ``what`` starts the message and names the argument, e.g. ``"seed:"`` or ``"ain: max_kicks"``.
-    Booleans are refused; numpy integers only with ``numpy=True``.
+    Booleans are refused; numpy integers only with ``numpy=True``. ``hi``: an upper bound too
+    (docs/limits.md), then the message says ``in [lo, hi]``.
     """
     kinds = (int, np.integer) if numpy else int
-    if isinstance(value, bool) or not isinstance(value, kinds) or value < lo:
-        raise error(f"{what} expected an integer >= {lo}, got {value!r}")
+    if (isinstance(value, bool) or not isinstance(value, kinds) or value < lo
+            or (hi is not None and value > hi)):
+        expected = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise error(f"{what} expected an integer {expected}, got {value!r}")
     return int(value)
 
 
@@ -90,8 +116,8 @@ class UAVParams(_Params):
     speed_mps: float = 10.0
 
     def __post_init__(self) -> None:
-        check_range("UAVParams", "altitude_m", self.altitude_m, 0.0, None, lo_open=True)
-        check_range("UAVParams", "speed_mps", self.speed_mps, 0.0, None, lo_open=True)
+        check_range("UAVParams", "altitude_m", self.altitude_m, 0.0, MAX_ALTITUDE_M, lo_open=True)
+        check_range("UAVParams", "speed_mps", self.speed_mps, MIN_SPEED_MPS, MAX_SPEED_MPS)
 
 
 @dataclass(frozen=True)
@@ -124,8 +150,15 @@ class ChannelParams(_Params):
         check_range(own, "b1", self.b1, 0.0, None)
         check_range(own, "b2", self.b2, 0.0, None)
         check_range(own, "power_w", self.power_w, 0.0, None, lo_open=True)
-        check_range(own, "rb_hz", self.rb_hz, 0.0, None, lo_open=True)
+        check_range(own, "rb_hz", self.rb_hz, 0.0, MAX_RB_HZ, lo_open=True)
         check_range(own, "noise_dbm", self.noise_dbm, -300.0, 100.0)
+        ratio = 4.0 * math.pi * (self.carrier_hz / self.light_mps)
+        k0 = ratio * ratio if math.isfinite(ratio) else math.inf
+        if not K0_RANGE[0] <= k0 <= K0_RANGE[1]:
+            raise ParameterError(
+                f"{own}.carrier_hz and light_mps: K0 = (4 pi f_c / c)^2 = {k0:g} with f_c ="
+                f" {self.carrier_hz:g}, c = {self.light_mps:g}; expected {K0_RANGE[0]:g} <= K0 <="
+                f" {K0_RANGE[1]:g}")
 
 
 @dataclass(frozen=True)
@@ -157,11 +190,15 @@ class ScenarioParams(_Params):
         check_range(own, "depot_y", self.depot_y, 0.0, self.height_m)
         for name in ("n_train_hotspots", "n_new_hotspots", "map_seed"):
             check_int(f"{own}.{name}:", getattr(self, name))
+        if self.n_train_hotspots + self.n_new_hotspots > MAX_HOTSPOTS:
+            raise ParameterError(
+                f"{own}.n_train_hotspots + n_new_hotspots: expected at most {MAX_HOTSPOTS} hotspots on the"
+                f" maps, got {self.n_train_hotspots} + {self.n_new_hotspots}")
         check_range(own, "users_mean", self.users_mean, 0.0, MAX_USERS_PER_HOTSPOT)
         check_range(own, "user_radius_m", self.user_radius_m, 0.0,
                     min(self.width_m, self.height_m) / 2, hi_open=True)
         check_range(own, "requests_mean", self.requests_mean, 0.0, MAX_REQUESTS_MEAN)
-        check_range(own, "request_mbit", self.request_mbit, 0.0, None)
+        check_range(own, "request_mbit", self.request_mbit, 0.0, MAX_REQUEST_MBIT)
 
 
 @dataclass(frozen=True)

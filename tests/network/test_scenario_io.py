@@ -119,10 +119,10 @@ def test_unreadable_file(tmp_path: Path) -> None:
 
 
 def test_permission_denied_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    def denied(self: Path) -> bytes:
+    def denied(self: Path, *args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
+    monkeypatch.setattr(Path, "open", denied)
     with pytest.raises(ScenarioError, match=r"s\.json: cannot read: permission denied$"):
         load_scenario(tmp_path / "s.json")
 

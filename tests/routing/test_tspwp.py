@@ -84,5 +84,5 @@ def test_unbounded_range_message_does_not_admit_infinity():
     """An open upper end reads 'inf)': the check wants a finite number, so inf itself is refused."""
     with pytest.raises(ParameterError, match=r"budget_s: expected a finite number in \(0, inf\), got inf$"):
         TSPWPParams(budget_s=float("inf"))
-    with pytest.raises(ParameterError, match=r"UAVParams\.speed_mps: expected a finite number in \(0, inf\)"):
+    with pytest.raises(ParameterError, match=r"UAVParams\.speed_mps: expected a finite number in \[0\.001, "):
         UAVParams(speed_mps=0.0)

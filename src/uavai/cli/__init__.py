@@ -32,12 +32,45 @@ for _name in COMMAND_MODULES:
     importlib.import_module(f"uavai.cli.{_name}")
 
 
+def _safe_streams() -> None:
+    """Text that cannot be encoded (a lone surrogate from a file name or an id) is escaped, not a
+    UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):   # not a TextIOWrapper (tests), or closed
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: run the CLI; any :class:`UavaiError` is printed as ``error: ...``, exit 2."""
+    """Entry point: run the CLI; any :class:`UavaiError` is printed as ``error: ...``, exit 2.
+
+    numpy's floating-point RuntimeWarnings are silenced: every number a command prints or writes is
+    checked to be finite instead (docs/limits.md), so a warning would only be a stray line. Errors of
+    the operating system (disk full, no memory, a broken pipe) are one ``error:`` line too.
+    """
+    import warnings
+
+    _safe_streams()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _run(argv)
+
+
+def _run(argv: list[str] | None) -> int:
     try:
         cli.main(args=argv, prog_name="uavai", standalone_mode=False)
     except UavaiError as exc:
         click.echo(f"error: {exc}", err=True)
+        return 2
+    except MemoryError:
+        click.echo("error: out of memory (see docs/limits.md for the sizes allowed)", err=True)
+        return 2
+    except BrokenPipeError:
+        return 0
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        click.echo(f"error: {exc.strerror or exc}{where}", err=True)
         return 2
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
@@ -50,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         click.echo(f"error: {exc.format_message()}{hint}".replace("\n", " "), err=True)
         return 2
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"error: {exc.format_message()}", err=True)
         return exc.exit_code
     except click.exceptions.Exit as exc:
         return exc.exit_code

@@ -95,8 +95,29 @@ def model_novelty(bundle: Any, scenario: Scenario, ids: list[str] | None = None,
     return found.novel_share
 
 
+def check_finite(value: Any, what: str = "result", path: str = "") -> None:
+    """Raise :class:`~uavai.errors.UavaiError` naming the first NaN or infinite number in ``value``
+    (a JSON-like tree), so that no command prints or writes one."""
+    import math
+
+    from uavai.errors import UavaiError
+
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UavaiError(f"{what}: {path or 'value'} is {value}, not a finite number; the inputs are"
+                         " beyond what the model computes with (docs/limits.md)")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            check_finite(v, what, f"{path}.{k}" if path else str(k))
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            check_finite(v, what, f"{path}[{i}]")
+
+
 def print_result(result: dict[str, Any], as_json: bool) -> None:
-    """Print ``result``: one JSON object on one line of stdout, or the human summary."""
+    """Print ``result``: one JSON object on one line of stdout, or the human summary.
+
+    A non-finite number in ``result`` is an error (nothing is printed)."""
+    check_finite(result)
     if as_json:
         click.echo(json.dumps(result, allow_nan=False))
     else:

@@ -18,7 +18,7 @@ def load_mission_file(path: str):
 
     scenario, doc = load_scenario_document(path)
     try:
-        schedule = EventSchedule.from_list(doc.get("events"), scenario.ids)
+        schedule = EventSchedule.from_list(doc.get("events"), scenario.ids, scenario=scenario)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     return scenario, schedule
@@ -26,9 +26,14 @@ def load_mission_file(path: str):
 
 def write_trajectory_csv(path: str, result) -> int:
     """q_u(t) of every slot as CSV rows ``slot,t_s,x_m,y_m`` (slot 1 = take-off); returns M."""
+    import numpy as np
+
+    from uavai.errors import UavaiError
     from uavai.fileio import atomic_write
 
     q = result.trajectory()
+    if not np.all(np.isfinite(q)):
+        raise UavaiError(f"{path}: the trajectory has a non-finite position or time; nothing written")
     with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
         out = csv.writer(fh)
         out.writerow(["slot", "t_s", "x_m", "y_m"])
@@ -67,8 +72,8 @@ def _summary(result, n_known: int) -> str:
 
 
 @cli.command("mission")
-@click.argument("scenario_file", metavar="SCENARIO", type=click.Path(dir_okay=False))
-@click.option("--model", "model_path", type=click.Path(dir_okay=False), default=None,
+@click.argument("scenario_file", metavar="SCENARIO")
+@click.option("--model", "model_path", metavar="FILE", default=None,
               help="World-model file (uavai train); not needed for --method optimizer.")
 @click.option("--method", default="ain", show_default=True,
               help="Planner: a name of `uavai planners` or package.module:factory.")
@@ -79,9 +84,9 @@ def _summary(result, n_known: int) -> str:
 @click.option("--slot", "slot_s", type=float, default=1.0, show_default=True,
               help="Time-slot duration t (s) of the recorded trajectory.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-@click.option("--trajectory", "trajectory_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--trajectory", "trajectory_path", metavar="FILE", default=None,
               help="Write q_u(t) of every slot to this CSV file.")
-@click.option("--animate", "gif_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--animate", "gif_path", metavar="FILE", default=None,
               help="Write an animated GIF of the mission.")
 @click.option("--frames", type=int, default=40, show_default=True, help="Frames of the GIF.")
 @click.option("--filter", "use_filter", is_flag=True,
@@ -97,9 +102,14 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
                     gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
                     open_loop: bool) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
+    from uavai.cli._output import check_finite
+    from uavai.fileio import check_target
     from uavai.mission.simulator import MissionParams, simulate_mission
-    from uavai.planners import make_planner
+    from uavai.planners import check_planner_size, make_planner
 
+    for target in (trajectory_path, gif_path):
+        if target is not None:
+            check_target(target)       # before the mission: a device or a folder is refused untouched
     params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
     if open_loop and not hidden_demand:
         raise ParameterError("--open-loop: only with --hidden-demand (without it the UAV sees every "
@@ -111,6 +121,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         flag = "--hidden-demand" if hidden_demand else "--filter"
         raise ParameterError(f"{flag}: needs --model MODEL (the world model's predictions and threshold)")
     scenario, schedule = load_mission_file(scenario_file)
+    check_planner_size(method, scenario.n + sum(e.kind == "appear" for e in schedule))
     model = None
     if model_path is not None:
         from uavai.learning.model_io import load_model
@@ -140,6 +151,8 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         centres = np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in appear)])
         novel_share = model_novelty(model, scenario, [*scenario.ids, *(e.hotspot for e in appear)], centres)
     result = simulate_mission(scenario, planner, schedule, params, inflight=inflight)
+    summary = result.to_dict()
+    check_finite(summary, "mission")
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
     if gif_path is not None:
@@ -147,7 +160,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
 
         animate_mission(gif_path, scenario, result, schedule, frames=frames)
     if as_json:
-        doc = result.to_dict()
+        doc = summary
         if novel_share is not None:
             doc["novel_share"] = novel_share
         click.echo(json.dumps(doc, allow_nan=False))

@@ -9,7 +9,7 @@ from uavai.cli import cli
 
 @cli.command("plan")
 @click.argument("scenario_file", metavar="SCENARIO")
-@click.option("--model", "model_file", type=click.Path(dir_okay=False), default=None,
+@click.option("--model", "model_file", metavar="FILE", default=None,
               help="Model file written by `uavai train` (not needed for --method optimizer).")
 @click.option("--method", default="ain", show_default=True,
               help="Planner: a name of `uavai planners` or package.module:factory.")
@@ -23,10 +23,11 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     from uavai.cli._output import print_result, route_result
     from uavai.learning.model_io import load_model
     from uavai.network.scenario_io import load_scenario
-    from uavai.planners import make_planner
+    from uavai.planners import check_planner_size, make_planner
     from uavai.routing.tspwp import Problem
 
     scenario = load_scenario(scenario_file)
+    check_planner_size(method, scenario.n)
     bundle = load_model(model_file) if model_file is not None else None
     planner = make_planner(method, bundle, seed=seed)
     if scenario.n:

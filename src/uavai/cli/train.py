@@ -26,7 +26,7 @@ from uavai.cli.scenario import map_from_options, map_options
 @click.option("--abnormality-quantile", "quantile", type=click.FloatRange(0.0, 1.0, min_open=True,
               max_open=True), default=0.99, show_default=True,
               help="Quantile of the training surprises used as the in-flight abnormality threshold.")
-@click.option("--out", "out", type=click.Path(dir_okay=False), required=True, help="Model file to write.")
+@click.option("--out", "out", metavar="FILE", required=True, help="Model file to write.")
 def train_command(m: int, seed: int, workers: int | None, cache_dir: str | None, no_progress: bool,
                   no_ql: bool, which: str, map_size: int | None, area: str | None, clusters: int,
                   cluster_sigma: float | None, demonstrator: str, quantile: float, out: str) -> None:

@@ -31,8 +31,16 @@ import numpy as np
 from uavai import __version__
 from uavai.errors import UavaiError
 from uavai.experiments.runner import PAPER_METHODS, REFERENCE, ExperimentConfig, read_results, run_experiment
-from uavai.fileio import atomic_write, write_json
-from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
+from uavai.fileio import atomic_write, remove_stale_temporaries, write_json
+from uavai.params import (
+    MAX_EXAMPLES,
+    MAX_WORKERS,
+    ChannelParams,
+    ScenarioParams,
+    TSPWPParams,
+    UAVParams,
+    check_int,
+)
 
 #: The paper's configuration (docs/model.md §3, §6).
 FULL = {"examples": 5000, "hotspots": tuple(range(10, 101, 10)), "instances": 50}
@@ -62,7 +70,7 @@ class ReproduceConfig:
     scenario: ScenarioParams = field(default_factory=ScenarioParams)
 
     def __post_init__(self) -> None:
-        check_int("examples:", self.examples, 1)
+        check_int("examples:", self.examples, 1, hi=MAX_EXAMPLES)
         object.__setattr__(self, "hotspots", tuple(self.hotspots))
         object.__setattr__(self, "methods", tuple(self.methods))
         self.experiment  # noqa: B018 - validates N, instances, seed and methods
@@ -266,17 +274,16 @@ def _read_dynamic(path: Path, columns: Sequence[str], expected: int) -> list[dic
 
 
 def _run_dynamic(dcfg: Any, model_path: Path | None, workers: int, progress: bool, total: int) -> list[dict]:
-    from concurrent.futures import ProcessPoolExecutor
-
     from tqdm import tqdm
 
     from uavai.experiments import dynamic
+    from uavai.workers import worker_pool
 
     with tqdm(total=total, desc="dynamic missions", unit="inst", disable=not progress or None,
               file=sys.stderr) as bar:
         path = str(model_path) if model_path is not None else None
         if workers > 1:
-            with ProcessPoolExecutor(workers) as pool:
+            with worker_pool(workers) as pool:
                 return dynamic.run_dynamic(dcfg, path, executor=pool, on_rows=lambda r: bar.update(1))
         return dynamic.run_dynamic(dcfg, path, on_rows=lambda r: bar.update(1))
 
@@ -357,12 +364,18 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
               command: str = "uavai reproduce", log: Callable[[str], None] | None = None) -> Path:
     """Run the whole evaluation into ``out_dir``; return the report's path. Resumes a stopped run."""
     log = log or (lambda s: print(s, file=sys.stderr))
-    workers = workers or os.cpu_count() or 1
-    check_int("workers:", workers, 1)
+    workers = workers or min(os.cpu_count() or 1, MAX_WORKERS)
+    check_int("workers:", workers, 1, hi=MAX_WORKERS)
+    if not os.fspath(out_dir):
+        raise UavaiError("--out: expected a folder name, got ''")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise UavaiError(f"--out {out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UavaiError(f"--out {out}: cannot make the folder: {exc.strerror or exc}") from None
+    remove_stale_temporaries(out)
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     run_json = out / "run.json"
     wanted = {"run": config.to_dict(), "model": config.model_key(), "code": package_digest()}
@@ -370,8 +383,12 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     if run_json.exists() and (out / "results.csv").exists():
         try:
             before = json.loads(run_json.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise UavaiError(f"{run_json}: unreadable ({exc}); remove it or use another --out") from None
+        except (OSError, ValueError, RecursionError) as exc:
+            raise UavaiError(f"{run_json}: unreadable ({type(exc).__name__}); remove it or use another --out"
+                             ) from None
+        if not isinstance(before, dict):
+            raise UavaiError(f"{run_json}: expected a JSON object, got {type(before).__name__}; remove it or"
+                             " use another --out")
         if {k: before.get(k) for k in wanted} != wanted:
             raise UavaiError(f"{out} holds a run with other parameters or another version of the code (see "
                              f"{run_json}); use another --out or remove that folder")

@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,7 @@ from uavai.errors import ParameterError, UavaiError
 from uavai.experiments.metrics import score_route
 from uavai.fileio import atomic_write
 from uavai.network.scenario import Scenario, make_maps, random_scenario
-from uavai.params import ScenarioParams, check_int
+from uavai.params import MAX_INSTANCES, MAX_WORKERS, ScenarioParams, check_int
 from uavai.planners import PlannerError, make_planner, planner_info
 from uavai.routing.tspwp import Problem, validate_route
 
@@ -83,7 +84,7 @@ class ExperimentConfig:
         if len(set(hotspots)) != len(hotspots):
             raise ParameterError(f"ExperimentConfig.hotspots: N values repeat in {list(hotspots)}")
         object.__setattr__(self, "hotspots", tuple(sorted(hotspots)))
-        check_int("ExperimentConfig.instances:", self.instances, 1)
+        check_int("ExperimentConfig.instances:", self.instances, 1, hi=MAX_INSTANCES)
         check_int("ExperimentConfig.seed:", self.seed)
         methods = tuple(dict.fromkeys(self.methods))
         if REFERENCE not in methods:
@@ -163,8 +164,33 @@ def row_key(row: Row) -> tuple[int, int, str]:
 def read_results(path: str | os.PathLike) -> list[Row]:
     """Rows of a results CSV; a truncated last line (a run stopped mid-write) is dropped.
 
-    Anything else malformed (wrong header, a bad line in the middle) is a :class:`UavaiError`.
+    A row repeated (same N, instance and method, same values apart from the measured
+    ``plan_time_ms``) is kept once: the file is repaired. Anything else malformed (wrong header, a bad
+    line in the middle, two rows of one N, instance and method that disagree, a non-finite number) is
+    a :class:`UavaiError`.
     """
+    rows = _read_rows(path)
+    seen: dict[tuple[int, int, str], tuple[int, Row]] = {}
+    out = []
+    for k, row in enumerate(rows, start=2):
+        key = row_key(row)
+        bad = [c for c in _FLOAT_COLUMNS if not math.isfinite(row[c])]
+        if bad:
+            raise UavaiError(f"{path}, line {k}: {bad[0]} is {row[bad[0]]}, not a finite number")
+        if key in seen:
+            line, first = seen[key]
+            differ = [c for c in COLUMNS if c != "plan_time_ms" and first[c] != row[c]]
+            if differ:
+                raise UavaiError(f"{path}, lines {line} and {k}: two rows for N = {key[0]}, instance"
+                                 f" {key[1]}, method {key[2]} disagree on {differ[0]}; remove one or use"
+                                 " another folder")
+            continue                   # a repeat of a row already there: kept once
+        seen[key] = (k, row)
+        out.append(row)
+    return out
+
+
+def _read_rows(path: str | os.PathLike) -> list[Row]:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -205,6 +231,11 @@ def _csv_text(rows: Iterable[Row], header: bool) -> str:
     if header:
         w.writerow(COLUMNS)
     for r in rows:
+        bad = [c for c in _FLOAT_COLUMNS if not math.isfinite(float(r[c]))]
+        if bad:
+            raise UavaiError(f"results: N = {r['n_hotspots']}, instance {r['instance']}, method"
+                             f" {r['method']}:"
+                             f" {bad[0]} is {r[bad[0]]}, not a finite number; nothing written")
         w.writerow([_format(r[c]) for c in COLUMNS])
     return buf.getvalue()
 
@@ -384,7 +415,7 @@ def run_experiment(config: ExperimentConfig, out_csv: str | os.PathLike, *,
     once each, and ``workers`` = 1 runs serially in this process. ``progress(done, total)`` is called
     after each instance (counted in instances, resumed ones included).
     """
-    check_int("workers:", workers, 1)
+    check_int("workers:", workers, 1, hi=MAX_WORKERS)
     make_maps(config.scenario)  # fail early on bad parameters
     opts = tuple(sorted((m, tuple(sorted(o.items()))) for m, o in (planner_options or {}).items()))
     context = RunContext(str(model_path) if model_path is not None else None, config.scenario, opts)
@@ -412,22 +443,23 @@ def run_experiment(config: ExperimentConfig, out_csv: str | os.PathLike, *,
             for task in tasks:
                 record(run_instance(task))
         else:
-            own = executor is None
-            pool = executor or ProcessPoolExecutor(max_workers=workers, initializer=init_worker,
-                                                   initargs=(context,))
-            futures: list[Future] = []
-            try:
-                # largest instances first: the last tasks to finish are then short ones
-                futures = [pool.submit(run_instance, t) for t in sorted(tasks, key=lambda t: -t.n)]
-                for fut in as_completed(futures):
-                    record(fut.result())
-            except BaseException:
-                for fut in futures:
-                    fut.cancel()
-                raise
-            finally:
-                if own:
-                    pool.shutdown(wait=True, cancel_futures=True)
+            from contextlib import nullcontext
+
+            from uavai.workers import worker_pool
+
+            owned = (worker_pool(workers, init_worker, (context,)) if executor is None
+                     else nullcontext(executor))
+            with owned as pool:
+                futures: list[Future] = []
+                try:
+                    # largest instances first: the last tasks to finish are then short ones
+                    futures = [pool.submit(run_instance, t) for t in sorted(tasks, key=lambda t: -t.n)]
+                    for fut in as_completed(futures):
+                        record(fut.result())
+                except BaseException:
+                    for fut in futures:
+                        fut.cancel()
+                    raise
     rows = sort_rows(rows, config.methods)
     write_results(out, rows)
     return rows

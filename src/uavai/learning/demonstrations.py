@@ -21,7 +21,6 @@ import hashlib
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,15 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ModelFileError, ParameterError
-from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams, check_int
+from uavai.params import (
+    MAX_EXAMPLES,
+    MAX_WORKERS,
+    ChannelParams,
+    ScenarioParams,
+    TSPWPParams,
+    UAVParams,
+    check_int,
+)
 
 #: Examples per chunk (one seed each). Part of the cache key: changing it changes the examples.
 CHUNK = 250
@@ -197,14 +204,14 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
     uav = uav or UAVParams()
     channel = channel or ChannelParams()
     weights = weights or TSPWPParams()
-    check_int("examples:", m, 1)
+    check_int("examples:", m, 1, hi=MAX_EXAMPLES)
     check_int("seed:", seed)
     spec, map_size, map_key = training_map_spec(training_map, scenario)
     if not isinstance(hotspots, int) or not 1 <= hotspots <= min(12, map_size):
         raise ParameterError(
             f"hotspots per example: expected 1..{min(12, map_size)}, got {hotspots!r}")
     if workers is not None:
-        check_int("workers:", workers, 1)
+        check_int("workers:", workers, 1, hi=MAX_WORKERS)
     if solver not in DEMONSTRATORS:
         raise ParameterError(f"demonstrator: expected one of {', '.join(DEMONSTRATORS)}, got {solver!r}")
     key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key, solver)
@@ -234,7 +241,9 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
                 results.append(_solve_chunk(task))
                 bar.update(task[1])
         else:
-            with ProcessPoolExecutor(n_workers) as pool:
+            from uavai.workers import worker_pool
+
+            with worker_pool(n_workers) as pool:
                 for task, res in zip(tasks, pool.map(_solve_chunk, tasks), strict=True):
                     results.append(res)
                     bar.update(task[1])

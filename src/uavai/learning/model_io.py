@@ -14,6 +14,7 @@ import numpy as np
 
 from uavai.archive import read_archive, write_archive
 from uavai.errors import ModelFileError, ParameterError
+from uavai.learning.model_checks import check_world_arrays, check_world_consistency
 
 if TYPE_CHECKING:
     from uavai.learning.world_model import WorldModel
@@ -78,7 +79,9 @@ def load_model(path: str | os.PathLike) -> ModelBundle:
     if not isinstance(world_meta, dict):
         raise ModelFileError(f"{path}: corrupt uavai header (world)")
     try:
+        check_world_arrays(world_arrays)
         world = WorldModel.from_arrays(world_arrays, world_meta)
+        check_world_consistency(world)
     except (KeyError, ValueError, TypeError, IndexError) as exc:
-        raise ModelFileError(f"{path}: corrupt world model ({exc})") from exc
+        raise ModelFileError(f"{path}: corrupt world model ({exc})") from None
     return ModelBundle(world, extra, meta, str(path))

@@ -37,12 +37,14 @@ def train_model(path: str | os.PathLike, examples: int, seed: int, *, workers: i
 
     ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map). The
     file's header records it as ``training_map`` (kind, size, area, map seed)."""
+    from uavai.fileio import check_target
     from uavai.learning.demonstrations import make_demonstrations, training_map_spec
     from uavai.learning.filtering import DEFAULT_QUANTILE, SECTION, calibrate_threshold
     from uavai.learning.model_io import save_model
     from uavai.learning.world_model import learn_world_model
     from uavai.params import check_range
 
+    check_target(path)                 # before the work: a device or a folder is refused, not replaced
     quantile = DEFAULT_QUANTILE if quantile is None else quantile
     check_range("train", "quantile", quantile, 0.0, 1.0, lo_open=True, hi_open=True)
     params = scenario or ScenarioParams()

@@ -37,7 +37,7 @@ from uavai.errors import ParameterError, RouteError
 from uavai.network.channel import hotspot_sum_rates, service_times_s
 from uavai.network.events import APPEAR, DISAPPEAR, Event, EventSchedule
 from uavai.network.scenario import Scenario, Users
-from uavai.params import check_range
+from uavai.params import MAX_TIME_S, check_range
 from uavai.planners.base import Planner
 from uavai.routing.tspwp import validate_route
 
@@ -70,9 +70,9 @@ class MissionParams:
     deadline_s: float | None = None
 
     def __post_init__(self) -> None:
-        check_range("MissionParams", "slot_s", self.slot_s, 0.0, None, lo_open=True)
+        check_range("MissionParams", "slot_s", self.slot_s, 0.0, MAX_TIME_S, lo_open=True)
         if self.deadline_s is not None:
-            check_range("MissionParams", "deadline_s", self.deadline_s, 0.0, None)
+            check_range("MissionParams", "deadline_s", self.deadline_s, 0.0, MAX_TIME_S)
 
 
 @dataclass(frozen=True)
@@ -518,7 +518,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
     """
     params = params or MissionParams()
     schedule = schedule or EventSchedule()
-    schedule.check(scenario.ids)
+    schedule.check(scenario.ids, scenario)
     m = _Mission(scenario, planner, params, inflight)
     plan_ms = m.plan()
     m.next_target()

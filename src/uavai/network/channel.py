@@ -6,8 +6,11 @@ The UAV hovers at altitude h over the hotspot centre while it serves the hotspot
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
+from uavai.errors import ParameterError
 from uavai.params import AL_HOURANI_PRESETS, ChannelParams
 
 
@@ -45,7 +48,7 @@ def channel_gain(horizontal_m: np.ndarray, altitude_m: float, params: ChannelPar
     """
     r = np.asarray(horizontal_m, dtype=float)
     d = np.hypot(r, altitude_m)
-    k0 = (4.0 * np.pi * params.carrier_hz / params.light_mps) ** 2
+    k0 = (4.0 * np.pi * (params.carrier_hz / params.light_mps)) ** 2   # in range: ChannelParams checks it
     p_los = los_probability(elevation_deg(r, altitude_m), params)
     mu = p_los * db_to_linear(params.mu_los_db) + (1.0 - p_los) * db_to_linear(params.mu_nlos_db)
     return 1.0 / (k0 * np.power(d, params.path_loss_exp) * mu)
@@ -78,6 +81,31 @@ def hotspot_sum_rates(
     offsets = user_xy - centres[user_hotspot]
     rates = user_rate_mbps(np.hypot(offsets[:, 0], offsets[:, 1]), altitude_m, params)
     return np.bincount(user_hotspot, weights=rates, minlength=len(centres))
+
+
+#: Points (log-spaced horizontal distances) at which :func:`check_link_budget` evaluates the user rate.
+_BUDGET_POINTS = 64
+
+
+@lru_cache(maxsize=256)
+def check_link_budget(altitude_m: float, params: ChannelParams, max_range_m: float) -> None:
+    """Raise :class:`ParameterError` unless a user's rate (a term of eq. 1) is finite and > 0 at every
+    horizontal distance from 0 to ``max_range_m`` of the UAV (the UAV at ``altitude_m``).
+
+    A parameter combination that overflows the SNR to infinity or underflows the gain to zero makes
+    a sum-rate or a hover time non-finite; it is refused here, naming the fields, before any planning.
+    """
+    r = np.concatenate([[0.0], np.geomspace(1.0, max(float(max_range_m), 1.0), _BUDGET_POINTS - 1)])
+    with np.errstate(all="ignore"):
+        rate = user_rate_mbps(r, altitude_m, params)
+    bad = ~(np.isfinite(rate) & (rate > 0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        fields = ", ".join(f"channel.{name} = {getattr(params, name):g}" for name in
+                           ("power_w", "rb_hz", "noise_dbm", "carrier_hz", "light_mps", "path_loss_exp"))
+        raise ParameterError(
+            f"uav.altitude_m = {altitude_m:g}, {fields}: a user {r[k]:g} m from the hotspot centre would get"
+            f" a rate of {float(rate[k]):g} Mbit/s; these parameters must give a finite rate > 0")
 
 
 def service_times_s(demand_mbit: np.ndarray, sum_rate_mbps: np.ndarray) -> np.ndarray:

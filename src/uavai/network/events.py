@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ScenarioError
-from uavai.network.scenario import DEPOT_ID, HotspotMap, Scenario, draw_users, make_maps
-from uavai.params import ScenarioParams, check_int
+from uavai.network.scenario import DEPOT_ID, HotspotMap, Scenario, Users, draw_users, make_maps
+from uavai.params import MAX_DEMAND_MBIT, MAX_TIME_S, ScenarioParams, check_int
 
 APPEAR, DISAPPEAR, USERS = "appear", "disappear", "users"
 #: Most fresh hotspots (on no map) a generated schedule may add: ten times the test map, so that an
@@ -74,6 +74,8 @@ class Event:
         t = _number(self.time_s, f"{where}: time_s")
         if t < 0:
             raise ScenarioError(f"{where}: time_s must be >= 0, got {t:g}")
+        if t > MAX_TIME_S:
+            raise ScenarioError(f"{where}: time_s must be <= {MAX_TIME_S:g} (docs/limits.md), got {t:g}")
         object.__setattr__(self, "time_s", t)
         if self.kind == APPEAR:
             if self.centre is None:
@@ -100,6 +102,9 @@ class Event:
             raise ScenarioError(f"{where}: user positions and demands must be finite numbers")
         if np.any(demand < 0):
             raise ScenarioError(f"{where}: user demand_mbit must be >= 0, got {float(demand.min()):g}")
+        if np.any(demand > MAX_DEMAND_MBIT):
+            raise ScenarioError(f"{where}: user demand_mbit must be <= {MAX_DEMAND_MBIT:g} (docs/limits.md),"
+                                f" got {float(demand.max()):g}")
         object.__setattr__(self, "user_xy", xy)
         object.__setattr__(self, "user_demand_mbit", demand)
 
@@ -180,12 +185,22 @@ class EventSchedule:
     def __iter__(self):
         return iter(self.events)
 
-    def check(self, active_ids: Iterable[str]) -> None:
+    def check(self, active_ids: Iterable[str], scenario: Scenario | None = None) -> None:
         """Raise :class:`ScenarioError` unless every event is possible, given the hotspots active at
-        take-off: appear only when not active, disappear or change users only while active."""
+        take-off: appear only when not active, disappear or change users only while active.
+
+        With ``scenario`` (the one at take-off), an appearing centre must lie in its area, users in
+        the area grown by the user radius, and every new hotspot's sum-rate and hover time must be
+        computable (:meth:`~uavai.network.scenario.Scenario.check_service`).
+        """
         active = set(active_ids)
+        centre_of = dict(zip(scenario.ids, scenario.centres, strict=True)) if scenario is not None else {}
         for i, e in enumerate(self.events):
             where = f"events[{self.given_index[i]}] at {e.time_s:g} s"
+            if scenario is not None:
+                if e.kind == APPEAR:
+                    centre_of[e.hotspot] = e.centre
+                self._check_in_world(e, scenario, centre_of.get(e.hotspot), where)
             if e.kind == APPEAR:
                 if e.hotspot in active:
                     raise ScenarioError(f"{where}: hotspot {e.hotspot} appears but is already active")
@@ -197,22 +212,45 @@ class EventSchedule:
                 if e.kind == DISAPPEAR:
                     active.discard(e.hotspot)
 
+    @staticmethod
+    def _check_in_world(e: Event, scenario: Scenario, centre: np.ndarray | None, where: str) -> None:
+        """The event's centre and users inside ``scenario``'s area; its hotspot can be served."""
+        p = scenario.params
+        size = np.array([p.width_m, p.height_m])
+        if e.centre is not None and not np.all((e.centre >= 0) & (e.centre <= size)):
+            raise ScenarioError(f"{where}: hotspot {e.hotspot}: x, y = {e.centre[0]:g}, {e.centre[1]:g} lie"
+                                f" outside the area [0, {p.width_m:g}] x [0, {p.height_m:g}]")
+        if e.user_xy is None or centre is None:
+            return
+        r = p.user_radius_m
+        if not np.all((e.user_xy >= -r) & (e.user_xy <= size + r)):
+            raise ScenarioError(f"{where}: hotspot {e.hotspot}: a user lies outside the area grown by"
+                                f" params.user_radius_m ([{-r:g}, {p.width_m + r:g}] x"
+                                f" [{-r:g}, {p.height_m + r:g}])")
+        users = Users(e.user_xy, np.zeros(len(e.user_xy), dtype=np.int64), e.user_demand_mbit)
+        one = Scenario(scenario.depot, (e.hotspot,), np.asarray(centre).reshape(1, 2), users, p, scenario.uav,
+                       scenario.channel)
+        try:
+            one.check_service()
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
+
     def to_list(self) -> list[dict[str, Any]]:
         """The schedule as a scenario file's ``events`` list."""
         return [e.to_dict() for e in self.events]
 
     @classmethod
     def from_list(cls, data: Any, active_ids: Iterable[str] | None = None,
-                  where: str = "events") -> EventSchedule:
+                  where: str = "events", *, scenario: Scenario | None = None) -> EventSchedule:
         """Parse a scenario file's ``events`` list (``None`` = no events) and, given the hotspots
-        active at take-off, check it (:meth:`check`)."""
+        active at take-off (and the ``scenario`` at take-off), check it (:meth:`check`)."""
         if data is None:
             data = []
         if not isinstance(data, list):
             raise ScenarioError(f"{where}: expected a list of events, got {type(data).__name__}")
         sched = cls(tuple(Event.from_dict(d, f"{where}[{i}]") for i, d in enumerate(data)))
-        if active_ids is not None:
-            sched.check(active_ids)
+        if active_ids is not None or scenario is not None:
+            sched.check(active_ids if active_ids is not None else scenario.ids, scenario)
         return sched
 
 

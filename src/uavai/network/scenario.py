@@ -15,11 +15,18 @@ from functools import cached_property
 import numpy as np
 
 from uavai.errors import ScenarioError
-from uavai.network.channel import hotspot_sum_rates, service_times_s
+from uavai.network.channel import check_link_budget, hotspot_sum_rates, service_times_s
 from uavai.network.maps import MAX_MAP_HOTSPOTS, HotspotMap, MapSpec, hotspot_id, make_maps
-from uavai.params import ChannelParams, ScenarioParams, UAVParams
+from uavai.params import MAX_TIME_S, ChannelParams, ScenarioParams, UAVParams
 
 DEPOT_ID = "depot"
+
+
+def reach_m(params: ScenarioParams) -> float:
+    """Farthest horizontal user-UAV distance over a hotspot of the area: its diagonal grown by the
+    user radius on every side (explicit users may lie anywhere in the area grown by the radius)."""
+    r = params.user_radius_m
+    return float(np.hypot(params.width_m + 2 * r, params.height_m + 2 * r))
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +99,23 @@ class Scenario:
             raise ScenarioError(f"hotspot id {DEPOT_ID!r} is reserved for the depot")
         if not (np.all(np.isfinite(self.centres)) and np.all(np.isfinite(self.depot))):
             raise ScenarioError("hotspot and depot coordinates must be finite numbers")
+        p = self.params
+        check_link_budget(self.uav.altitude_m, self.channel, reach_m(p))
+
+    def check_service(self) -> None:
+        """Raise :class:`ScenarioError` naming the first hotspot whose sum-rate R_n or hover time tau_n
+        the model cannot compute with: not finite, tau_n above MAX_TIME_S, or demand with R_n = 0."""
+        rate, demand = self.sum_rate_mbps, self.demand_mbit
+        with np.errstate(all="ignore"):
+            tau = np.where(rate > 0, demand / np.where(rate > 0, rate, 1.0), 0.0)
+        bad = ~(np.isfinite(rate) & np.isfinite(demand) & (tau <= MAX_TIME_S)
+                & ((rate > 0) | (demand <= 0)))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ScenarioError(
+                f"hotspot {self.ids[i]!r}: sum-rate R_n = {float(rate[i]):g} Mbit/s for a demand of"
+                f" {float(demand[i]):g} Mbit gives a hover time of {float(tau[i]):g} s; expected a finite"
+                f" R_n > 0 and tau_n <= {MAX_TIME_S:g} s (see the channel and users of this hotspot)")
 
     @property
     def n(self) -> int:

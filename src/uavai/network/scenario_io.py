@@ -28,12 +28,24 @@ import numpy as np
 from uavai.errors import ParameterError, ScenarioError
 from uavai.fileio import atomic_write
 from uavai.network.scenario import DEPOT_ID, Scenario, Users, draw_users
-from uavai.params import ChannelParams, ScenarioParams, UAVParams
+from uavai.params import (
+    MAX_DEMAND_MBIT,
+    MAX_EVENTS,
+    MAX_HOTSPOTS,
+    MAX_USERS,
+    MAX_USERS_PER_HOTSPOT,
+    ChannelParams,
+    ScenarioParams,
+    UAVParams,
+)
 
 #: Version written by :func:`save_scenario` (the only one there is).
 FORMAT_VERSION = 1
 #: Seed of the users drawn for hotspots without explicit users when the file gives none.
 DEFAULT_SEED = 0
+
+#: Largest scenario file read (bytes); a 100,000-hotspot file with 25 users each is about 180 MB.
+MAX_FILE_BYTES = 512 * 2**20
 
 _PARAM_SECTIONS: dict[str, type] = {"params": ScenarioParams, "uav": UAVParams, "channel": ChannelParams}
 
@@ -81,8 +93,11 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
     """The parsed JSON of ``path`` and the source name used in messages."""
     source = os.fspath(path)
+    if not source:
+        raise ScenarioError("scenario file: expected a file name, got ''")
     try:
-        raw = Path(path).read_bytes()
+        with Path(path).open("rb") as fh:   # at most one byte past the limit (a device never ends)
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError(f"{source}: no such file") from None
     except IsADirectoryError:
@@ -91,6 +106,9 @@ def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
         raise ScenarioError(f"{source}: cannot read: permission denied") from None
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{source}: larger than {MAX_FILE_BYTES // 2**20} MiB, the largest scenario"
+                            " file read (docs/limits.md)")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -324,8 +342,56 @@ def _check_range(source: str, path: tuple, value: Any, lo: float, hi: float, not
     return number
 
 
+def _check_sizes(data: Any, source: str) -> None:
+    """The size limits of docs/limits.md (hotspots, users, events), before any other work."""
+    if not isinstance(data, dict):
+        return
+    hotspots, events = data.get("hotspots"), data.get("events")
+    if isinstance(hotspots, list) and len(hotspots) > MAX_HOTSPOTS:
+        raise _fail(source, ("hotspots",), f"{len(hotspots)} hotspots; at most {MAX_HOTSPOTS} are allowed")
+    if isinstance(events, list) and len(events) > MAX_EVENTS:
+        raise _fail(source, ("events",), f"{len(events)} events; at most {MAX_EVENTS} are allowed")
+    total = 0
+    for i, h in enumerate(hotspots if isinstance(hotspots, list) else ()):
+        users = h.get("users") if isinstance(h, dict) else None
+        if isinstance(users, list):
+            if len(users) > MAX_USERS_PER_HOTSPOT:
+                raise _fail(source, ("hotspots", i, "users"),
+                            f"{len(users)} users; at most {MAX_USERS_PER_HOTSPOT} per hotspot are allowed")
+            total += len(users)
+        if total > MAX_USERS:
+            raise _fail(source, ("hotspots", i), f"more than {MAX_USERS} users in the scenario, the most"
+                        " allowed")
+    for i, e in enumerate(events if isinstance(events, list) else ()):
+        users = e.get("users") if isinstance(e, dict) else None
+        if isinstance(users, list) and len(users) > MAX_USERS_PER_HOTSPOT:
+            raise _fail(source, ("events", i, "users"),
+                        f"{len(users)} users; at most {MAX_USERS_PER_HOTSPOT} per hotspot are allowed")
+
+
+def _check_text(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, str]]:
+    """Every string (key or value) of the document that is not valid Unicode (a lone surrogate)."""
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            yield path, value
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _check_text(key, path)
+            yield from _check_text(item, (*path, key))
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            if isinstance(item, str | dict | list):
+                yield from _check_text(item, (*path, i))
+
+
 def _check_document(data: Any, source: str) -> None:
-    """Steps 3 and 4 of the validation: no non-finite number anywhere, then the JSON Schema."""
+    """Steps 3 and 4 of the validation: sizes, no non-finite number or invalid text anywhere, then
+    the JSON Schema."""
+    _check_sizes(data, source)
+    for path, text in _check_text(data):
+        raise _fail(source, path, f"{ascii(text)[:40]} is not valid Unicode text (a lone surrogate)")
     area = _area(data)
     for path, value in _find_non_finite(data):
         words = _range_words(path, area) or "a finite number"
@@ -375,6 +441,9 @@ def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, sourc
         if "users" in h and "n_users" in h:
             raise _fail(source, ("hotspots", i), "give users or n_users, not both")
         if "users" in h:
+            for k, u in enumerate(h["users"]):
+                _check_range(source, ("hotspots", i, "users", k, "demand_mbit"), u["demand_mbit"], 0.0,
+                             MAX_DEMAND_MBIT)
             xy = np.array([[_check_range(source, ("hotspots", i, "users", k, axis), u[axis], -radius,
                                          size + radius, " (the area grown by params.user_radius_m)")
                             for axis, size in sizes] for k, u in enumerate(h["users"])]).reshape(-1, 2)
@@ -421,12 +490,23 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     depot, params, uav, channel = _read_parameters(data, source)
     hotspots = data["hotspots"]
     centres, explicit, fixed_counts = _read_hotspots(hotspots, params, source)
+    n_free = len(hotspots) - len(explicit) - len(fixed_counts)
+    expected = (sum(len(xy) for xy, _ in explicit.values()) + sum(fixed_counts.values())
+                + n_free * max(1.0, params.users_mean))
+    if expected > MAX_USERS:
+        raise _fail(source, ("hotspots",), f"about {expected:.0f} users (explicit, n_users and drawn with"
+                    f" params.users_mean); at most {MAX_USERS} are allowed")
     seed = int(data.get("seed", DEFAULT_SEED))
     users = _assemble_users(centres, explicit, fixed_counts, seed, params)
     drew = len(explicit) < len(hotspots)
-    return Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
-                    params=params, uav=uav, channel=channel,
-                    seed=seed if ("seed" in data or drew) else None)
+    try:
+        scenario = Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
+                            params=params, uav=uav, channel=channel,
+                            seed=seed if ("seed" in data or drew) else None)
+        scenario.check_service()
+    except (ParameterError, ScenarioError) as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    return scenario
 
 
 # ----------------------------------------------------------------------------------------- writing

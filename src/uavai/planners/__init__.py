@@ -22,6 +22,33 @@ from uavai.planners.registry import (
     planner_names,
 )
 
-__all__ = ["ENTRY_POINT_GROUP", "KINDS", "PLANNERS", "Planner", "PlannerError", "PlannerInfo",
-           "list_planners", "load_factory", "make_planner", "planner_factory", "planner_info",
-           "planner_names"]
+#: Most hotspots a method plans for (docs/limits.md): beyond it a plan would run for many minutes
+#: (``ain`` took 49 s at N = 1000 and over 600 s at N = 3000 on the 2-core development machine).
+#: Methods not listed are bounded by :data:`uavai.params.MAX_HOTSPOTS` only.
+MAX_HOTSPOTS_BY_METHOD: dict[str, int] = {"ain": 1000}
+
+
+def check_planner_size(name: str, n: int) -> None:
+    """Raise :class:`PlannerError` when ``n`` hotspots are more than method ``name`` plans for."""
+    limit = MAX_HOTSPOTS_BY_METHOD.get(name)
+    if limit is not None and n > limit:
+        raise PlannerError(f"--method {name}: {n} hotspots, but it plans for at most {limit} in reasonable"
+                           " time (docs/limits.md); use --method optimizer or fewer hotspots")
+
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "KINDS",
+    "MAX_HOTSPOTS_BY_METHOD",
+    "PLANNERS",
+    "Planner",
+    "PlannerError",
+    "PlannerInfo",
+    "check_planner_size",
+    "list_planners",
+    "load_factory",
+    "make_planner",
+    "planner_factory",
+    "planner_info",
+    "planner_names",
+]

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ModelFileError
+from uavai.learning.model_checks import check_qtable
 from uavai.learning.qlearning import QTable
 from uavai.network.scenario import Scenario
 from uavai.params import check_int, check_range
@@ -229,6 +230,10 @@ def factory(bundle: Any, *, seed: int = 0, **options: Any) -> QLPlanner:
                            "(without --no-ql)")
     try:
         qtable = QTable.from_arrays(section)
+        check_qtable(qtable, bundle.world)
+    except ValueError as exc:          # letters or values no Q-learning of this world model gives
+        where = getattr(bundle, "path", None) or "model file"
+        raise ModelFileError(f"{where}: qtable section: {exc}") from None
     except ModelFileError as exc:
         where = getattr(bundle, "path", None)
         raise ModelFileError(str(exc).replace("model file", str(where), 1) if where else str(exc)) from None
