@@ -115,18 +115,27 @@ def check_world_consistency(world: WorldModel) -> None:
 def _check_training_map(world: WorldModel) -> None:
     """The letters are the ids and centres of the training map the demonstrations were drawn on."""
     from uavai.errors import UavaiError
-    from uavai.network.scenario import make_maps
+    from uavai.network.maps import MapSpec
     from uavai.params import ScenarioParams
 
     demos = world.meta.get("demonstrations")
     raw = demos.get("scenario") if isinstance(demos, dict) else None
     if not isinstance(raw, dict):
         return                              # a model of no recorded map: nothing to compare with
+    recorded = demos.get("map")             # None: the paper's training map
     try:
         params = ScenarioParams.from_dict(raw)
-    except (UavaiError, TypeError) as exc:
-        raise ValueError(f"header: demonstrations.scenario: {exc}") from None
-    train, _ = make_maps(params)
+        if recorded is None:
+            spec, size = MapSpec("train"), params.n_train_hotspots
+        else:
+            spec = MapSpec(recorded["kind"], recorded["size"],
+                           **{k: recorded[k] for k in ("clusters", "cluster_sigma_m") if k in recorded})
+            size = recorded["size"]
+        if not isinstance(size, int) or not 0 < size <= 100_000:
+            raise ValueError(f"map size {size!r}")
+        train = spec.build(params, size)
+    except (UavaiError, TypeError, KeyError, ValueError) as exc:
+        raise ValueError(f"header: demonstrations map unreadable ({exc})") from None
     if world.letters[1:] != train.ids:
         differ = next((a, b) for a, b in zip((*world.letters[1:], None), (*train.ids, None), strict=False)
                       if a != b)
