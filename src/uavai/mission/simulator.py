@@ -226,11 +226,18 @@ class _Mission:
         self.v = scenario.uav.speed_mps
         self.depot = scenario.depot.copy()
         self.known: dict[str, _Hotspot] = {}
+        users = scenario.users
+        order = np.argsort(users.hotspot, kind="stable")     # each hotspot's users, in their order
+        ends = np.cumsum(np.bincount(users.hotspot, minlength=scenario.n)).tolist()
+        xy, demand = users.xy[order], users.demand_mbit[order]
+        centres = scenario.centres.copy()
+        rates, service = scenario.sum_rate_mbps.tolist(), scenario.service_s.tolist()
+        start = 0
         for i, hid in enumerate(scenario.ids):
-            mine = scenario.users.hotspot == i
-            self.known[hid] = _Hotspot(hid, scenario.centres[i].copy(), scenario.users.xy[mine],
-                                       scenario.users.demand_mbit[mine],
-                                       float(scenario.sum_rate_mbps[i]), float(scenario.service_s[i]))
+            end = ends[i]
+            self.known[hid] = _Hotspot(hid, centres[i], xy[start:end], demand[start:end], rates[i],
+                                       service[i])
+            start = end
         self.alive: list[str] = list(scenario.ids)   # active now (served ones included), in order
         self.changed = False                          # does self.base still describe self.alive?
         self.t = 0.0
@@ -240,6 +247,7 @@ class _Mission:
         self.hovering: str | None = None
         self.hover_start = self.hover_end = 0.0
         self.done = False
+        self.idle = False                            # stopped for the caller's decision (SteppedMission)
         self.grounded = False                        # waiting at the depot for a first task
         self.takeoff_s = 0.0
         self.legs: list[float] = []
@@ -311,12 +319,11 @@ class _Mission:
                 self.missed[h] = DEADLINE
         return kept
 
-    def replan(self, added: list[str]) -> float:
-        """Replan the rest of the mission from where the UAV is; returns the planner's time (ms)."""
-        remaining = ([self.target] if self.target is not None else []) + self.route
+    def replanned(self, remaining: list[str], added: list[str],
+                  start_xy: np.ndarray) -> tuple[list[str], float | None]:
+        """The planner's new route (ids) from ``start_xy``, and its time (ms)."""
         scn = self.scenario_now()
         index = {h: i for i, h in enumerate(scn.ids)}
-        start_xy = self.known[self.hovering].centre if self.hovering else self.pos
         route = np.array([index[h] for h in remaining], dtype=np.int64)
         new = np.array([index[h] for h in added], dtype=np.int64)
         if self.inflight is not None:
@@ -324,7 +331,13 @@ class _Mission:
         t0 = time.perf_counter()
         out = self.planner.replan(scn, start_xy.copy(), route, new)
         ms = (time.perf_counter() - t0) * 1e3
-        ids = self._check(out, scn, set(remaining) | set(added), "replan")
+        return self._check(out, scn, set(remaining) | set(added), "replan"), ms
+
+    def replan(self, added: list[str]) -> float | None:
+        """Replan the rest of the mission from where the UAV is; returns the planner's time (ms)."""
+        remaining = ([self.target] if self.target is not None else []) + self.route
+        start_xy = self.known[self.hovering].centre if self.hovering else self.pos
+        ids, ms = self.replanned(remaining, added, start_xy)
         for h in set(remaining) | set(added):
             if h not in ids:
                 self.missed[h] = SKIPPED
@@ -362,7 +375,7 @@ class _Mission:
 
     def advance(self, until: float) -> None:
         """Move the simulation to ``until`` (or to the return, if sooner), phase by phase."""
-        while not self.done:
+        while not (self.done or self.idle):
             if self.grounded:
                 if math.isinf(until):         # no task ever came: the UAV never took off
                     self.t, self.done = 0.0, True
@@ -527,6 +540,12 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
         m.advance(e.time_s)
         m.apply(e)
     m.advance(math.inf)
+    return mission_result(m, getattr(planner, "name", type(planner).__name__), plan_ms)
+
+
+def mission_result(m: _Mission, method: str, plan_ms: float) -> MissionResult:
+    """The :class:`MissionResult` of a finished mission ``m``."""
+    inflight = m.inflight
     missed = m.outcomes_missed()
     distance = float(np.sum(np.asarray(m.legs))) if m.legs else 0.0
     hover = float(np.sum(np.asarray(m.hovers))) if m.hovers else 0.0
@@ -534,11 +553,11 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
     if abs(completion - m.t) > 1e-6 * max(1.0, m.t):  # pragma: no cover - an invariant
         raise AssertionError(f"mission clock {m.t} != distance / v + hover {completion}")
     return MissionResult(
-        method=getattr(planner, "name", type(planner).__name__),
+        method=method,
         served=tuple(m.served), missed=missed, events=tuple(m.log), visits=tuple(m.visits),
         waypoints=np.array(m.waypoints, dtype=float), distance_m=distance, completion_time_s=completion,
         sum_rate_mbps=float(np.sum(np.asarray(m.rates))) if m.rates else 0.0, plan_ms=plan_ms,
-        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s, observations=tuple(m.observations),
+        speed_mps=m.v, params=m.params, takeoff_s=m.takeoff_s, observations=tuple(m.observations),
         inflight=None if inflight is None else {
             "hidden_demand": inflight.hidden_demand, "filtering": inflight.filtering,
             "replan_on": inflight.replan_policy, "abnormality_threshold": inflight.filter.threshold},

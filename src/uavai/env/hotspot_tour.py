@@ -1,0 +1,332 @@
+"""Gymnasium environments of a mission: ``uavai/HotspotTour-v0`` and ``uavai/DynamicMission-v0``.
+
+The mission is :class:`uavai.mission.stepper.SteppedMission`, i.e. the mission simulator's own code
+(flight at speed v, hover for tau_n = demand / R_n of eq. 1, the scenario's events) with the agent in
+the planner's place: every step the agent chooses the next hotspot (docs/environment.md).
+
+- Observation (a Dict, padded to ``max_hotspots`` slots): ``uav`` and ``depot`` (x, y in m),
+  ``hotspots`` (slot centres, m), ``active`` and ``served`` (0/1 per slot), ``sum_rate_mbps`` (R_n of
+  eq. 1 for the hotspot's users now) and ``service_s`` (tau_n, the hover time it would take),
+  ``elapsed_s`` (mission time). Slots 0..N-1 are the scenario's hotspots in order; a hotspot that
+  appears takes the next free slot (or its old one when it appears again).
+- Action: a slot (``Discrete(max_hotspots)``). Valid: an active hotspot not served (``info
+  ["action_mask"]``, equal to ``active & ~served``). The UAV flies there, serves it and the step ends at
+  the next decision; when nothing is pending it flies back to the depot and the episode terminates.
+- Invalid action (a padded, inactive or served slot, or any other value): a no-op: nothing moves, no
+  time passes, reward ``-invalid_penalty_s``, ``info["invalid_action"]`` is True.
+- Reward: minus the mission time the step took (s), so the return of an episode without invalid
+  actions is minus the completion time; ``info`` has the sum-rate collected and the distance flown.
+- Truncation after ``max_steps`` steps (default 4 x ``max_hotspots``), e.g. a policy stuck on invalid
+  actions.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from uavai.errors import ParameterError
+from uavai.mission.simulator import MissionResult
+from uavai.mission.stepper import SteppedMission
+from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule, generate_events_for
+from uavai.network.scenario import Scenario, random_scenario
+from uavai.params import ScenarioParams, check_int, check_range
+
+#: Bound of every coordinate in the observation (m); a scenario beyond it is refused at reset.
+COORD_LIMIT = 1e9
+#: Bound of sum-rates (Mbit/s), hover times and the elapsed time (s) in the observation.
+VALUE_LIMIT = 1e30
+#: Default reward of an invalid action, s (our choice: the time to fly 1 km at 10 m/s; docs/model.md).
+INVALID_PENALTY_S = 100.0
+
+#: Hotspots of a drawn scenario when ``n_hotspots`` is not given (at most ``max_hotspots``).
+DEFAULT_HOTSPOTS = 20
+
+_OPTIONS = ("scenario", "events", "start_xy", "pending")
+
+
+def _box(shape: tuple[int, ...], lo: float, hi: float) -> spaces.Box:
+    return spaces.Box(np.float32(lo), np.float32(hi), shape=shape, dtype=np.float32)
+
+
+class HotspotTourEnv(gym.Env):
+    """Static mission: every hotspot of the scenario is active from take-off; no events.
+
+    ``scenario``: a :class:`~uavai.network.scenario.Scenario` or a scenario file flown every episode;
+    without one each reset draws ``n_hotspots`` (default 20, at most ``max_hotspots``) hotspots of
+    the test map with new users from the reset's random generator
+    (:func:`~uavai.network.scenario.random_scenario`, ``scenario_params``).
+    ``reset(options={"scenario": ...})`` flies another scenario (object or file) for that episode.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    dynamic = False
+
+    def __init__(self, scenario: Scenario | str | os.PathLike | None = None, *,
+                 n_hotspots: int | None = None, max_hotspots: int = 100,
+                 invalid_penalty_s: float = INVALID_PENALTY_S, max_steps: int | None = None,
+                 scenario_params: ScenarioParams | None = None) -> None:
+        own = type(self).__name__
+        self.max_hotspots = check_int(f"{own}: max_hotspots", max_hotspots, 1)
+        self.n_hotspots = (min(DEFAULT_HOTSPOTS, self.max_hotspots) if n_hotspots is None
+                           else check_int(f"{own}: n_hotspots", n_hotspots, 1))
+        if self.n_hotspots > self.max_hotspots:
+            raise ParameterError(f"{own}: n_hotspots {n_hotspots} exceeds max_hotspots {max_hotspots}")
+        check_range(own, "invalid_penalty_s", invalid_penalty_s, 0.0, VALUE_LIMIT)
+        self.invalid_penalty_s = float(invalid_penalty_s)
+        self.max_steps = (4 * self.max_hotspots if max_steps is None
+                          else check_int(f"{own}: max_steps", max_steps, 1))
+        self.scenario_params = scenario_params or ScenarioParams()
+        self._fixed = None if scenario is None else self._load(scenario, "scenario")
+        m = self.max_hotspots
+        self.observation_space = spaces.Dict({
+            "uav": _box((2,), -COORD_LIMIT, COORD_LIMIT),
+            "depot": _box((2,), -COORD_LIMIT, COORD_LIMIT),
+            "hotspots": _box((m, 2), -COORD_LIMIT, COORD_LIMIT),
+            "active": spaces.MultiBinary(m),
+            "served": spaces.MultiBinary(m),
+            "sum_rate_mbps": _box((m,), 0.0, VALUE_LIMIT),
+            "service_s": _box((m,), 0.0, VALUE_LIMIT),
+            "elapsed_s": _box((1,), 0.0, VALUE_LIMIT),
+        })
+        self.action_space = spaces.Discrete(m)
+        self._mission: SteppedMission | None = None
+
+    # --- episodes ------------------------------------------------------------------------------
+    def _load(self, source: Any, what: str) -> tuple[Scenario, EventSchedule | None]:
+        """(scenario, the file's schedule or None) of a Scenario or a scenario file path."""
+        if isinstance(source, Scenario):
+            return source, None
+        if isinstance(source, str | os.PathLike):
+            from uavai.network.scenario_io import load_scenario_document
+
+            scenario, doc = load_scenario_document(source)
+            events = doc.get("events")
+            return scenario, (EventSchedule.from_list(events, scenario.ids, where=f"{source}: events")
+                              if events else None)
+        raise ParameterError(f"{type(self).__name__}: {what}: expected a Scenario or a scenario file path, "
+                             f"got {type(source).__name__}")
+
+    def _draw(self) -> tuple[Scenario, int]:
+        seed = int(self.np_random.integers(2**62))
+        return random_scenario(self.n_hotspots, seed, params=self.scenario_params), seed
+
+    def _schedule(self, scenario: Scenario, given: EventSchedule | None, seed: int | None) -> EventSchedule:
+        """The events of an episode: none for the static tour."""
+        return EventSchedule()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode (options: ``scenario``, ``events``; ``start_xy``, ``pending`` to start
+        mid-mission, as :class:`~uavai.env.policy.PolicyPlanner` does)."""
+        super().reset(seed=seed)
+        own = type(self).__name__
+        options = dict(options or {})
+        unknown = [k for k in options if k not in _OPTIONS]
+        if unknown:
+            raise ParameterError(f"{own}.reset: unknown option {unknown[0]!r}; expected some of "
+                                 f"{', '.join(_OPTIONS)}")
+        given: EventSchedule | None = None
+        draw_seed: int | None = None
+        if options.get("scenario") is not None:
+            scenario, given = self._load(options["scenario"], "options['scenario']")
+        elif self._fixed is not None:
+            scenario, given = self._fixed
+        else:
+            scenario, draw_seed = self._draw()
+        if options.get("events") is not None:
+            events = options["events"]
+            given = events if isinstance(events, EventSchedule) else EventSchedule.from_list(
+                events, scenario.ids, where="options['events']")
+        schedule = self._schedule(scenario, given, draw_seed)
+        pending = options.get("pending")
+        start_xy = options.get("start_xy")
+        if pending is not None:
+            idx = np.asarray(pending).reshape(-1)
+            bad = idx.size and (not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0
+                                or idx.max() >= scenario.n or len(np.unique(idx)) != idx.size)
+            if bad:
+                raise ParameterError(f"{own}.reset: options['pending']: expected distinct hotspot "
+                                     f"indices in 0..{scenario.n - 1}")
+            pending = [scenario.ids[i] for i in idx.tolist()]
+        if start_xy is not None:
+            start_xy = np.asarray(start_xy, dtype=float).reshape(-1)
+            if start_xy.shape != (2,) or not np.all(np.abs(start_xy) <= COORD_LIMIT):
+                raise ParameterError(f"{own}.reset: options['start_xy']: expected two finite coordinates "
+                                     f"within +-{COORD_LIMIT:g} m")
+        self._start(scenario, schedule, start_xy, pending)
+        return self._obs(), self._info(False)
+
+    def _start(self, scenario: Scenario, schedule: EventSchedule, start_xy: np.ndarray | None,
+               pending: list[str] | None) -> None:
+        own = type(self).__name__
+        fresh = {e.hotspot for e in schedule if e.kind == APPEAR} - set(scenario.ids)
+        slots = scenario.n + len(fresh)
+        if slots > self.max_hotspots:
+            raise ParameterError(f"{own}: the episode has {scenario.n} hotspots"
+                                 + (f" and {len(fresh)} that appear" if fresh else "")
+                                 + f", more than max_hotspots = {self.max_hotspots}")
+        points = [scenario.centres, scenario.depot[None, :]]
+        points += [e.centre[None, :] for e in schedule if e.kind == APPEAR]
+        if any(np.any(np.abs(p) > COORD_LIMIT) for p in points):
+            raise ParameterError(f"{own}: coordinates beyond +-{COORD_LIMIT:g} m")
+        m = self.max_hotspots
+        self._hot = np.zeros((m, 2), dtype=np.float32)
+        self._active = np.zeros(m, dtype=np.int8)
+        self._served = np.zeros(m, dtype=np.int8)
+        self._rate = np.zeros(m, dtype=np.float32)
+        self._service = np.zeros(m, dtype=np.float32)
+        n = scenario.n
+        self._hot[:n] = scenario.centres
+        self._active[:n] = 1
+        self._set_values(slice(0, n), scenario.sum_rate_mbps, scenario.service_s)
+        self._ids = list(scenario.ids)
+        self._slot = {h: i for i, h in enumerate(self._ids)}
+        self._depot = scenario.depot.astype(np.float32)
+        self._steps = 0
+        self._n_log = self._n_served = self._n_legs = self._n_rates = 0
+        self._distance = self._sum_rate = 0.0
+        self._mission = SteppedMission(scenario, schedule, start_xy=start_xy, pending=pending,
+                                       method=type(self).__name__)
+        if pending is not None:
+            done = np.ones(n, dtype=bool)
+            done[[self._slot[h] for h in pending]] = False
+            self._served[:n][done] = 1
+        self._sync()
+
+    def _set_values(self, where: Any, rate: Any, service: Any) -> None:
+        rate, service = np.asarray(rate, dtype=float), np.asarray(service, dtype=float)
+        if not (np.all(np.isfinite(rate)) and np.all(np.isfinite(service))
+                and np.all(rate <= VALUE_LIMIT) and np.all(service <= VALUE_LIMIT)):
+            raise ParameterError(f"{type(self).__name__}: a sum-rate or service time beyond {VALUE_LIMIT:g}")
+        self._rate[where] = rate
+        self._service[where] = service
+
+    def _sync(self) -> None:
+        """Bring the observation arrays up to the mission: services done, then events, in order."""
+        m = self._mission
+        served = m.served
+        for h in served[self._n_served:]:
+            self._served[self._slot[h]] = 1
+        self._n_served = len(served)
+        log = m.log
+        for e in log[self._n_log:]:
+            kind = e.kind
+            if kind == APPEAR:
+                h = e.hotspot
+                slot = self._slot.get(h)
+                if slot is None:
+                    slot = self._slot[h] = len(self._ids)
+                    self._ids.append(h)
+                k = m.known[h]
+                self._hot[slot] = k.centre
+                if not m.done:
+                    self._active[slot], self._served[slot] = 1, 0
+                self._set_values(slot, k.rate, k.service)
+            elif kind == DISAPPEAR:
+                self._active[self._slot[e.hotspot]] = 0
+            elif kind == USERS:
+                k = m.known[e.hotspot]
+                self._set_values(self._slot[e.hotspot], k.rate, k.service)
+        self._n_log = len(log)
+        legs, rates = m.legs, m.rates
+        if len(legs) > self._n_legs:
+            self._distance += math.fsum(legs[self._n_legs:])
+            self._n_legs = len(legs)
+        if len(rates) > self._n_rates:
+            self._sum_rate += math.fsum(rates[self._n_rates:])
+            self._n_rates = len(rates)
+
+    # --- steps ---------------------------------------------------------------------------------
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        m = self._mission
+        if m is None or m.done or self._steps >= self.max_steps:
+            raise gym.error.ResetNeeded("the episode is over: call reset()")
+        self._steps += 1
+        try:
+            a = int(action)
+        except (TypeError, ValueError):
+            a = -1
+        if 0 <= a < len(self._ids) and self._active[a] and not self._served[a]:
+            t0 = m.t
+            m.choose(self._ids[a])
+            m.run()
+            self._sync()
+            reward = t0 - m.t
+            invalid = False
+        else:
+            reward = -self.invalid_penalty_s
+            invalid = True
+        terminated = bool(m.done)
+        truncated = not terminated and self._steps >= self.max_steps
+        return self._obs(), float(reward), terminated, truncated, self._info(invalid)
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        m = self._mission
+        return {
+            "uav": m.pos.astype(np.float32),
+            "depot": self._depot.copy(),
+            "hotspots": self._hot.copy(),
+            "active": self._active.copy(),
+            "served": self._served.copy(),
+            "sum_rate_mbps": self._rate.copy(),
+            "service_s": self._service.copy(),
+            "elapsed_s": np.array([m.t], dtype=np.float32),
+        }
+
+    def _info(self, invalid: bool) -> dict[str, Any]:
+        mask = self._active & (1 - self._served)
+        return {"action_mask": mask, "sum_rate_mbps": self._sum_rate, "distance_m": self._distance,
+                "elapsed_s": float(self._mission.t), "served": self._n_served, "invalid_action": invalid}
+
+    # --- after an episode ----------------------------------------------------------------------
+    @property
+    def mission(self) -> SteppedMission | None:
+        """The mission of the current episode."""
+        return self._mission
+
+    def result(self) -> MissionResult:
+        """The finished episode as a :class:`~uavai.mission.simulator.MissionResult` (as ``uavai
+        mission --json`` reports one)."""
+        if self._mission is None:
+            raise gym.error.ResetNeeded("no episode yet: call reset()")
+        return self._mission.result()
+
+
+class DynamicMissionEnv(HotspotTourEnv):
+    """Dynamic mission: hotspots appear, disappear and change users during the flight (the scenario's
+    ``events`` schedule: a scenario file's ``events``, ``options["events"]``, or, when there are none,
+    a schedule drawn per reset as ``uavai scenario --appear --disappear --users-change`` does, with
+    ``round(frac x N)`` events of each kind, :func:`~uavai.network.events.generate_events_for`)."""
+
+    dynamic = True
+
+    def __init__(self, scenario: Scenario | str | os.PathLike | None = None, *, appear_frac: float = 0.1,
+                 disappear_frac: float = 0.1, users_frac: float = 0.05, **kwargs: Any) -> None:
+        own = type(self).__name__
+        for name, value in (("appear_frac", appear_frac), ("disappear_frac", disappear_frac),
+                            ("users_frac", users_frac)):
+            check_range(own, name, value, 0.0, 1.0)
+        if disappear_frac + users_frac > 1.0:
+            raise ParameterError(f"{own}: disappear_frac + users_frac must be <= 1")
+        self.appear_frac, self.disappear_frac, self.users_frac = appear_frac, disappear_frac, users_frac
+        super().__init__(scenario, **kwargs)
+
+    def _schedule(self, scenario: Scenario, given: EventSchedule | None, seed: int | None) -> EventSchedule:
+        if given is not None:
+            return given
+        if seed is None:
+            seed = int(self.np_random.integers(2**62))
+        n = scenario.n
+        disappear = min(round(self.disappear_frac * n), n)
+        users = min(round(self.users_frac * n), n - disappear)
+        return generate_events_for(scenario, seed, n_appear=round(self.appear_frac * n),
+                                   n_disappear=disappear, n_users=users)
+
+
+__all__ = ["COORD_LIMIT", "INVALID_PENALTY_S", "VALUE_LIMIT", "DynamicMissionEnv", "HotspotTourEnv"]
