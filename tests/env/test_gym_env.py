@@ -155,7 +155,7 @@ def test_reset_seed_is_reproducible() -> None:
     assert all(np.array_equal(x[k], y[k]) for k in x)
 
 
-@pytest.mark.parametrize("kind", ["padded", "served", "inactive", "out of range"])
+@pytest.mark.parametrize("kind", ["padded", "served", "inactive", "out of range", "not an integer"])
 def test_an_invalid_action_is_a_penalised_no_op(kind) -> None:
     sc = random_scenario(5, seed=1)
     sched = generate_events_for(sc, 1, n_disappear=1, window_s=(0.0, 0.0))
@@ -164,7 +164,8 @@ def test_an_invalid_action_is_a_penalised_no_op(kind) -> None:
     gone = sc.ids.index(next(iter(sched)).hotspot)
     first = next(i for i in range(5) if i != gone)
     obs, r_first, *_, info = env.step(first)
-    action = {"padded": 6, "served": first, "inactive": gone, "out of range": 99}[kind]
+    action = {"padded": 6, "served": first, "inactive": gone, "out of range": 99,
+              "not an integer": np.array([0.5])}[kind]
     assert info["action_mask"][gone] == 0 and info["action_mask"][first] == 0
     before = env.mission.t, env.mission.pos.copy()
     obs2, r, term, trunc, info2 = env.step(action)
@@ -266,3 +267,14 @@ def test_readme_environment_example_runs() -> None:
         warnings.simplefilter("error")
         exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["reward"] < 0 and not namespace["info"]["invalid_action"]
+
+
+def test_actions_as_arrays_and_action_masks() -> None:
+    env = HotspotTourEnv(random_scenario(4, seed=0), max_hotspots=6)
+    _, info = env.reset()
+    assert env.action_masks().tolist() == info["action_mask"].astype(bool).tolist()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, _, _, _, info = env.step(np.array([2]))
+    assert not info["invalid_action"]
+    assert env.action_masks().tolist() == [True, True, False, True, False, False]

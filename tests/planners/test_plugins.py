@@ -148,13 +148,18 @@ def test_reproduce_refuses_an_unimportable_plug_in(plugin_dir, tmp_path, capsys,
         ExperimentConfig(hotspots=(4,), instances=1, methods=("optimizer", method))
 
 
-def test_reproduce_with_a_factory_that_raises_is_one_error_line(plugin_dir, tmp_path, capsys) -> None:
+@pytest.mark.parametrize("factory, message", [
+    ("raises", "its factory raised RuntimeError: boom"),
+    ("no_replan", "its factory returned a value of type object without plan and replan"),
+])
+def test_reproduce_with_a_broken_factory_is_one_error_line(plugin_dir, tmp_path, capsys, factory,
+                                                           message) -> None:
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c"),
                  "--hotspots", "4", "--instances", "1", "--workers", "1", "--no-progress",
-                 "--methods", "optimizer,uavai_test_plugin:raises"]) == 2
+                 "--methods", f"optimizer,uavai_test_plugin:{factory}"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == ("error: planner plug-in 'uavai_test_plugin:raises': its factory raised "
-                       "RuntimeError: boom")
+    assert err[-1].startswith(f"error: planner plug-in 'uavai_test_plugin:{factory}': {message}")
+    assert not any(line.startswith("Traceback") for line in err)
 
 
 def test_example_nearest_neighbour_plans_and_replans() -> None:

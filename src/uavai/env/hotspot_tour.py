@@ -248,10 +248,11 @@ class HotspotTourEnv(gym.Env):
         if m is None or m.done or self._steps >= self.max_steps:
             raise gym.error.ResetNeeded("the episode is over: call reset()")
         self._steps += 1
-        try:
+        if isinstance(action, int | np.integer):
             a = int(action)
-        except (TypeError, ValueError):
-            a = -1
+        else:                                        # e.g. a one-element array; anything else is invalid
+            arr = np.asarray(action)
+            a = int(arr.item()) if arr.size == 1 and np.issubdtype(arr.dtype, np.integer) else -1
         if 0 <= a < len(self._ids) and self._active[a] and not self._served[a]:
             t0 = m.t
             m.choose(self._ids[a])
@@ -283,6 +284,11 @@ class HotspotTourEnv(gym.Env):
         mask = self._active & (1 - self._served)
         return {"action_mask": mask, "sum_rate_mbps": self._sum_rate, "distance_m": self._distance,
                 "elapsed_s": float(self._mission.t), "served": self._n_served, "invalid_action": invalid}
+
+    def action_masks(self) -> np.ndarray:
+        """The valid actions now, as booleans (the ``action_masks`` method of sb3-contrib's
+        MaskablePPO; the same as ``info["action_mask"]``)."""
+        return (self._active & (1 - self._served)).astype(bool)
 
     # --- after an episode ----------------------------------------------------------------------
     @property
