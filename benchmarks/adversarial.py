@@ -147,7 +147,7 @@ def as_subprocess(folder: Path, model: Path, n: int, rng: random.Random) -> None
         start = time.monotonic()
         try:
             r = subprocess.run([sys.executable, "-m", "uavai", *argv], capture_output=True, text=True,
-                               env=env,
+                               env=env, cwd=folder,
                                timeout=120, errors="backslashreplace")
             o = Outcome(r.returncode, r.stdout, r.stderr, argv=argv)
         except subprocess.TimeoutExpired:

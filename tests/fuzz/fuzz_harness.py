@@ -22,8 +22,10 @@ import io
 import itertools
 import json
 import math
+import os
 import re
 import signal
+import tempfile
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -74,9 +76,16 @@ def _alarm(signum, frame):  # pragma: no cover - only on a hang
     raise _Hang()
 
 
-def run_case(argv: list[str], time_limit_s: int = TIME_LIMIT_S) -> Outcome:
-    """Run ``uavai argv`` in this process; stdout, stderr and every Python warning captured."""
+def run_case(argv: list[str], time_limit_s: int = TIME_LIMIT_S, cwd: str | os.PathLike | None = None
+             ) -> Outcome:
+    """Run ``uavai argv`` in this process, in folder ``cwd`` (default: a fresh temporary one, so that a
+    relative output name such as ``nan`` lands there); stdout, stderr and every Python warning
+    captured."""
     from uavai.cli import main
+
+    if cwd is None:
+        with tempfile.TemporaryDirectory(prefix="uavai-fuzz-") as tmp:
+            return run_case(argv, time_limit_s, tmp)
 
     out, err = io.StringIO(), io.StringIO()
     old = signal.signal(signal.SIGALRM, _alarm)
@@ -85,7 +94,7 @@ def run_case(argv: list[str], time_limit_s: int = TIME_LIMIT_S) -> Outcome:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            with contextlib.chdir(cwd), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
                 code = main(argv)
         except _Hang:
             hung = True
