@@ -219,6 +219,7 @@ def test_options_scenario_object_and_file(tmp_path) -> None:
     (lambda: HotspotTourEnv(max_hotspots=0), {}, "max_hotspots expected an integer >= 1"),
     (lambda: HotspotTourEnv(invalid_penalty_s=-1.0), {}, "invalid_penalty_s"),
     (lambda: DynamicMissionEnv(appear_frac=2.0), {}, "appear_frac"),
+    (lambda: HotspotTourEnv(), {"events": []}, "the static tour has no events"),
 ])
 def test_bad_parameters_are_one_line_errors(make, options, message) -> None:
     with pytest.raises(UavaiError, match=message):

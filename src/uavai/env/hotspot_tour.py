@@ -140,6 +140,9 @@ class HotspotTourEnv(gym.Env):
         else:
             scenario, draw_seed = self._draw()
         if options.get("events") is not None:
+            if not self.dynamic:
+                raise ParameterError(f"{own}.reset: options['events']: the static tour has no events; "
+                                     "use uavai/DynamicMission-v0")
             events = options["events"]
             given = events if isinstance(events, EventSchedule) else EventSchedule.from_list(
                 events, scenario.ids, where="options['events']")
