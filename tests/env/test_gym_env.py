@@ -279,3 +279,25 @@ def test_actions_as_arrays_and_action_masks() -> None:
         _, _, _, _, info = env.step(np.array([2]))
     assert not info["invalid_action"]
     assert env.action_masks().tolist() == [True, True, False, True, False, False]
+
+
+def test_a_wait_on_the_ground_is_paid_by_the_first_step_and_an_empty_episode_is_over_at_reset() -> None:
+    from uavai.network.events import Event, EventSchedule
+
+    sc = random_scenario(4, seed=1)
+    users = [sc.users.hotspot == i for i in range(4)]
+    sched = EventSchedule(tuple(Event(10.0 * (i + 1), "appear", h, sc.centres[i], sc.users.xy[users[i]],
+                                      sc.users.demand_mbit[users[i]]) for i, h in enumerate(sc.ids)))
+    empty = sc.subset([])
+    env = DynamicMissionEnv(empty, max_hotspots=4)
+    obs, info = env.reset(options={"events": sched})
+    assert obs["elapsed_s"][0] == 10.0 and info["action_mask"].tolist() == [1, 0, 0, 0]
+    total, _, _ = fly(env, lambda o, i: first_valid(i), options={"events": sched})
+    ref = simulate_mission(empty, Fifo(), sched)
+    assert env.result().takeoff_s == ref.takeoff_s == 10.0
+    assert total == pytest.approx(-ref.completion_time_s, rel=1e-12)
+    static = HotspotTourEnv(empty, max_hotspots=4)
+    _, info = static.reset()
+    assert static.mission.done and not info["action_mask"].any()
+    with pytest.raises(gym.error.ResetNeeded):
+        static.step(0)

@@ -14,8 +14,9 @@ the planner's place: every step the agent chooses the next hotspot (docs/environ
   the next decision; when nothing is pending it flies back to the depot and the episode terminates.
 - Invalid action (a padded, inactive or served slot, or any other value): a no-op: nothing moves, no
   time passes, reward ``-invalid_penalty_s``, ``info["invalid_action"]`` is True.
-- Reward: minus the mission time the step took (s), so the return of an episode without invalid
-  actions is minus the completion time; ``info`` has the sum-rate collected and the distance flown.
+- Reward: minus the mission time the step took (s; the first valid step also pays a wait on the
+  ground before the first decision), so the return of an episode without invalid actions is minus
+  the completion time; ``info`` has the sum-rate collected and the distance flown.
 - Truncation after ``max_steps`` steps (default 4 x ``max_hotspots``), e.g. a policy stuck on invalid
   actions.
 """
@@ -194,6 +195,7 @@ class HotspotTourEnv(gym.Env):
         self._steps = 0
         self._n_log = self._n_served = self._n_legs = self._n_rates = 0
         self._distance = self._sum_rate = 0.0
+        self._t_charged = 0.0                        # mission time already paid in rewards
         self._mission = SteppedMission(scenario, schedule, start_xy=start_xy, pending=pending,
                                        method=type(self).__name__)
         if pending is not None:
@@ -257,11 +259,11 @@ class HotspotTourEnv(gym.Env):
             arr = np.asarray(action)
             a = int(arr.item()) if arr.size == 1 and np.issubdtype(arr.dtype, np.integer) else -1
         if 0 <= a < len(self._ids) and self._active[a] and not self._served[a]:
-            t0 = m.t
             m.choose(self._ids[a])
             m.run()
             self._sync()
-            reward = t0 - m.t
+            reward = self._t_charged - m.t        # a wait on the ground before the first decision too
+            self._t_charged = m.t
             invalid = False
         else:
             reward = -self.invalid_penalty_s
