@@ -201,9 +201,10 @@ def test_reproduce_quick_with_the_example_plug_in(tmp_path, capsys, monkeypatch)
     assert len(mine) == 4 and all(r["skipped"] == 0 for r in mine)
     report = (out / "report.md").read_text()
     # grouped by what each planner declares: nearest neighbour is not called a learned method
-    assert f"optimizer: TSPWP optimizer; learned from demonstrations: AIn; other: {nn}" in report
+    assert (f"optimizer: TSPWP optimizer; learned from demonstrations: AIn + local search; other: {nn}"
+            in report)
     learned_line = next(x for x in report.splitlines() if "*The learned methods approach" in x)
-    assert nn not in learned_line and "AIn collects" in learned_line
+    assert nn not in learned_line and "AIn + local search collects" in learned_line
     other_line = next(x for x in report.splitlines() if "*Other methods" in x)
     assert f"{nn} collects" in other_line
 

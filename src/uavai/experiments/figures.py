@@ -17,8 +17,9 @@ from matplotlib.figure import Figure
 from uavai.experiments.runner import REFERENCE, ExperimentConfig, Row, instance_scenario, summarise
 from uavai.fileio import write_with
 
-#: How each method is named in figures and the report (the paper's names).
-LABELS = {"optimizer": "TSPWP optimizer", "ain": "AIn", "ain-paper": "AIn (literal §3.2)",
+#: How each method is named in figures and the report: the paper's method is "AIn (paper, §3.2)"; the
+#: default ``ain`` is named by what it is (active inference + local search, docs/planner.md).
+LABELS = {"optimizer": "TSPWP optimizer", "ain": "AIn + local search", "ain-paper": "AIn (paper, §3.2)",
           "ql": "modified-QL"}
 #: One colour and marker per method, the same in every figure (the optimizer is the grey reference).
 _COLOURS = {"optimizer": "#444444", "ain": "#1f77b4", "ain-paper": "#17becf", "ql": "#d62728"}

@@ -44,6 +44,34 @@ def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashabl
     return 100.0 * (1.0 - dist / longest)
 
 
+def similarity_sum(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
+    """The other normalisation: 100 (1 - D_lev / (|w| + |w_opt|)), the larger over both orientations.
+
+    D_lev <= max(|w|, |w_opt|), so this is at least 50 % for any two words of equal length: a random
+    order already scores about 50-60 % (see :func:`random_order_similarity`).
+    """
+    w = _letters(word)
+    w_opt = _letters(word_opt)
+    total = len(w) + len(w_opt)
+    if total == 0:
+        return 100.0
+    dist = min(Levenshtein.distance(w, w_opt), Levenshtein.distance(w[::-1], w_opt))
+    return 100.0 * (1.0 - dist / total)
+
+
+def random_order_similarity(word_opt: Sequence[Hashable] | np.ndarray, rng: np.random.Generator,
+                            samples: int = 20) -> tuple[float, float]:
+    """The floor of both similarities: their means over ``samples`` random orders of ``word_opt``'s
+    letters (1 - D/max, 1 - D/(|w| + |w'|)), in %."""
+    w = _letters(word_opt)
+    a, b = [], []
+    for _ in range(samples):
+        perm = [w[k] for k in rng.permutation(len(w))]
+        a.append(similarity(perm, w))
+        b.append(similarity_sum(perm, w))
+    return float(np.mean(a)), float(np.mean(b))
+
+
 @dataclass(frozen=True)
 class RouteScore:
     """Every docs/model.md §6 metric of one route (planning time is measured by the caller)."""

@@ -208,7 +208,8 @@ def write_figures(rows: Sequence[dict], config: ReproduceConfig, out_dir: Path,
     exp = config.experiment
     methods = exp.methods
     figs = []
-    compare = [m for m in ("ain", "ql") if m in methods] or [m for m in methods if m != REFERENCE][:2]
+    compare = ([m for m in ("ain", "ain-paper", "ql") if m in methods]
+               or [m for m in methods if m != REFERENCE][:2])
     sizes = nearest_sizes([r["n_hotspots"] for r in rows], TRAJECTORY_SIZES)
     save_png(trajectory_figure(rows, exp, sizes=sizes, methods=compare), out_dir / "trajectories.png")
     figs.append((f"Fig. 4: trajectories at {' and '.join(map(str, sizes))} hotspots (instance 0), "
@@ -326,6 +327,29 @@ def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | N
                    "against N", "dynamic.png")]
 
 
+def world_model_sections(out: Path, config: ReproduceConfig, rows: Sequence[dict], model_path: Path | None,
+                         cache: Path, workers: int, *, progress: bool, reuse: bool,
+                         log: Callable[[str], None]) -> list[tuple[str, str]]:
+    """The report's sections on the world model: similarity in both normalisations, the ablation
+    (:mod:`uavai.experiments.ablation`) and the deadline experiment (:mod:`uavai.experiments.deadline`)."""
+    from dataclasses import replace
+
+    from uavai.experiments.ablation import ablation_section, similarity_section
+    from uavai.experiments.deadline import deadline_section
+
+    out_sections = [("Similarity to the optimizer's word, both normalisations", similarity_section(rows))]
+    if model_path is None:
+        return out_sections
+    one_demo, _ = ensure_model(replace(config, examples=1), cache, workers=1, progress=False, log=log)
+    models = {"trained": str(model_path), "1-demo": str(one_demo)}
+    out_sections.append(("World-model ablation (static instances)", ablation_section(rows, config.experiment,
+                                                                                    models)))
+    body, figs = deadline_section(out, config, models, workers, progress=progress, reuse=reuse)
+    body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in figs)
+    out_sections.append(("Deadlines under uncertainty: hidden demand, filtering, abnormality", body))
+    return out_sections
+
+
 def git_state() -> dict[str, Any] | None:
     """The commit of the source tree and whether it has uncommitted changes (None outside git)."""
     import subprocess
@@ -432,6 +456,10 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
         body, dyn_figs = dyn
         body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in dyn_figs)
         sections.append(("Dynamic missions", body))
+    t0 = time.perf_counter()
+    sections += world_model_sections(out, config, rows, model_path, cache, workers, progress=progress,
+                                     reuse=resumed, log=log)
+    timings["world-model experiments"] = time.perf_counter() - t0
     from uavai.experiments.report import build_report
 
     text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,

@@ -37,6 +37,8 @@ from uavai.routing.prize import prize_collect
 from uavai.routing.solvers import solve
 from uavai.routing.tspwp import Problem
 
+#: Kicks per hotspot of the optimizer's re-solve in flight (:class:`DeadlineOptimizer`).
+REPLAN_KICKS = 10
 #: When the planner replans on observations.
 REPLAN_POLICIES = ("abnormal", "every", "never")
 
@@ -168,6 +170,8 @@ class DeadlineOptimizer:
     deadline experiment. With an :class:`InFlight` it plans on the world model's expectations (hidden
     demand) and, at a replan, re-solves from the believed clock with the budget left (``budget_left``).
     The prize is the data of a hotspot (Mbit), so the budget step keeps the most data per second.
+    A re-solve uses ``ils`` with :data:`REPLAN_KICKS` kicks per hotspot (one per hotspot served: the
+    default solver's exact DP or 100 kicks per hotspot would cost 0.1-0.2 s each).
     """
 
     name = "optimizer"
@@ -206,7 +210,8 @@ class DeadlineOptimizer:
         data, serv = self._beliefs(scenario)
         problem = deadline_problem(scenario, data, serv, budget, start=start_xy, keep=pending)
         try:
-            return pending[solve(problem, self.solver, seed=self.seed).route]
+            sol = solve(problem, "ils", seed=self.seed, kicks=REPLAN_KICKS * len(pending))
+            return pending[sol.route]
         except SolverError:          # not even the way home fits what the UAV believes is left
             return np.zeros(0, dtype=np.int64)
 
