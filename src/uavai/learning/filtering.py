@@ -100,6 +100,26 @@ def _chol_solve(low: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _event_step(mean: np.ndarray, cov: np.ndarray, letter: np.ndarray, q: np.ndarray, flight: float,
+                observed: np.ndarray, inc0: float, inc1: float, r: float, correct: bool
+                ) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`_event_kernel` with u = [letter R, letter tau + flight] and z = [observed (updated in
+    place by the increment when ``correct``), increment] assembled here (scaled units)."""
+    u = np.empty(2)
+    u[0] = letter[0]
+    u[1] = letter[1] + flight
+    z = np.empty(4)
+    if correct:
+        observed[0] += inc0
+        observed[1] += inc1
+    z[0] = observed[0]
+    z[1] = observed[1]
+    z[2] = inc0
+    z[3] = inc1
+    return _event_kernel(mean, cov, u, q, z, r, correct)
+
+
+@njit(cache=True)
 def _event_kernel(mean: np.ndarray, cov: np.ndarray, u: np.ndarray, q: np.ndarray, z: np.ndarray,
                   r: float, correct: bool) -> tuple[float, np.ndarray, np.ndarray]:
     """One filter event with A, B, H of :mod:`uavai.learning.kalman` written out: predict (eq. 3c),
@@ -195,7 +215,7 @@ class InFlightFilter:
         check_range("InFlightFilter", "obs_noise", obs_noise, 0.0, None, lo_open=True)
         self.world = world
         self.scale = np.asarray(world.scale, dtype=float)
-        self.scale4 = np.concatenate([self.scale, self.scale])
+        self.scale0, self.scale1 = float(self.scale[0]), float(self.scale[1])
         self.obs_var = float(obs_noise) ** 2
         self.threshold = threshold
         self.filtering = bool(filtering)
@@ -218,18 +238,14 @@ class InFlightFilter:
         """Event "fly to ``hotspot`` (``flight_s``), serve it": predict with the letter's ``mean``
         [R, tau] and ``cov`` (scaled), then (filtering) observe the realised ``rate_mbps`` and
         ``service_s``: surprise (eq. 7) and Kalman update."""
-        u = np.array([mean[0], mean[1] + flight_s / self.scale[1]])
-        inc = np.array([rate_mbps, flight_s + service_s]) / self.scale
-        if self.filtering:
-            self.observed = self.observed + inc
-        z = np.concatenate([self.observed, inc])
-        ups, post_m, post_p = _event_kernel(self.belief.mean, self.belief.cov, u,
-                                            np.ascontiguousarray(cov, dtype=float), z, self.obs_var,
-                                            self.filtering)
+        s0, s1 = self.scale0, self.scale1
+        ups, post_m, post_p = _event_step(self.belief.mean, self.belief.cov, mean, cov, flight_s / s1,
+                                          self.observed, rate_mbps / s0, (flight_s + service_s) / s1,
+                                          self.obs_var, self.filtering)
         surprise = float(ups)
         self.belief = kalman.Gaussian(post_m, post_p)
         abnormal = None if (self.threshold is None or not self.filtering) else bool(surprise > self.threshold)
-        event = FilterEvent(hotspot, float(mean[0] * self.scale[0]), float(mean[1] * self.scale[1]),
+        event = FilterEvent(hotspot, float(mean[0] * self.scale0), float(mean[1] * self.scale1),
                             float(rate_mbps), float(service_s), float(flight_s), surprise, abnormal,
                             self.time_s)
         self.events.append(event)
