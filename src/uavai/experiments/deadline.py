@@ -320,6 +320,14 @@ def deadline_reading(rows: Sequence[Row]) -> list[str]:
         out.append(f"- Abnormality detection (every filtered mission of the trained model, pooled): "
                    f"precision {_pct(prec)}, recall {_pct(rec)} over {pert} perturbed hotspots observed "
                    f"(target >= 90 % each: **{verdict}**).")
+    prior = [s for s in summary if s["method"] == "optimizer-prior" and s["factor"] == f_target]
+    if prior:
+        out.append("- The optimizer on the same expectations, re-solved at every hotspot, reaches "
+                   + ", ".join(f"{_pct(s['ratio_mean'])} at N = {s['n_hotspots']}" for s in prior)
+                   + f" (f = {f_target:g}): the gap to full knowledge is what knowing every hotspot's users "
+                   "in advance is worth (its rate decides how much data a second of hovering brings), not "
+                   "a weakness of one planner.")
+    out += _where_it_helps(rows, summary)
     # filtering against the open loop
     for planner in ("ain", "ain-paper"):
         parts = []
@@ -349,6 +357,46 @@ def deadline_reading(rows: Sequence[Row]) -> list[str]:
         if parts:
             out.append(f"- World-model ablation, {PLANNER_LABELS[planner]} (trained model minus the "
                        "variant, share of the full-knowledge data): " + "; ".join(parts) + ".")
+    return out
+
+
+def _where_it_helps(rows: Sequence[Row], summary: Sequence[Row]) -> list[str]:
+    """The plain verdict: where the learned world model changes the outcome and where it does not."""
+    def pooled(methods: Sequence[str]) -> tuple[float, int, int]:
+        mine = [r for r in rows if r["method"] in methods]
+        flagged = sum(r["flagged"] for r in mine)
+        return (sum(r["true_flags"] for r in mine) / flagged if flagged else math.nan,
+                sum(r["deadline_met"] for r in mine), len(mine))
+
+    trained_p, met_f, n_f = pooled(("ain", "ain-paper"))
+    one_p, _, _ = pooled(("ain/1-demo", "ain-paper/1-demo"))
+    _, met_o, n_o = pooled(("ain-open", "ain-paper-open"))
+    diffs = []
+    for s in summary:
+        base, _, variant = s["method"].partition("/")
+        if variant:
+            ref = _get(summary, s["n_hotspots"], s["factor"], base)
+            if ref is not None:
+                diffs.append(100 * (ref["ratio_mean"] - s["ratio_mean"]))
+    out = []
+    if n_f and n_o:
+        out.append(
+            f"- **Where the world model helps.** Its Kalman filter closes the loop: the filtered AIn "
+            f"planners meet the deadline on {met_f}/{n_f} missions, the same planners in open loop on "
+            f"{met_o}/{n_o} (what closes it is the measured time since take-off; the filter is how the "
+            "world model takes it in, and with the in-flight noise its belief follows the clock). Its "
+            "threshold, calibrated on the demonstrations, makes the abnormality flags right: precision "
+            f"{_pct(trained_p)} with the trained model, {_pct(one_p)} with a model from 1 demonstration "
+            "(its threshold is the quantile of 5 surprises).")
+    if diffs:
+        out.append(
+            f"- **Where it does not.** The data delivered does not depend on what was learned: per "
+            f"(N, f), the trained model delivers {min(diffs):+.1f} to {max(diffs):+.1f} points (of the "
+            "full-knowledge data) more than the 1-demonstration or shuffled-Pi model, i.e. sometimes "
+            "less. The learned per-letter statistics are the channel-model prior again (every hotspot's "
+            "users follow the same law), so they predict no hotspot better than the prior does, and the "
+            "routes come from the local search (AIn + local search) or are no better with more data "
+            "(AIn (paper, §3.2), see the static ablation).")
     return out
 
 
