@@ -206,7 +206,7 @@ def test_reproduce_quick_with_the_example_plug_in(tmp_path, capsys, monkeypatch)
     learned_line = next(x for x in report.splitlines() if "*The learned methods approach" in x)
     assert nn not in learned_line and "AIn + local search collects" in learned_line
     other_line = next(x for x in report.splitlines() if "*Other methods" in x)
-    assert f"{nn} collects" in other_line
+    assert f"{nn} collects" in other_line and "x the optimizer's (mean per N)" in other_line
 
 
 def test_importing_planners_stays_light() -> None:

@@ -207,7 +207,13 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
             visits = ("visits every hotspot on every instance" if every == 1.0
                       else f"visits every hotspot on at least {100 * every:.0f} % of the instances at "
                            "every N")
-            parts.append(f"{label(m)} collects {share} and {visits}")
+            part = f"{label(m)} collects {share} and {visits}"
+            if kind == "other":             # no claim of the paper covers them: say how long they take
+                ct = summarise(_ratio_rows(rows, "completion_time_s"), "ratio")
+                t_lo, t_hi = (f(ct[(m, n)].mean for n in keys if (m, n) in ct) for f in (min, max))
+                span = f"{t_lo:.3f}" + (f" to {t_hi:.3f}" if t_hi - t_lo >= 5e-4 else "")
+                part += f"; its completion time is {span} x the optimizer's (mean per N)"
+            parts.append(part)
         if parts:
             lines.append(f"- *{claim}* (Fig. 5a; mean of per-instance ratios): " + "; ".join(parts) + ".")
     for a in ("ain", "ain-paper"):

@@ -114,8 +114,12 @@ def resolve(method: Any) -> tuple[str, str]:
     raise PlannerError(f"unknown method {method!r}; expected one of {known}, or package.module:factory")
 
 
+def _is_file(module: str) -> bool:
+    return module.endswith(".py") or os.sep in module or "/" in module
+
+
 def _import(method: str, module: str) -> Any:
-    if module.endswith(".py") or os.sep in module or "/" in module:
+    if _is_file(module):
         path = os.path.abspath(module)
         if not os.path.isfile(path):
             raise PlannerError(f"planner plug-in {method!r}: no such file {module!r}")
@@ -134,7 +138,7 @@ def _import(method: str, module: str) -> Any:
     return importlib.import_module(module)
 
 
-_FACTORIES: dict[tuple[str, str], Callable] = {}
+_FACTORIES: dict[tuple[str, str, str], Callable] = {}
 
 
 def load_factory(method: str) -> tuple[Callable, PlannerInfo]:
@@ -143,7 +147,8 @@ def load_factory(method: str) -> tuple[Callable, PlannerInfo]:
     module, sep, attr = target.rpartition(":")
     if not sep or not module or not attr:
         raise PlannerError(f"planner plug-in {method!r}: expected package.module:factory, got {target!r}")
-    factory = _FACTORIES.get((target, source))
+    key = (os.path.abspath(module) if _is_file(module) else module, attr, source)
+    factory = _FACTORIES.get(key)
     if factory is None:
         try:
             mod = _import(method, module)
@@ -157,7 +162,7 @@ def load_factory(method: str) -> tuple[Callable, PlannerInfo]:
             raise PlannerError(f"planner plug-in {method!r}: module {module!r} has no attribute {attr!r}")
         if not callable(factory):
             raise PlannerError(f"planner plug-in {method!r}: {target!r} is not callable")
-        _FACTORIES[(target, source)] = factory
+        _FACTORIES[key] = factory
     kind = getattr(factory, "kind", "other")
     if kind not in KINDS:
         raise PlannerError(f"planner plug-in {method!r}: kind must be one of {', '.join(KINDS)}, "
