@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -39,7 +39,7 @@ from uavai.mission.simulator import (
 )
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule, events_rng, generate_events
 from uavai.network.scenario import Scenario, make_maps, random_scenario
-from uavai.params import ScenarioParams, check_int, check_range
+from uavai.params import ChannelParams, ScenarioParams, UAVParams, check_int, check_range
 from uavai.planners import make_planner
 
 Row = dict[str, Any]
@@ -66,6 +66,8 @@ class DynamicConfig:
     users_frac: float = 0.05
     deadline_s: float | None = None
     scenario: ScenarioParams = field(default_factory=ScenarioParams)
+    uav: UAVParams = field(default_factory=UAVParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
 
     def __post_init__(self) -> None:
         own = "DynamicConfig"
@@ -109,6 +111,8 @@ def dynamic_instance(config: DynamicConfig, n: int, i: int) -> tuple[Scenario, E
     """(scenario, schedule, scenario seed, planner seed) of dynamic instance (N = ``n``, ``i``)."""
     seed, planner_seed = instance_seeds(config.seed, n, i)
     scenario = random_scenario(n, seed, which="test", params=config.scenario)
+    if config.uav != scenario.uav or config.channel != scenario.channel:
+        scenario = replace(scenario, uav=config.uav, channel=config.channel)
     n_appear, n_fresh, n_disappear, n_users = config.counts(n)
     schedule = generate_events(scenario, make_maps(config.scenario)[1], events_rng(seed),
                                n_appear=n_appear, n_fresh=n_fresh, n_disappear=n_disappear,

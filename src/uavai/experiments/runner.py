@@ -30,7 +30,7 @@ import os
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor, Future, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,7 @@ from uavai.errors import ParameterError, UavaiError
 from uavai.experiments.metrics import score_route
 from uavai.fileio import atomic_write
 from uavai.network.scenario import Scenario, make_maps, random_scenario
-from uavai.params import MAX_INSTANCES, MAX_WORKERS, ScenarioParams, check_int
+from uavai.params import MAX_INSTANCES, MAX_WORKERS, ChannelParams, ScenarioParams, UAVParams, check_int
 from uavai.planners import PlannerError, make_planner, planner_info
 from uavai.routing.tspwp import Problem, validate_route
 
@@ -257,14 +257,25 @@ def sort_rows(rows: Iterable[Row], methods: Sequence[str]) -> list[Row]:
 
 @dataclass(frozen=True)
 class RunContext:
-    """What every task of a run shares: the model file (``None``: no model) and planner options."""
+    """What every task of a run shares: the model file (``None``: no model), planner options, and the
+    world: scenario parameters, the UAV and the channel every instance is flown with."""
 
     model_path: str | None = None
     scenario: ScenarioParams = field(default_factory=ScenarioParams)
     planner_options: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
+    uav: UAVParams = field(default_factory=UAVParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
 
     def options(self, method: str) -> dict[str, Any]:
         return dict(dict(self.planner_options).get(method, ()))
+
+    def test_scenario(self, n: int, seed: int) -> Scenario:
+        """The test-map scenario of ``n`` hotspots from ``seed``, with this context's UAV and channel
+        (the draw of hotspots and users does not depend on them)."""
+        scenario = random_scenario(n, seed, which="test", params=self.scenario)
+        if self.uav != scenario.uav or self.channel != scenario.channel:
+            scenario = replace(scenario, uav=self.uav, channel=self.channel)
+        return scenario
 
 
 @dataclass(frozen=True)
@@ -301,7 +312,7 @@ class _Loaded:
         p = self.context.scenario
         for n in WARMUP_HOTSPOTS:
             if n <= p.n_train_hotspots + p.n_new_hotspots:
-                self.planner(method, 0).plan(random_scenario(n, 0, which="test", params=p))
+                self.planner(method, 0).plan(self.context.test_scenario(n, 0))
 
     def planner(self, method: str, seed: int):
         return make_planner(method, self.model, seed=seed, **self.context.options(method))
@@ -337,7 +348,7 @@ def run_instance(task: InstanceTask) -> list[Row]:
     The optimizer's route (planned here or given) is the reference word of the similarity.
     """
     ready = _loaded(task.context)
-    scenario = random_scenario(task.n, task.seed, which="test", params=task.context.scenario)
+    scenario = task.context.test_scenario(task.n, task.seed)
     problem = Problem.from_scenario(scenario)
     planned: dict[str, tuple[np.ndarray, float]] = {}
     methods = list(task.methods)

@@ -1,0 +1,170 @@
+"""Benchmark `uavai sweep` on dask.distributed (docs/sweep.md, "Measured").
+
+Targets: on a 2-worker local Dask cluster a sweep of >= 200 tasks runs >= 1.7x faster than serially
+(on an idle 2-core machine); scheduling overhead <= 5 ms per task; the client process of a
+100,000-row sweep stays <= 1 GB.
+
+    python benchmarks/sweep.py                 # speed-up and overhead (200 tasks)
+    python benchmarks/sweep.py --memory        # also the 100,000-row sweep (a few minutes)
+
+Every figure is measured in this run; `uptime` is printed beside them (the machine may be shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+SPEED = """
+[sweep]
+hotspots = [30, 60]
+instances = 25
+seeds = [0]
+methods = ["optimizer", "ain"]
+[model]
+examples = 500
+[grid]
+uav.speed_mps = [5.0, 10.0, 15.0, 20.0]
+"""
+
+# 10 points x 2 N x 1250 instances = 25,000 tasks x 4 methods = 100,000 rows
+MEMORY = """
+[sweep]
+hotspots = [3, 5]
+instances = 1250
+seeds = [0]
+methods = ["optimizer", "ain", "ain-paper", "ql"]
+[model]
+examples = 500
+[grid]
+uav.altitude_m = [100.0, 150.0, 200.0, 250.0, 300.0]
+channel.los_model = ["mozaffari", "urban"]
+"""
+
+
+def uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "load " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _noop(x: int) -> int:
+    return x
+
+
+def overhead_per_task(executor, n: int = 2000) -> float:
+    """Wall time per no-op task submitted and collected as the sweep does (submit + as_completed), ms."""
+    list(as_completed([executor.submit(_noop, k) for k in range(50)]))    # warm
+    t0 = time.perf_counter()
+    for f in as_completed([executor.submit(_noop, k) for k in range(n)]):
+        f.result()
+    return 1e3 * (time.perf_counter() - t0) / n
+
+
+def speed(tmp: Path) -> None:
+    import distributed
+
+    from uavai.experiments.sweep import run_sweep
+    from uavai.experiments.sweep_config import parse_sweep_config
+
+    config = parse_sweep_config(tomllib.loads(SPEED))
+    cache = tmp / "cache"
+    run_sweep(parse_sweep_config(tomllib.loads(SPEED.replace("instances = 25", "instances = 1"))),
+              tmp / "warm", cache_dir=cache)                           # train the model, compile numba
+    print(f"sweep of {config.n_tasks} tasks ({config.n_points} points, methods {', '.join(config.methods)})")
+    print(f"  {uptime()}")
+    t0 = time.perf_counter()
+    serial = run_sweep(config, tmp / "serial", cache_dir=cache)
+    t_serial = time.perf_counter() - t0
+    print(f"  serial, in process:           {t_serial:7.2f} s")
+
+    with ProcessPoolExecutor(2) as pool:
+        t0 = time.perf_counter()
+        run_sweep(config, tmp / "pool", executor=pool, cache_dir=cache)
+        t_pool = time.perf_counter() - t0
+    print(f"  process pool, 2 workers:      {t_pool:7.2f} s   speed-up {t_serial / t_pool:.2f}x")
+
+    t_start = time.perf_counter()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None, silence_logs=40) as cluster, \
+            distributed.Client(cluster) as client:
+        started = time.perf_counter() - t_start
+        ex = client.get_executor(pure=False)
+        t0 = time.perf_counter()
+        dask_run = run_sweep(config, tmp / "dask", executor=ex, cache_dir=cache)
+        t_dask = time.perf_counter() - t0
+        per_task = overhead_per_task(ex)
+    drop = [c for c, _ in serial.columns].index("plan_time_ms")
+    same = [r[:drop] + r[drop + 1:] for r in serial.rows] == [r[:drop] + r[drop + 1:] for r in dask_run.rows]
+    print(f"  Dask LocalCluster, 2 workers: {t_dask:7.2f} s   speed-up {t_serial / t_dask:.2f}x "
+          f"(cluster start {started:.1f} s more; {t_serial / (t_dask + started):.2f}x with it); "
+          f"table equal to serial (timing apart): {same}")
+    lost = (2 * t_dask - t_serial) / config.n_tasks * 1e3
+    print(f"  scheduling overhead: {per_task:.2f} ms per no-op task (submit + as_completed, 2000 tasks); "
+          f"{lost:.2f} ms of worker time per sweep task beyond the serial run's")
+    print(f"  {uptime()}")
+
+
+def memory(tmp: Path) -> None:
+    import psutil
+
+    cfg = tmp / "memory.toml"
+    cfg.write_text(MEMORY)
+    out = tmp / "memory-out"
+    env = dict(os.environ, UAVAI_CACHE_DIR=str(tmp / "cache"))
+    cmd = [sys.executable, "-m", "uavai", "sweep", str(cfg), "--out", str(out), "--dask-local", "2",
+           "--no-progress"]
+    print(f"100,000-row sweep (25,000 tasks x 4 methods) on a 2-worker local Dask cluster\n  {uptime()}")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env)
+    me = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        try:
+            peak = max(peak, me.memory_info().rss)
+        except psutil.Error:
+            break
+        time.sleep(0.2)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"sweep failed: exit {proc.returncode}")
+    rows = (out / "results.csv").read_text().count("\n") - 1
+    print(f"  {rows} rows in {wall:.0f} s; client process peak RSS {peak / 2**20:.0f} MiB "
+          f"(target <= 1024 MiB)")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env)                 # resume: everything is read back, nothing run
+    me = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        try:
+            peak = max(peak, me.memory_info().rss)
+        except psutil.Error:
+            break
+        time.sleep(0.2)
+    print(f"  rerun (resume, nothing left to do): {time.perf_counter() - t0:.0f} s, peak RSS "
+          f"{peak / 2**20:.0f} MiB\n  {uptime()}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--memory", action="store_true", help="also the 100,000-row memory run")
+    ap.add_argument("--only-memory", action="store_true", help="only the 100,000-row memory run")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        if not args.only_memory:
+            speed(tmp)
+        if args.memory or args.only_memory:
+            memory(tmp)
+
+
+if __name__ == "__main__":
+    main()

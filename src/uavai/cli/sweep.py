@@ -1,0 +1,44 @@
+"""``uavai sweep CONFIG.toml``: a grid (or list) of parameter points, every method on each, one table."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+import click
+
+from uavai.cli import cli
+
+
+@cli.command("sweep")
+@click.argument("config_path", metavar="CONFIG.toml", type=click.Path(dir_okay=True))
+@click.option("--out", "out_dir", default="sweep", show_default=True, type=click.Path(file_okay=False),
+              help="Folder for results.parquet/.csv, the figures and report.md.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes [default: every core]; 1 runs in this process.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on a running Dask cluster, e.g. tcp://10.0.0.5:8786.")
+@click.option("--dask-local", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Start a local Dask cluster of N worker processes (127.0.0.1 only) and run on it.")
+@click.option("--cache", "cache_dir", default=None, type=click.Path(file_okay=False),
+              help="Model cache folder [default: $UAVAI_CACHE_DIR or ~/.cache/uavai].")
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+def sweep_command(config_path: str, out_dir: str, workers: int | None, scheduler: str | None,
+                  dask_local: int | None, cache_dir: str | None, no_progress: bool) -> None:
+    """Run every point of the sweep in CONFIG.toml (docs/sweep.md) with every method, write one table
+    (Parquet and CSV), one figure per swept parameter and a report. A stopped sweep resumes when rerun
+    with the same configuration and --out."""
+    from uavai.experiments.sweep import sweep
+    from uavai.experiments.sweep_config import load_sweep_config
+
+    config = load_sweep_config(config_path)
+    command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai sweep"
+    try:
+        report = sweep(config, out_dir, workers=workers, scheduler=scheduler, dask_local=dask_local,
+                       cache_dir=cache_dir, progress=not no_progress, command=command,
+                       log=lambda s: click.echo(s, err=True))
+    except KeyboardInterrupt:
+        click.echo(f"\nstopped: the rows done are in {out_dir}/results.csv; rerun the same command to resume",
+                   err=True)
+        raise
+    click.echo(f"wrote {report}")
