@@ -19,6 +19,7 @@ from uavai.experiments.sweep import (
 from uavai.experiments.sweep_config import parse_sweep_config
 
 SRC = Path(__file__).resolve().parents[2] / "src"
+NEAREST = Path(__file__).resolve().parents[2] / "examples" / "nearest_neighbour.py"
 
 TOML = """
 [sweep]
@@ -90,7 +91,8 @@ scenario.users_mean = 5.0
     ("[sweep]\nhotspots = [5, 0]", "sweep.hotspots[1]: expected an integer >= 1, got 0"),
     ("[sweep]\nhotspots = [500]", "sweep.hotspots: expected N <= 100"),
     ("[sweep]\ninstances = 1.5", "sweep.instances: expected an integer >= 1, got 1.5"),
-    ("[sweep]\nmethods = ['ain', 'dijkstra']", "sweep.methods[1]: expected one of optimizer"),
+    ("[sweep]\nmethods = ['ain', 'dijkstra']",
+     "sweep.methods[1]: unknown method 'dijkstra'; expected one of optimizer"),
     ("[sweep]\nmetrics = ['speed']", "sweep.metrics[0]: expected one of completion_time_s"),
     ("[sweep]\nexperiment = 'fleet'", "sweep.experiment: expected one of static, dynamic, got 'fleet'"),
     ("[grid]\nuav.altitude_m = 200.0", "grid.uav.altitude_m: expected a non-empty list of values, got"),
@@ -202,12 +204,14 @@ uav.speed_mps = [10.0, 20.0]
 
 def test_local_dask_cluster_gives_the_serial_table(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
-    config = config_of(TOML)
+    # a plug-in planner (docs/plugins.md) rides along: workers load it by file like any method
+    methods = f'methods = ["optimizer", "{NEAREST}:factory"]'
+    config = config_of(TOML.replace('methods = ["optimizer"]', methods))
     serial = run_sweep(config, tmp_path / "serial", cache_dir=tmp_path / "cache")
     # threads in this process, in-process transport (no network port)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         dask_run = run_sweep(config, tmp_path / "dask", executor=client.get_executor(pure=False),
                              cache_dir=tmp_path / "cache")
-    assert dask_run.tasks_run == 16
+    assert dask_run.tasks_run == 16 and len(dask_run.rows) == 32
     assert untimed(dask_run.rows, serial.columns) == untimed(serial.rows, serial.columns)

@@ -215,7 +215,9 @@ def model_paths(config: SweepConfig, points: Sequence[SweepPoint], cache_dir: st
     """The model file of each point (trained or taken from the cache, one per distinct scenario
     parameters: the maps and the demonstrations depend on them; UAV and channel are the defaults'),
     or None for every point when only the optimizer runs."""
-    if all(m == runner.REFERENCE for m in config.methods):
+    from uavai.planners import planner_info
+
+    if not any(planner_info(m).needs_model for m in config.methods):
         return {p.index: None for p in points}
     from uavai.experiments.reproduce import ReproduceConfig, ensure_model
 

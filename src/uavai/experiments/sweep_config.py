@@ -203,6 +203,26 @@ def _str_list(where: str, value: Any, allowed: tuple[str, ...] | list[str]) -> l
     return vals
 
 
+def _methods(value: Any) -> list[str]:
+    """``sweep.methods``: built-in names, entry points or ``module:factory`` plug-ins (docs/plugins.md)."""
+    from uavai.planners import PlannerError, planner_info
+
+    vals = value if isinstance(value, list) else [value]
+    if not vals:
+        raise ParameterError("sweep.methods: expected at least one method, got []")
+    for k, v in enumerate(vals):
+        at = f"sweep.methods[{k}]" if isinstance(value, list) else "sweep.methods"
+        if not isinstance(v, str):
+            raise ParameterError(f"{at}: expected a method name, got {_type_name(v)} {v!r}")
+        try:
+            planner_info(v)
+        except PlannerError as exc:
+            raise ParameterError(f"{at}: {exc}") from None
+    if len(set(vals)) != len(vals):
+        raise ParameterError(f"sweep.methods: values repeat in {vals!r}")
+    return list(vals)
+
+
 def _table(where: str, data: dict, name: str) -> dict[str, Any]:
     body = data.get(name, {})
     if not isinstance(body, dict):
@@ -326,8 +346,6 @@ def _build(params: dict[str, Any], combo: dict[str, Any]
 
 def parse_sweep_config(data: Any) -> SweepConfig:
     """Check a parsed TOML document and return its :class:`SweepConfig`."""
-    from uavai.planners import PLANNERS
-
     if not isinstance(data, dict):
         raise ParameterError("expected a TOML document of tables")
     for key in data:
@@ -344,7 +362,7 @@ def parse_sweep_config(data: Any) -> SweepConfig:
     if isinstance(sweep["instances"], list):
         raise ParameterError(f"sweep.instances: expected an integer >= 1, got {sweep['instances']!r}")
     seeds = _int_list("sweep.seeds", sweep["seeds"], 0)
-    methods = _str_list("sweep.methods", sweep["methods"], list(PLANNERS))
+    methods = _methods(sweep["methods"])
     if "optimizer" not in methods:
         methods.insert(0, "optimizer")   # the reference of the similarity
     metrics = _str_list("sweep.metrics", sweep["metrics"], METRICS[experiment]) \

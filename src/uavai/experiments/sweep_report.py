@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from uavai.experiments.figures import _style, label, save_png
+from uavai.experiments.figures import label, method_style, save_png
 from uavai.experiments.sweep import Table
 from uavai.experiments.sweep_config import SweepConfig, SweepPoint
 
@@ -77,7 +77,7 @@ def parameter_figure(config: SweepConfig, points: Sequence[SweepPoint], columns:
                     continue
                 dodge = (k - (len(config.methods) - 1) / 2) * 0.01 * (span or 1.0)
                 ax.errorbar(xs + dodge, mean, yerr=std, capsize=3, lw=1.3, ms=4, label=label(m),
-                            **_style(m, k))
+                            **method_style(m))
             if not numeric:
                 ax.set_xticks(xs, [str(v) for v in values], fontsize=8)
             ax.set_xlabel(param)
