@@ -215,3 +215,32 @@ def test_local_dask_cluster_gives_the_serial_table(tmp_path: Path) -> None:
                              cache_dir=tmp_path / "cache")
     assert dask_run.tasks_run == 16 and len(dask_run.rows) == 32
     assert untimed(dask_run.rows, serial.columns) == untimed(serial.rows, serial.columns)
+
+
+def test_a_dead_worker_pool_is_one_error_and_the_sweep_resumes(tmp_path: Path) -> None:
+    from concurrent.futures import Executor, Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    class Dying(Executor):
+        """Runs the first 3 tasks, then every future fails as a pool whose worker was killed does."""
+
+        def __init__(self) -> None:
+            self.n = 0
+
+        def submit(self, fn, *args, **kwargs):
+            fut: Future = Future()
+            self.n += 1
+            if self.n <= 3:
+                fut.set_result(fn(*args, **kwargs))
+            else:
+                fut.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))
+            return fut
+
+    config = config_of(TOML)
+    with pytest.raises(UavaiError, match=r"a worker process died .* rerun the same command to resume"):
+        run_sweep(config, tmp_path / "o", executor=Dying(), cache_dir=tmp_path / "cache")
+    columns = table_columns(config)
+    written = len(read_csv_table(tmp_path / "o" / "results.csv", columns))   # as_completed's order
+    assert written <= 3
+    again = run_sweep(config, tmp_path / "o", cache_dir=tmp_path / "cache")
+    assert again.tasks_run == 16 - written and len(again.rows) == 16

@@ -54,8 +54,8 @@ _OPTIONS = {"ExperimentConfig.hotspots": "--hotspots", "ExperimentConfig.instanc
               help="Worker processes [default: every core].")
 @click.option("--examples", type=click.IntRange(min=1), default=None,
               help="Training demonstrations M [default: 5000; 500 with --quick].")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Root seed of the demonstrations, the model and the test instances.")
+@click.option("--seed", type=click.IntRange(min=0), default=None,
+              help="Root seed of the demonstrations, the model and the test instances [default: 0].")
 @click.option("--hotspots", default=None, metavar="N,N,...",
               help="Numbers of hotspots to test [default: 10,20,...,100; 10,20,50 with --quick].")
 @click.option("--instances", type=click.IntRange(min=1), default=None,
@@ -65,13 +65,29 @@ _OPTIONS = {"ExperimentConfig.hotspots": "--hotspots", "ExperimentConfig.instanc
                    "[default: optimizer,ain,ain-paper,ql].")
 @click.option("--cache", "cache_dir", default=None, type=click.Path(file_okay=False),
               help="Model cache folder [default: $UAVAI_CACHE_DIR or ~/.cache/uavai].")
+@click.option("--config", "run_json", default=None, metavar="RUN.json",
+              help="Run again the configuration recorded in a reproduction's run.json.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
-def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: int | None, seed: int,
-                      hotspots: str | None, instances: int | None, methods: str | None,
-                      cache_dir: str | None, no_progress: bool) -> None:
+def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: int | None,
+                      seed: int | None, hotspots: str | None, instances: int | None, methods: str | None,
+                      cache_dir: str | None, run_json: str | None, no_progress: bool) -> None:
     """Train (or load the cached model), run every method on the test instances, write the results,
     the figures and the report. A stopped run resumes when rerun with the same options."""
-    from uavai.experiments.reproduce import ReproduceConfig, reproduce
+    from uavai.experiments.reproduce import ReproduceConfig, config_from_run
+
+    if run_json is not None:
+        given = [name for name, value in (("--quick", quick or None), ("--examples", examples),
+                                          ("--seed", seed), ("--hotspots", hotspots),
+                                          ("--instances", instances), ("--methods", methods))
+                 if value is not None]
+        if given:
+            raise ParameterError(f"{given[0]}: not used with --config (the run.json holds the whole "
+                                 "configuration)")
+        config = config_from_run(run_json)
+        command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else \
+            "uavai reproduce"
+        _run(out_dir, config, workers, cache_dir, no_progress, command)
+        return
 
     overrides = {"examples": examples, "seed": seed, "hotspots": _int_list(hotspots, "--hotspots"),
                  "instances": instances,
@@ -86,6 +102,13 @@ def reproduce_command(quick: bool, out_dir: str, workers: int | None, examples: 
                 break
         raise ParameterError(message) from None
     command = "uavai " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else "uavai reproduce"
+    _run(out_dir, config, workers, cache_dir, no_progress, command)
+
+
+def _run(out_dir: str, config, workers: int | None, cache_dir: str | None, no_progress: bool,
+         command: str) -> None:
+    from uavai.experiments.reproduce import reproduce
+
     try:
         report = reproduce(out_dir, config, workers=workers, cache_dir=cache_dir, progress=not no_progress,
                            command=command, log=lambda s: click.echo(s, err=True))

@@ -105,6 +105,40 @@ class ReproduceConfig:
         return {"examples": self.examples, **self.experiment.to_dict()}
 
 
+def config_from_run(path: str | os.PathLike) -> ReproduceConfig:
+    """The configuration recorded in a reproduction's ``run.json`` (its ``run`` section), to run it again."""
+    from uavai.errors import ParameterError
+
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UavaiError(f"--config {p}: no such file") from None
+    except IsADirectoryError:
+        raise UavaiError(f"--config {p}: is a folder, expected the run.json of a reproduction") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise UavaiError(f"--config {p}: not a readable JSON file ({exc})") from None
+    run = data.get("run") if isinstance(data, dict) else None
+    if not isinstance(run, dict):
+        raise UavaiError(f"--config {p}: expected the run.json of a reproduction (an object with a 'run' "
+                         "section)")
+    known = {"examples", "hotspots", "instances", "seed", "methods", "scenario"}
+    unknown = sorted(set(run) - known)
+    if unknown:
+        raise UavaiError(f"--config {p}: run.{unknown[0]}: unknown key; expected some of "
+                         f"{', '.join(sorted(known))}")
+    try:
+        scenario = ScenarioParams.from_dict(run.get("scenario"), "run.scenario")
+        hotspots, methods = run.get("hotspots", FULL["hotspots"]), run.get("methods", PAPER_METHODS)
+        if not isinstance(hotspots, list | tuple) or not isinstance(methods, list | tuple):
+            raise ParameterError("run.hotspots and run.methods: expected lists")
+        return ReproduceConfig(examples=run.get("examples", FULL["examples"]), hotspots=tuple(hotspots),
+                               instances=run.get("instances", FULL["instances"]), seed=run.get("seed", 0),
+                               methods=tuple(methods), scenario=scenario)
+    except (ParameterError, TypeError) as exc:
+        raise UavaiError(f"--config {p}: {exc}") from None
+
+
 # --------------------------------------------------------------------------- the model
 
 #: Modules whose code shapes a trained model: a change in any of them makes a new cache entry.
@@ -440,6 +474,9 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
                               workers=workers, progress=tick)
         timings["static experiment"] = time.perf_counter() - t0
     rows = read_results(out / "results.csv")           # figures and report from the data on disk
+    from uavai.experiments.tables import experiment_columns, write_rows_parquet
+
+    write_rows_parquet(out / "results.parquet", experiment_columns("static"), rows)
     wanted_keys = {(n, i) for n in config.hotspots for i in range(config.instances)}
     rows = [r for r in rows if (r["n_hotspots"], r["instance"]) in wanted_keys
             and r["method"] in config.experiment.methods]

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from uavai.experiments.figures import label, method_style, save_png
-from uavai.experiments.sweep import Table
 from uavai.experiments.sweep_config import SweepConfig, SweepPoint
+from uavai.experiments.tables import Table
 
 #: Units of the metrics in figures and tables.
 UNITS = {"completion_time_s": "s", "sum_rate_mbps": "Mbit/s", "distance_m": "m", "similarity_pct": "%",
