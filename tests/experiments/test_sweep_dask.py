@@ -20,6 +20,7 @@ from uavai.experiments.sweep_config import load_sweep_config
 distributed = pytest.importorskip("distributed")
 
 SRC = Path(__file__).resolve().parents[2] / "src"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep.toml"
 
 SWEEP = """
 [sweep]
@@ -97,19 +98,20 @@ def wait_for(cond, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
-def test_cli_dask_local_gives_the_serial_table(tmp_path: Path) -> None:
-    cfg = tmp_path / "s.toml"
-    cfg.write_text(SWEEP.replace("instances = 12", "instances = 2").replace("[40, 60]", "[8, 14]"))
+def test_example_config_serially_and_on_cli_dask_local_gives_one_table(tmp_path: Path) -> None:
+    cfg = EXAMPLE                                     # the documented example, as a user runs it
     config = load_sweep_config(cfg)
     serial = run_sweep(config, tmp_path / "serial", cache_dir=tmp_path / "cache")
+    assert len(serial.rows) == config.n_tasks * len(config.methods)
     proc = subprocess.run([sys.executable, "-m", "uavai", "sweep", str(cfg), "--out", str(tmp_path / "dask"),
                            "--dask-local", "2", "--no-progress"], capture_output=True, text=True,
-                          env=env(tmp_path / "cache"), timeout=300)
+                          env=env(tmp_path / "cache"), timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert "local Dask cluster, 2 worker processes" in proc.stderr
+    assert "local Dask cluster, 2 worker processes" in proc.stderr and "WARNING" not in proc.stderr
     rows = read_parquet_table(tmp_path / "dask" / "results.parquet", serial.columns)
     assert untimed(rows, serial.columns) == untimed(serial.rows, serial.columns)
-    assert (tmp_path / "dask" / "sweep_uav_speed_mps.png").stat().st_size > 0
+    for param in config.swept:
+        assert (tmp_path / "dask" / f"sweep_{param.replace('.', '_')}.png").stat().st_size > 5000
     assert "local Dask cluster" in (tmp_path / "dask" / "report.md").read_text()
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -89,7 +90,8 @@ def parameter_figure(config: SweepConfig, points: Sequence[SweepPoint], columns:
     handles, labels = axes[0][0].get_legend_handles_labels()
     if handles:
         axes[0][-1].legend(handles, labels, fontsize=8)
-    fig.suptitle(f"{', '.join(metrics)} against {param} (mean ± std; other parameters pooled)", fontsize=10)
+    title = f"{', '.join(metrics)} against {param} (mean ± std; other parameters pooled)"
+    fig.suptitle(textwrap.fill(title, width=max(40, 48 * len(ns))), fontsize=10)
     return fig
 
 
