@@ -101,7 +101,7 @@ scenario.users_mean = 5.0
                                      "speed_mps"),
     ("[grid]\nuav.altitude_m = [100.0, 'high']", "grid.uav.altitude_m[1]: expected a number, got a string"),
     ("[grid]\nuav.altitude_m = [100.0, -5.0]", "grid.uav.altitude_m[1] = -5.0: expected a finite number "
-                                              "in (0, inf), got -5.0"),
+                                              "in (0, 1e+06], got -5.0"),
     ("[base]\nscenario.width_m = 4000.0\n[grid]\nscenario.depot_x = [3000.0, 5000.0]",
      "grid.scenario.depot_x[1] = 5000.0: expected a finite number in [0, 4000]"),
     ("[grid]\nscenario.width_m = [500.0, 4000.0]\nscenario.depot_x = [1000.0, 3000.0]",

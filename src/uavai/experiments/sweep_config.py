@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from uavai.errors import ParameterError, UavaiError
-from uavai.params import ChannelParams, ScenarioParams, UAVParams
+from uavai.params import MAX_INSTANCES, ChannelParams, ScenarioParams, UAVParams
 
 #: Experiments a sweep can run.
 EXPERIMENTS = ("static", "dynamic")
@@ -361,6 +361,8 @@ def parse_sweep_config(data: Any) -> SweepConfig:
     instances = _int_list("sweep.instances", sweep["instances"], 1)
     if isinstance(sweep["instances"], list):
         raise ParameterError(f"sweep.instances: expected an integer >= 1, got {sweep['instances']!r}")
+    if instances[0] > MAX_INSTANCES:
+        raise ParameterError(f"sweep.instances: expected at most {MAX_INSTANCES}, got {instances[0]}")
     seeds = _int_list("sweep.seeds", sweep["seeds"], 0)
     methods = _methods(sweep["methods"])
     if "optimizer" not in methods:
