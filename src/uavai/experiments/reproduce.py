@@ -122,19 +122,22 @@ def config_from_run(path: str | os.PathLike) -> ReproduceConfig:
     if not isinstance(run, dict):
         raise UavaiError(f"--config {p}: expected the run.json of a reproduction (an object with a 'run' "
                          "section)")
-    known = {"examples", "hotspots", "instances", "seed", "methods", "scenario"}
+    from dataclasses import fields
+
+    known = {f.name for f in fields(ReproduceConfig)}
     unknown = sorted(set(run) - known)
     if unknown:
         raise UavaiError(f"--config {p}: run.{unknown[0]}: unknown key; expected some of "
                          f"{', '.join(sorted(known))}")
     try:
-        scenario = ScenarioParams.from_dict(run.get("scenario"), "run.scenario")
-        hotspots, methods = run.get("hotspots", FULL["hotspots"]), run.get("methods", PAPER_METHODS)
-        if not isinstance(hotspots, list | tuple) or not isinstance(methods, list | tuple):
-            raise ParameterError("run.hotspots and run.methods: expected lists")
-        return ReproduceConfig(examples=run.get("examples", FULL["examples"]), hotspots=tuple(hotspots),
-                               instances=run.get("instances", FULL["instances"]), seed=run.get("seed", 0),
-                               methods=tuple(methods), scenario=scenario)
+        values = dict(run)
+        values["scenario"] = ScenarioParams.from_dict(run.get("scenario"), "run.scenario")
+        for key in ("hotspots", "methods"):
+            if key in values:
+                if not isinstance(values[key], list | tuple):
+                    raise ParameterError(f"run.{key}: expected a list, got {values[key]!r}")
+                values[key] = tuple(values[key])
+        return ReproduceConfig(**values)
     except (ParameterError, TypeError) as exc:
         raise UavaiError(f"--config {p}: {exc}") from None
 
