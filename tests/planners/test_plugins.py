@@ -61,6 +61,7 @@ def plugin_dir(tmp_path, monkeypatch):
         [uavai.planners]
         reverse = uavai_test_plugin:factory
         broken-ep = uavai_test_plugin_missing:factory
+        ain = uavai_test_plugin:factory
         """))
     monkeypatch.syspath_prepend(str(tmp_path))
     yield tmp_path
@@ -103,6 +104,8 @@ def test_entry_point_is_discovered_listed_and_made(plugin_dir, capsys) -> None:
                              "description": listed["ain"]["description"]}
     assert listed["optimizer"]["kind"] == "optimizer" and not listed["optimizer"]["needs_model"]
     assert "error" in listed["broken-ep"]
+    # an entry point named like a built-in does not replace it
+    assert planner_info("ain").source == "built-in" and planner_names().count("ain") == 1
 
 
 def test_builtin_names_win_and_list_declares_every_builtin() -> None:
