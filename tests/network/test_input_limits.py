@@ -124,3 +124,12 @@ def test_event_hotspots_are_checked_against_the_area(event, match):
     s = random_scenario(4, seed=5)
     with pytest.raises(UavaiError, match=match):
         EventSchedule.from_list([event], scenario.ids if (scenario := s) else None, scenario=s)
+
+
+def test_routes_are_planned_over_a_bounded_number_of_hotspots(monkeypatch):
+    from uavai.errors import RouteError
+    from uavai.routing import tspwp
+
+    monkeypatch.setattr(tspwp, "MAX_ROUTED_HOTSPOTS", 3)
+    with pytest.raises(RouteError, match="at most 3"):
+        tspwp.Problem.from_scenario(random_scenario(4, seed=5))

@@ -19,7 +19,7 @@ import numpy as np
 
 from uavai.errors import RouteError
 from uavai.network.scenario import Scenario
-from uavai.params import TSPWPParams
+from uavai.params import MAX_ROUTED_HOTSPOTS, TSPWPParams
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +48,9 @@ class Problem:
         n = len(self.centres)
         if self.prize_mbps.shape != (n,) or self.service_s.shape != (n,):
             raise RouteError(f"problem: prize and service arrays must have shape ({n},)")
+        if n > MAX_ROUTED_HOTSPOTS:        # the (N + 1)^2 distance matrix would not fit (docs/limits.md)
+            raise RouteError(f"problem: {n:,} hotspots; routes are planned over at most"
+                             f" {MAX_ROUTED_HOTSPOTS:,} (docs/limits.md)")
         if self.start is not None:
             start = np.asarray(self.start, dtype=float).reshape(-1)
             if start.shape != (2,) or not np.isfinite(start).all():
