@@ -95,3 +95,19 @@ def test_atomic_write_names_its_temporary_with_its_pid(tmp_path):
         fh.write("x")
     assert len(names) == 1 and names[0].startswith(f".a.txt.{os.getpid()}.") and names[0].endswith(".tmp")
     assert json.dumps(sorted(os.listdir(tmp_path))) == '["a.txt"]'
+
+
+def test_no_output_file_holds_a_non_finite_number(tmp_path):
+    """Every CSV, JSON and Markdown file of a run is free of nan/inf (a missing value is empty or '-')."""
+    import re
+
+    out = tmp_path / "r"
+    config = ReproduceConfig.quick(methods=("optimizer",), hotspots=(5,), instances=1)
+    reproduce(out, config, workers=1, progress=False, log=lambda s: None)
+    pattern = re.compile(r"(?<![A-Za-z_])(nan|NaN|inf|Infinity)(?![A-Za-z_])")
+    for f in out.iterdir():
+        if f.suffix in (".csv", ".json", ".md"):
+            text = f.read_text(encoding="utf-8")
+            assert not pattern.search(text), (f.name, pattern.search(text))
+    again = reproduce(out, config, workers=1, progress=False, log=lambda s: None)   # reads dynamic.csv back
+    assert again.exists()

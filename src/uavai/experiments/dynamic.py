@@ -258,8 +258,13 @@ def dynamic_table(rows: Sequence[Row]) -> str:
             f" ± {s['completion_time_sd']:.0f} | {s['distance_m']:.0f} | {s['served']:.1f} / {s['known']:.1f}"
             f" ({s['served_pct']:.1f} %) | {s['missed_skipped']:.1f}, {s['missed_vanished']:.1f},"
             f" {s['missed_deadline']:.1f}, {s['missed_late']:.1f} | {s['sum_rate_mbps']:.0f}"
-            f" | {s['replans']} | {s['replan_ms_p50']:.3g} | {s['replan_ms_p90']:.3g} |")
+            f" | {s['replans']} | {_ms(s['replan_ms_p50'])} | {_ms(s['replan_ms_p90'])} |")
     return "\n".join(lines) + "\n"
+
+
+def _ms(value: float) -> str:
+    """A time in ms for the report; no replans (no value) is a dash, never "nan"."""
+    return "-" if math.isnan(value) else f"{value:.3g}"
 
 
 def plot_dynamic(rows: Sequence[Row]):

@@ -17,6 +17,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import os
 import platform
 import sys
@@ -296,6 +297,8 @@ def _read_dynamic(path: Path, columns: Sequence[str], expected: int) -> list[dic
         return None
 
     def parse(text: str) -> Any:
+        if text == "":
+            return math.nan
         for kind in (int, float):
             try:
                 return kind(text)
@@ -346,7 +349,9 @@ def dynamic_section(out_dir: Path, config: ReproduceConfig, model_path: Path | N
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(dynamic.COLUMNS)
         for r in rows:
-            w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in dynamic.COLUMNS])
+            # a value that does not exist (no replans: no median) is an empty field, never "nan"
+            w.writerow([("" if math.isnan(r[c]) else repr(r[c])) if isinstance(r[c], float) else r[c]
+                        for c in dynamic.COLUMNS])
         with atomic_write(out_dir / "dynamic.csv", "w", encoding="utf-8", newline="") as fh:
             fh.write(buf.getvalue())
     dynamic.save_dynamic_figure(rows, out_dir / "dynamic.png")
