@@ -46,9 +46,9 @@ K0_RANGE = (1e-200, 1e200)
 #: Sizes a user can ask for (docs/limits.md): hotspots of a scenario, users of a scenario, events of a
 #: schedule, training examples, worker processes, test instances per N.
 MAX_HOTSPOTS = 100_000
-#: Hotspots a route is planned over (solve, plan, mission): the dense (N + 1)^2 distance matrix and its
-#: temporaries take about 2.4 GB at 10,000.
-MAX_ROUTED_HOTSPOTS = 10_000
+#: Hotspots a route is planned over (solve, plan, mission): the dense (N + 1)^2 distance matrix, and the
+#: default optimizer's run time (measured: 21 s at N = 3000, 237 s at N = 6000 under load 10; docs/limits.md).
+MAX_ROUTED_HOTSPOTS = 5_000
 MAX_USERS = 5_000_000
 MAX_EVENTS = 10_000
 MAX_EXAMPLES = 100_000
