@@ -103,3 +103,13 @@ def test_the_two_normalisations():
     assert similarity_sum([], []) == 100.0
     lo_max, lo_sum = random_order_similarity(list(range(30)), np.random.default_rng(0))
     assert lo_max < 15.0 and 50.0 <= lo_sum < 58.0
+
+
+def test_serial_and_parallel_rows_agree(models):
+    from concurrent.futures import ProcessPoolExecutor
+
+    cfg = DeadlineConfig(hotspots=(6,), instances=2, methods=("ain", "ain-open", "optimizer-prior"))
+    serial = run_deadline(cfg, models)
+    with ProcessPoolExecutor(2) as pool:
+        parallel = run_deadline(cfg, models, executor=pool)
+    assert serial == parallel
