@@ -138,7 +138,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
                             obs_noise=model_obs_noise(model))
     if inflight is not None and method == "optimizer":
         # the optimizer on the world model's expectations, re-solved at every hotspot from the belief
-        planner = DeadlineOptimizer(deadline_s, inflight=inflight if hidden_demand else None, seed=seed)
+        planner = DeadlineOptimizer(deadline_s, inflight=inflight, seed=seed)
     else:
         planner = make_planner(method, model, seed=seed)
     novel_share = None

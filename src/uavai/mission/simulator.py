@@ -432,7 +432,6 @@ class _Mission:
             # hotspots left out for the deadline (or by the planner) may fit the updated belief again
             dropped = [x for x in self.alive if self.missed.get(x) in (DEADLINE, SKIPPED) and x != h.id
                        and self.life_of[x] not in self.life_served and x not in self.route]
-            self.changed = True
             ms = self.replan(dropped)
             self.log.append(MissionEvent(self.t, ABNORMAL if event.abnormal else OBSERVED, h.id, ms))
         elif not fits:
