@@ -222,6 +222,12 @@ def kills(folder: Path, n: int, rng: random.Random) -> None:
             EXAMPLES["kill"].append((k, at, sorted(left)))
         tmp_before = sorted(p.name for p in out.glob(".*.tmp")) if out.exists() else []
         COUNTS["kill: temporary files right after the kill"] += len(tmp_before)
+    # a temporary file as a run killed while writing a figure leaves it (its pid no longer runs)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f".trajectories.png.{dead.pid}.k1ll3d.tmp").write_bytes(b"half a figure")
+    COUNTS["kill: planted stale temporary files"] = 1
     r = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=1800)
     COUNTS["kill: final run exit status"] = r.returncode
     COUNTS["kill: temporary files after the next run"] = len(list(out.glob(".*.tmp")))

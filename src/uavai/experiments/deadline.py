@@ -502,10 +502,11 @@ def deadline_section(out_dir: Any, config: Any, models: dict[str, str], workers:
     """Run the experiment for a reproduction: ``deadline.csv``, ``deadline.png`` and the report's
     Markdown (body, [(caption, figure file)]). ``reuse``: a complete CSV of the same run is read back."""
     import sys
-    from concurrent.futures import ProcessPoolExecutor
     from pathlib import Path
 
     from tqdm import tqdm
+
+    from uavai.workers import worker_pool
 
     dcfg = reproduce_config(config)
     out = Path(out_dir)
@@ -516,7 +517,7 @@ def deadline_section(out_dir: Any, config: Any, models: dict[str, str], workers:
         with tqdm(total=total, desc="deadline missions", unit="inst", disable=not progress or None,
                   file=sys.stderr) as bar:
             if workers > 1:
-                with ProcessPoolExecutor(workers) as pool:
+                with worker_pool(workers) as pool:      # its processes die with this one
                     rows = run_deadline(dcfg, models, executor=pool, on_rows=lambda r: bar.update(1))
             else:
                 rows = run_deadline(dcfg, models, on_rows=lambda r: bar.update(1))
