@@ -97,17 +97,19 @@ def _summary(result, n_known: int) -> str:
                    "demand are seen on arrival (implies --filter unless --open-loop; needs --model).")
 @click.option("--open-loop", is_flag=True,
               help="With --hidden-demand: never correct the belief by observations (no filtering).")
+@click.option("--html", "html_path", metavar="FILE", default=None,
+              help="Write the mission viewer: one self-contained HTML file (play button, slider).")
 def mission_command(scenario_file: str, model_path: str | None, method: str, seed: int,
                     deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
                     gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
-                    open_loop: bool) -> None:
+                    open_loop: bool, html_path: str | None) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
     from uavai.cli._output import check_finite
     from uavai.fileio import check_target
     from uavai.mission.simulator import MissionParams, simulate_mission
     from uavai.planners import check_planner_size, make_planner
 
-    for target in (trajectory_path, gif_path):
+    for target in (trajectory_path, gif_path, html_path):
         if target is not None:
             check_target(target)       # before the mission: a device or a folder is refused untouched
     params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
@@ -156,9 +158,13 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
     if gif_path is not None:
-        from uavai.mission.animation import animate_mission
+        from uavai.viewer.animation import animate_mission
 
         animate_mission(gif_path, scenario, result, schedule, frames=frames)
+    if html_path is not None:
+        from uavai.viewer.html import write_mission_html
+
+        write_mission_html(html_path, scenario, result, schedule)
     if as_json:
         doc = summary
         if novel_share is not None:

@@ -8,7 +8,8 @@ A *map* is a fixed set of hotspot centres with ids ``h000``, ``h001``, ... Four 
 - ``train``: the paper's training map, the test map's first ``n_train_hotspots`` (50).
 - ``uniform``: hotspots uniform in the shrunk area.
 - ``clustered``: ``clusters`` Gaussian clusters: centres uniform in the shrunk area, each hotspot in a
-  cluster drawn uniformly, offset by N(0, sigma^2) on each axis and clipped into the shrunk area.
+  cluster drawn uniformly, offset by N(0, sigma^2) on each axis and mirrored back into the shrunk area
+  at its border (then clipped, for offsets beyond a whole side).
 
 Every kind is *prefix-stable*: the map of M hotspots is the first M of any larger map of the same kind
 and parameters, so a training map is a prefix of the test maps drawn from it (as in the paper).
@@ -22,12 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavai.errors import ScenarioError
-from uavai.params import ScenarioParams, check_int
+from uavai.params import MAX_HOTSPOTS, ScenarioParams, check_int
 
 #: Map kinds, the paper's test map first (the default).
 MAP_KINDS = ("test", "train", "uniform", "clustered")
-#: Most hotspots of one map or scenario: 100,000 (about 2.5 million users, a 170 MB scenario file).
-MAX_MAP_HOTSPOTS = 100_000
+#: Most hotspots of one map or scenario: ``params.MAX_HOTSPOTS``, 100,000 (about 2.5 million users, a
+#: 200 MB scenario file).
+MAX_MAP_HOTSPOTS = MAX_HOTSPOTS
 #: Most hotspots of a training map: the world model holds (M + 1)^2 generalized letters, each with a
 #: 2 x 2 covariance, i.e. about 64 MB of arrays at M = 1000.
 MAX_TRAINING_MAP = 1000
@@ -164,6 +166,14 @@ def _uniform(rng: np.random.Generator, n: int, p: ScenarioParams) -> np.ndarray:
     return np.column_stack([r + u[:, 0] * (p.width_m - 2 * r), r + u[:, 1] * (p.height_m - 2 * r)])
 
 
+def _reflect(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``v`` mirrored at ``lo`` and ``hi`` (once), then clipped: a cluster near the border keeps its shape
+    instead of piling hotspots on the border line."""
+    v = np.where(v < lo, 2 * lo - v, v)
+    v = np.where(v > hi, 2 * hi - v, v)
+    return np.clip(v, lo, hi)
+
+
 def build_map(spec: MapSpec, n: int, p: ScenarioParams) -> HotspotMap:
     """The first ``n`` hotspots of the map ``spec`` on the area of ``p`` (see the module docstring)."""
     if spec.kind in ("test", "train"):
@@ -188,8 +198,8 @@ def build_map(spec: MapSpec, n: int, p: ScenarioParams) -> HotspotMap:
         angle = 2.0 * np.pi * block[:, 2]
         xy = centres[which] + np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
         r = p.user_radius_m
-        xy[:, 0] = np.clip(xy[:, 0], r, p.width_m - r)
-        xy[:, 1] = np.clip(xy[:, 1], r, p.height_m - r)
+        xy[:, 0] = _reflect(xy[:, 0], r, p.width_m - r)
+        xy[:, 1] = _reflect(xy[:, 1], r, p.height_m - r)
     return HotspotMap(tuple(hotspot_id(i) for i in range(n)), xy)
 
 

@@ -1,0 +1,105 @@
+"""Animated GIF of a mission: the UAV flying its trajectory, hotspots appearing, being served and
+vanishing (paper Fig. 1), with axes in metres and a legend. Drawing only: the mission comes from
+:mod:`uavai.mission.simulator`, the per-life accounting from :mod:`uavai.viewer.timeline`.
+
+Frames are drawn with matplotlib (Agg) and written as one GIF by Pillow, atomically.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from uavai.errors import ParameterError
+from uavai.fileio import write_with
+from uavai.mission.simulator import MissionResult
+from uavai.network.events import EventSchedule
+from uavai.network.scenario import Scenario
+from uavai.viewer import draw
+from uavai.viewer.timeline import Lives, mission_lives
+
+
+def frame_state(lives: Lives, t: float) -> dict[str, np.ndarray]:
+    """Masks of the lives drawn at time ``t``: ``served`` (served by then, even if it vanished after),
+    ``missed`` (vanished unserved by then), ``pending`` (appeared, neither), of which ``new`` appeared
+    during the mission."""
+    served = lives.served_s <= t
+    missed = ~served & (lives.missed_s <= t)
+    pending = (lives.appear_s <= t) & ~served & ~missed
+    return {"served": served, "missed": missed, "pending": pending & ~lives.new, "new": pending & lives.new}
+
+
+def animate_mission(path: str | os.PathLike, scenario: Scenario, result: MissionResult,
+                    schedule: EventSchedule | None = None, *, frames: int = 40, fps: float = 8.0,
+                    size_in: float = 6.4, dpi: int = 80) -> int:
+    """Write the GIF of ``result`` to ``path``; returns the number of frames.
+
+    Each frame is one instant (evenly spaced from take-off to the return; the last one is the return):
+    pending hotspots are blue circles (orange: appeared during the mission), served ones green (also
+    after they vanish), missed ones grey crosses; the UAV is a red triangle with its path so far. The
+    title counts served, missed and pending hotspots; at the last frame served and missed are those of
+    ``uavai mission --json``.
+    """
+    if not isinstance(frames, int) or isinstance(frames, bool) or not 2 <= frames <= 500:
+        raise ParameterError(f"--frames: expected an integer in [2, 500], got {frames!r}")
+    if not (isinstance(fps, int | float) and 0 < fps <= 50):
+        raise ParameterError(f"animation.fps: expected a number in (0, 50], got {fps!r}")
+    plt = draw.pyplot()
+    from matplotlib.lines import Line2D
+    from PIL import Image
+
+    lives = mission_lives(scenario, schedule, result)
+    wt, wx, wy = result.waypoints.T
+    end = max(result.completion_time_s, 1e-9)
+    times = np.linspace(0.0, end, frames)
+    p = scenario.params
+    legend = [
+        Line2D([], [], ls="", marker="o", mfc="none", mec=draw.PENDING, label="pending"),
+        Line2D([], [], ls="", marker="o", mfc="none", mec=draw.APPEARED, mew=1.5, label="appeared in flight"),
+        Line2D([], [], ls="", marker="o", color=draw.SERVED, label="served"),
+        Line2D([], [], ls="", marker="x", color=draw.MISSED, label="missed"),
+        Line2D([], [], ls="", marker="^", color=draw.UAV, label="UAV"),
+        Line2D([], [], color=draw.UAV, lw=0.8, label="path flown"),
+        Line2D([], [], ls="", marker="s", color=draw.DEPOT, label="depot"),
+    ]
+    fig, ax = plt.subplots(figsize=(size_in, size_in * 0.72), dpi=dpi)
+    fig.subplots_adjust(left=0.1, right=0.7, bottom=0.12, top=0.9)
+    c = lives.centres
+    images = []
+    try:
+        for k, tau in enumerate(times):
+            tau = end if k == len(times) - 1 else float(tau)
+            ax.clear()
+            draw.setup_axes(ax, p.width_m, p.height_m, fontsize=7)
+            st = frame_state(lives, tau)
+            ax.scatter(c[st["pending"], 0], c[st["pending"], 1], s=18, facecolors="none",
+                       edgecolors=draw.PENDING, lw=1)
+            ax.scatter(c[st["new"], 0], c[st["new"], 1], s=24, facecolors="none", edgecolors=draw.APPEARED,
+                       lw=1.5)
+            ax.scatter(c[st["served"], 0], c[st["served"], 1], s=18, color=draw.SERVED)
+            ax.scatter(c[st["missed"], 0], c[st["missed"], 1], s=18, marker="x", color=draw.MISSED, lw=1)
+            seen = wt <= tau
+            px, py = np.interp(tau, wt, wx), np.interp(tau, wt, wy)
+            ax.plot(np.append(wx[seen], px), np.append(wy[seen], py), color=draw.UAV, lw=0.8)
+            ax.plot(*scenario.depot, marker="s", color=draw.DEPOT, ms=5)
+            ax.plot(px, py, marker="^", color=draw.UAV, ms=7)
+            ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.03, 1.0), fontsize=7, frameon=False)
+            n = lives.counts(tau)
+            ax.set_title(f"{result.method}   t = {tau:,.0f} s   served {n['served']}   missed {n['missed']}"
+                         f"   pending {n['pending']}", fontsize=8)
+            fig.canvas.draw()
+            rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+            # one palette for every frame (the first frame's, which shows every legend colour), so that
+            # a colour never shifts from frame to frame
+            images.append(rgb.quantize(colors=96) if not images
+                          else rgb.quantize(palette=images[0], dither=Image.Dither.NONE))
+    finally:
+        plt.close(fig)
+    duration = round(1000.0 / fps)
+    write_with(path, lambda fh: images[0].save(fh, format="GIF", save_all=True,
+                                                append_images=images[1:], duration=duration, loop=0))
+    return len(images)
+
+
+__all__ = ["animate_mission", "frame_state"]

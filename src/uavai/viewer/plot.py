@@ -1,0 +1,148 @@
+"""A plan on its map, as a PNG or SVG file: axes in metres, the depot, hotspots sized by sum-rate, the
+visiting order (arrows, and numbers for short routes) and a legend with each route's method, distance
+and completion time. Several routes (one colour each: methods compared, or the UAVs of a fleet) can
+share one map."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavai.errors import ParameterError
+from uavai.network.scenario import Scenario
+from uavai.viewer import draw
+
+#: File types :func:`plot_plan` writes.
+FORMATS = ("png", "svg")
+#: Routes up to this many hotspots get their visit numbers written next to the hotspots.
+NUMBER_UP_TO = 40
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One route to draw: its label (the method, or a UAV's name), hotspot ids in visit order (the
+    depot implied at both ends) and, when known, its distance (m) and completion time (s)."""
+
+    label: str
+    route: tuple[str, ...]
+    distance_m: float | None = None
+    completion_time_s: float | None = None
+
+    def legend(self) -> str:
+        parts = [self.label]
+        if self.distance_m is not None:
+            parts.append(f"{self.distance_m:,.0f} m")
+        if self.completion_time_s is not None:
+            parts.append(f"completion {self.completion_time_s:,.0f} s")
+        parts.append(f"{len(self.route)} hotspots")
+        return parts[0] + ": " + ", ".join(parts[1:])
+
+
+def trajectory_from_json(doc: Any, where: str = "plan") -> Trajectory:
+    """The :class:`Trajectory` of a result printed by ``uavai solve/plan --json`` (``route``) or
+    ``uavai mission --json`` (``served``, in service order); anything else is one ParameterError."""
+    if not isinstance(doc, dict):
+        raise ParameterError(f"{where}: expected the JSON object of uavai plan/solve/mission --json")
+    route = doc.get("route", doc.get("served"))
+    if not isinstance(route, list) or not all(isinstance(h, str) for h in route):
+        raise ParameterError(f"{where}: expected a 'route' (or 'served') list of hotspot ids")
+    label = doc.get("method") or (f"optimizer ({doc['solver']})" if doc.get("solver") else "plan")
+
+    def number(key: str) -> float | None:
+        value = doc.get(key)
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        return float(value) if ok else None
+
+    return Trajectory(str(label), tuple(route), number("distance_m"), number("completion_time_s"))
+
+
+def _check(scenario: Scenario, trajectories: Sequence[Trajectory]) -> list[np.ndarray]:
+    index = {h: i for i, h in enumerate(scenario.ids)}
+    out = []
+    for t in trajectories:
+        bad = [h for h in t.route if h not in index]
+        if bad:
+            raise ParameterError(f"{t.label}: hotspot {bad[0]!r} of the route is not in the scenario")
+        out.append(np.array([index[h] for h in t.route], dtype=np.int64))
+    return out
+
+
+def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequence[Trajectory] = (), *,
+              title: str | None = None, dpi: int = 110) -> Path:
+    """Draw ``scenario`` and ``trajectories`` to ``path`` (``.png`` or ``.svg``, written atomically)."""
+    from uavai.fileio import write_with
+
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ParameterError(f"--out: expected a .png or .svg file, got {path.name!r}")
+    routes = _check(scenario, trajectories)
+    plt = draw.pyplot()
+    p = scenario.params
+    rate = scenario.sum_rate_mbps
+    rmax = float(rate.max()) if scenario.n else 0.0
+    sizes = draw.marker_sizes(rate, rmax, scenario.n)
+    fig, ax = plt.subplots(figsize=(9.0, 6.2), dpi=dpi)
+    try:
+        draw.setup_axes(ax, p.width_m, p.height_m, fontsize=9)
+        visited = np.zeros(scenario.n, dtype=bool)
+        for r in routes:
+            visited[r] = True
+        c = scenario.centres
+        handles = []
+        shown = visited if routes else np.ones(scenario.n, dtype=bool)
+        if scenario.n:
+            handles.append(ax.scatter(c[shown, 0], c[shown, 1], s=sizes[shown], color=draw.PENDING,
+                                      alpha=0.55, lw=0, label="hotspot (area ~ sum-rate)", zorder=2))
+            if routes and (~visited).any():
+                handles.append(ax.scatter(c[~visited, 0], c[~visited, 1], s=sizes[~visited],
+                                          facecolors="none", edgecolors=draw.MISSED, lw=0.8,
+                                          label="not visited", zorder=2))
+        for k, (t, r) in enumerate(zip(trajectories, routes, strict=True)):
+            colour = draw.TRAJECTORY_COLOURS[k % len(draw.TRAJECTORY_COLOURS)]
+            handles.append(_draw_route(ax, scenario, r, colour, t.legend(), p, many=len(routes) > 1))
+        handles.append(ax.scatter(*scenario.depot, marker="s", s=60, color=draw.DEPOT, zorder=5,
+                                  label="depot"))
+        for v in draw.size_legend_values(rmax):
+            handles.append(ax.scatter([], [], s=float(draw.marker_sizes(np.array([v]), rmax, scenario.n)[0]),
+                                      color=draw.PENDING, alpha=0.55, lw=0, label=f"R = {v:g} Mbit/s"))
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
+                  borderaxespad=0.0)
+        ax.set_title(title or f"{scenario.n} hotspots, {p.width_m:g} m x {p.height_m:g} m", fontsize=10)
+        write_with(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight"))
+    finally:
+        plt.close(fig)
+    return path
+
+
+def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: str, p, *, many: bool):
+    """The closed path depot -> route -> depot with an arrow on every leg and, for short routes, numbers."""
+    pts = np.vstack([scenario.depot, scenario.centres[route], scenario.depot])
+    (line,) = ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.1 if len(route) < 300 else 0.6,
+                      alpha=0.9, label=label, zorder=3)
+    legs = np.diff(pts, axis=0)
+    length = np.hypot(legs[:, 0], legs[:, 1])
+    ok = length > 0
+    if ok.any():
+        side = min(p.width_m, p.height_m)
+        arrow = np.minimum(0.025 * side * (1.0 if len(route) < 200 else 0.5), 0.45 * length[ok])
+        unit = legs[ok] / length[ok, None]
+        mid = pts[:-1][ok] + legs[ok] / 2
+        ax.quiver(mid[:, 0], mid[:, 1], unit[:, 0] * arrow, unit[:, 1] * arrow, color=colour, angles="xy",
+                  scale_units="xy", scale=1, pivot="mid", width=0.003, headwidth=4.5, headlength=5,
+                  headaxislength=4.5, zorder=4)
+    if len(route) <= NUMBER_UP_TO and not many:
+        for k, i in enumerate(route, start=1):
+            x, y = scenario.centres[i]
+            ax.annotate(str(k), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, color=colour,
+                        zorder=6)
+    return line
+
+
+__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectory_from_json"]
