@@ -129,3 +129,15 @@ def test_the_gif_counts_a_served_then_vanished_hotspot_as_served(tmp_path: Path)
     assert animate_mission(gif, s, result, schedule, frames=6) == 6
     with Image.open(gif) as im:
         assert im.n_frames == 6 and im.width >= 480
+
+
+def test_plot_a_mission_result_with_appearing_hotspots(capsys, tmp_path: Path) -> None:
+    dyn, mission = tmp_path / "dyn.json", tmp_path / "mission.json"
+    assert run(capsys, "scenario", "--hotspots", "30", "--seed", "2", "--appear", "6", "--out", dyn)[0] == 0
+    code, out, _ = run(capsys, "mission", dyn, "--method", "optimizer", "--json")
+    mission.write_text(out)
+    served = json.loads(out)["served"]
+    doc = json.loads(dyn.read_text())
+    assert set(served) - {h["id"] for h in doc["hotspots"]}, "some served hotspot should have appeared"
+    code, out, err = run(capsys, "plot", dyn, "--plan", mission, "--out", tmp_path / "m.svg")
+    assert code == 0 and err == "" and f"{len(served)} hotspots" in out

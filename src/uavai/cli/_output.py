@@ -61,17 +61,30 @@ def route_result(scenario: Scenario, problem: Problem, route: np.ndarray | list[
     return result
 
 
-def format_result(result: dict[str, Any]) -> str:
-    """A short human summary of a route result."""
+#: Ids shown at each end of a route summarised by ``--quiet``.
+QUIET_ENDS = 3
+
+
+def _ids(ids: list[str], quiet: bool) -> list[str]:
+    """``ids``, or with ``quiet`` its first and last :data:`QUIET_ENDS` around ``... (K more) ...``."""
+    if not quiet or len(ids) <= 2 * QUIET_ENDS + 1:
+        return list(ids)
+    return [*ids[:QUIET_ENDS], f"... ({len(ids) - 2 * QUIET_ENDS} more) ...", *ids[-QUIET_ENDS:]]
+
+
+def format_result(result: dict[str, Any], quiet: bool = False) -> str:
+    """A short human summary of a route result; ``quiet`` summarises long id lists (routes of thousands
+    of hotspots) by their ends and counts."""
     who = result.get("method") or result.get("solver")
     head = f"{result['n_hotspots']} hotspots: {len(result['route'])} served, {len(result['skipped'])} skipped"
     lines = [head + (f" ({who})" if who else "")]
-    path = " -> ".join(["depot", *result["route"], "depot"])
+    path = " -> ".join(["depot", *_ids(result["route"], quiet), "depot"])
     lines.append(textwrap.fill(path, width=100, initial_indent="route: ", subsequent_indent="  ",
-                               break_on_hyphens=False))
+                               break_on_hyphens=False, break_long_words=False))
     if result["skipped"]:
-        lines.append(textwrap.fill(", ".join(result["skipped"]), width=100, initial_indent="skipped: ",
-                                   subsequent_indent="  ", break_on_hyphens=False))
+        lines.append(textwrap.fill(", ".join(_ids(result["skipped"], quiet)), width=100,
+                                   initial_indent="skipped: ", subsequent_indent="  ", break_on_hyphens=False,
+                                   break_long_words=False))
     lines.append(f"distance {result['distance_m']:,.1f} m,"
                  f" completion time {result['completion_time_s']:,.1f} s,"
                  f" sum-rate {result['sum_rate_mbps']:,.2f} Mbit/s, objective {result['objective']:.4f}")
@@ -113,12 +126,13 @@ def check_finite(value: Any, what: str = "result", path: str = "") -> None:
             check_finite(v, what, f"{path}[{i}]")
 
 
-def print_result(result: dict[str, Any], as_json: bool) -> None:
-    """Print ``result``: one JSON object on one line of stdout, or the human summary.
+def print_result(result: dict[str, Any], as_json: bool, quiet: bool = False) -> None:
+    """Print ``result``: one JSON object on one line of stdout (always complete), or the human summary
+    (``quiet``: long id lists summarised).
 
     A non-finite number in ``result`` is an error (nothing is printed)."""
     check_finite(result)
     if as_json:
         click.echo(json.dumps(result, allow_nan=False))
     else:
-        click.echo(format_result(result))
+        click.echo(format_result(result, quiet))

@@ -42,7 +42,7 @@ def write_trajectory_csv(path: str, result) -> int:
     return len(q)
 
 
-def _summary(result, n_known: int) -> str:
+def _summary(result, n_known: int, quiet: bool = False) -> str:
     d = result.to_dict()
     lines = [
         f"method            {d['method']}",
@@ -59,8 +59,14 @@ def _summary(result, n_known: int) -> str:
     if d["deadline_s"] is not None:
         lines.append(f"deadline          {d['deadline_s']:.1f} s, "
                      f"{'met' if d['deadline_met'] else 'NOT met'}")
-    for m in d["missed"]:
-        lines.append(f"missed            {m['hotspot']}: {m['reason']}")
+    if quiet:                       # one line per reason instead of one per hotspot
+        from collections import Counter
+
+        for reason, count in Counter(m["reason"] for m in d["missed"]).most_common():
+            lines.append(f"missed            {count} {reason}")
+    else:
+        for m in d["missed"]:
+            lines.append(f"missed            {m['hotspot']}: {m['reason']}")
     if "observations" in d:
         how = "open loop (no filtering)" if not d["filtering"] else "Kalman-filtered"
         lines.append(f"in flight         {how}, demand {'hidden' if d['hidden_demand'] else 'known'},"
@@ -97,12 +103,14 @@ def _summary(result, n_known: int) -> str:
                    "demand are seen on arrival (implies --filter unless --open-loop; needs --model).")
 @click.option("--open-loop", is_flag=True,
               help="With --hidden-demand: never correct the belief by observations (no filtering).")
+@click.option("--quiet", "-q", is_flag=True,
+              help="Count the missed hotspots by reason instead of listing them.")
 @click.option("--html", "html_path", metavar="FILE", default=None,
               help="Write the mission viewer: one self-contained HTML file (play button, slider).")
 def mission_command(scenario_file: str, model_path: str | None, method: str, seed: int,
                     deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
                     gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
-                    open_loop: bool, html_path: str | None) -> None:
+                    open_loop: bool, quiet: bool, html_path: str | None) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
     from uavai.cli._output import check_finite
     from uavai.fileio import check_target
@@ -152,6 +160,9 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         appear = [e for e in schedule if e.kind == "appear"]
         centres = np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in appear)])
         novel_share = model_novelty(model, scenario, [*scenario.ids, *(e.hotspot for e in appear)], centres)
+    from uavai.routing.solvers import warm_up
+
+    warm_up()      # the local search's numba kernels: loaded once, never inside plan_ms
     result = simulate_mission(scenario, planner, schedule, params, inflight=inflight)
     summary = result.to_dict()
     check_finite(summary, "mission")
@@ -172,4 +183,4 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         click.echo(json.dumps(doc, allow_nan=False))
     else:
         n_known = scenario.n + sum(e.kind == "appear" for e in schedule)
-        click.echo(_summary(result, n_known))
+        click.echo(_summary(result, n_known, quiet))

@@ -16,7 +16,10 @@ from uavai.cli import cli
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner's randomness (probable words, kicks).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
-def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, as_json: bool) -> None:
+@click.option("--quiet", "-q", is_flag=True,
+              help="Summarise the route (first and last hotspots, counts) instead of every id.")
+def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, as_json: bool,
+                 quiet: bool) -> None:
     """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics."""
     import time
 
@@ -43,4 +46,5 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
         known = bundle.world.known(scenario.ids, scenario.centres)
         extra["novel"] = [h for h, k in zip(scenario.ids, known, strict=True) if not k]
         extra["novel_share"] = model_novelty(bundle, scenario)
-    print_result(route_result(scenario, Problem.from_scenario(scenario), route, elapsed, **extra), as_json)
+    print_result(route_result(scenario, Problem.from_scenario(scenario), route, elapsed, **extra), as_json,
+                 quiet=quiet)

@@ -24,7 +24,6 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
     from pathlib import Path
 
     from uavai.errors import ParameterError
-    from uavai.network.scenario_io import load_scenario
     from uavai.viewer.plot import FORMATS, Trajectory, plot_plan, trajectory_from_json
 
     if Path(out).suffix.lower().lstrip(".") not in FORMATS:
@@ -34,7 +33,11 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
                              " with)")
     if model_file is not None and method is None:
         raise ParameterError("--model: only with --method")
-    scenario = load_scenario(scenario_file)
+    from uavai.cli.mission import load_mission_file
+    from uavai.viewer.plot import with_appearing
+
+    scenario, schedule = load_mission_file(scenario_file)
+    drawn = with_appearing(scenario, schedule)     # a mission's served list may name appearing hotspots
     trajectories: list[Trajectory] = []
     for name in plan_files:
         try:
@@ -44,7 +47,7 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise ParameterError(f"--plan {name}: not a JSON result ({type(exc).__name__})") from None
         t = trajectory_from_json(doc, f"--plan {name}")
-        missing = [h for h in t.route if h not in set(scenario.ids)]
+        missing = [h for h in t.route if h not in set(drawn.ids)]
         if missing:
             raise ParameterError(f"--plan {name}: hotspot {missing[0]!r} is not in {scenario_file}")
         trajectories.append(t)
@@ -64,6 +67,6 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
         result = route_result(scenario, Problem.from_scenario(scenario), route, 0.0)
         trajectories.append(Trajectory(method, tuple(result["route"]), result["distance_m"],
                                        result["completion_time_s"]))
-    plot_plan(out, scenario, trajectories, title=title)
+    plot_plan(out, drawn, trajectories, title=title)
     click.echo(f"wrote {out}: {scenario.n} hotspots"
                + "".join(f"; {t.legend()}" for t in trajectories))

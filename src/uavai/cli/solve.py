@@ -1,4 +1,4 @@
-"""``uavai solve SCENARIO``: solve the TSPWP of a scenario file (docs/model.md §7)."""
+"""``uavai solve SCENARIO``: solve the TSPWP of a scenario file (docs/model.md §7); ``uavai solvers``."""
 
 from __future__ import annotations
 
@@ -10,21 +10,68 @@ from uavai.cli import cli
 @cli.command("solve")
 @click.argument("scenario_file", metavar="SCENARIO")
 @click.option("--solver", default="default", show_default=True,
-              help="Registered TSPWP solver (exact, two-opt, default, ...).")
+              help="Registered TSPWP solver (exact, two-opt, default, ...; see `uavai solvers`).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the solver's randomness.")
 @click.option("--budget", "budget_s", type=float, default=None,
               help="Hard bound on the completion time in seconds (default: none).")
+@click.option("--time-limit", "time_limit_s", type=float, default=None, metavar="S",
+              help="Stop the solver after S seconds (solvers with a time limit: `uavai solvers`).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
-def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None, as_json: bool) -> None:
+@click.option("--quiet", "-q", is_flag=True,
+              help="Summarise the route (first and last hotspots, counts) instead of every id.")
+def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None,
+                  time_limit_s: float | None, as_json: bool, quiet: bool) -> None:
     """Solve the scenario in SCENARIO with an optimizer and print the route and its metrics."""
+    import math
+
     from uavai.cli._output import print_result, route_result
+    from uavai.errors import ParameterError
     from uavai.network.scenario_io import load_scenario
-    from uavai.params import TSPWPParams
-    from uavai.routing.solvers import solve
+    from uavai.params import MAX_TIME_S, TSPWPParams
+    from uavai.routing.solvers import solve, solvers
     from uavai.routing.tspwp import Problem
 
+    options = {}
+    if time_limit_s is not None:
+        if not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_S):
+            raise ParameterError(f"--time-limit: expected a finite number of seconds > 0, got {time_limit_s}")
+        spec = solvers().get(solver)
+        if spec is not None and not spec.time_limit:
+            with_limit = ", ".join(n for n, s in solvers().items() if s.time_limit)
+            raise ParameterError(f"--time-limit: solver {solver!r} takes no time limit"
+                                 f" (these do: {with_limit})")
+        options["time_limit_s"] = float(time_limit_s)
     scenario = load_scenario(scenario_file)
     problem = Problem.from_scenario(scenario, TSPWPParams(budget_s=budget_s))
-    solution = solve(problem, solver, seed=seed)
-    print_result(route_result(scenario, problem, solution.route, solution.time_s, solver=solver), as_json)
+    solution = solve(problem, solver, seed=seed, **options)
+    print_result(route_result(scenario, problem, solution.route, solution.time_s, solver=solver), as_json,
+                 quiet=quiet)
+
+
+@cli.command("solvers")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object per line.")
+def solvers_command(as_json: bool) -> None:
+    """List the TSPWP solvers: installed or not (and the package they need), time limit, description."""
+    import json
+
+    from uavai.routing.solvers import solvers
+
+    rows = []
+    for name, spec in solvers().items():
+        rows.append({"name": name, "installed": bool(spec.available()), "requires": spec.requires,
+                     "time_limit": spec.time_limit, "max_hotspots": spec.max_n,
+                     "description": spec.description})
+    if as_json:
+        for row in rows:
+            click.echo(json.dumps(row))
+        return
+    width = max(len(r["name"]) for r in rows)
+    click.echo(f"{'solver':<{width}}  installed                time limit  description")
+    for r in rows:
+        installed = "yes" if r["installed"] else f"no (pip install {r['requires']})"
+        if r["installed"] and r["requires"]:
+            installed = f"yes ({r['requires']})"
+        click.echo(f"{r['name']:<{width}}  {installed:<23}  {'yes' if r['time_limit'] else 'no':<10}  "
+                   f"{r['description']}" + (f" (N <= {r['max_hotspots']})" if r["max_hotspots"] and
+                                            f"N <= {r['max_hotspots']}" not in r["description"] else ""))

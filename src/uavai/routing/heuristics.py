@@ -69,13 +69,13 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
     d = extended_dist_m(problem)
     has_start = problem.start is not None
     route = nearest_neighbour_route(problem)
-    if time_limit_s is None:
+    deadline = None if time_limit_s is None else time.perf_counter() + time_limit_s
+    if deadline is None:
         route = reorder(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
                        has_start=has_start, accept=accept)
     else:
         # chunks of kicks until the iteration budget or the time limit: then not repeatable exactly
-        deadline = time.perf_counter() + time_limit_s
-        chunk = max(1, min(kicks, 20 * n))
+        chunk = max(1, min(kicks, 2 * n))
         done = 0
         seeds = np.random.SeedSequence(seed)
         while True:
@@ -88,8 +88,10 @@ def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: 
                 break
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
-        return reorder(d, r, n, kicks=kicks // 4, seed=seed, neighbours=neighbours, or_opt=or_opt,
-                      has_start=has_start, accept=accept)
+        # past the time limit, the prize-collecting step re-optimises by local search only (no kicks)
+        late = deadline is not None and time.perf_counter() >= deadline
+        return reorder(d, r, n, kicks=0 if late else kicks // 4, seed=seed, neighbours=neighbours,
+                      or_opt=or_opt, has_start=has_start, accept=accept)
 
     return prize_collect(problem, route, reoptimise)
 

@@ -33,6 +33,12 @@ class SolverSpec:
     available: Callable[[], bool] = field(default=lambda: True)
     max_n: int | None = None
     requires: str | None = None
+    jit: bool = False
+
+    @property
+    def time_limit(self) -> bool:
+        """Whether the solver takes a ``time_limit_s`` option (``uavai solve --time-limit``)."""
+        return "time_limit_s" in inspect.signature(self.fn).parameters
 
 
 _REGISTRY: dict[str, SolverSpec] = {}
@@ -40,9 +46,30 @@ _REGISTRY: dict[str, SolverSpec] = {}
 
 def register(name: str, fn: SolverFn, description: str, *,
              available: Callable[[], bool] | None = None, max_n: int | None = None,
-             requires: str | None = None) -> None:
-    """Add a solver to the registry under ``name``; ``requires`` names the package it needs."""
-    _REGISTRY[name] = SolverSpec(name, fn, description, available or (lambda: True), max_n, requires)
+             requires: str | None = None, jit: bool = False) -> None:
+    """Add a solver to the registry under ``name``; ``requires`` names the package it needs, ``jit``
+    says that it runs uavai's numba kernels (loaded by :func:`warm_up` before it is timed)."""
+    _REGISTRY[name] = SolverSpec(name, fn, description, available or (lambda: True), max_n, requires, jit)
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load the local search's numba kernels once per process (from numba's on-disk cache, or by
+    compiling them), on a small instance, closed tour and open path, so that no solver's timed run
+    includes this one-off cost (a first solve took about 930 ms for a 9 ms plan)."""
+    global _warm
+    if _warm:
+        return
+    rng = np.random.default_rng(0)
+    n = MAX_EXACT + 4
+    problem = Problem(np.full(2, 500.0), rng.uniform(0, 1000, (n, 2)), np.ones(n), np.ones(n))
+    for p in (problem, Problem(problem.depot, problem.centres, problem.prize_mbps, problem.service_s,
+                               start=np.array([10.0, 10.0]))):
+        solve_ils(p, 0, kicks=2)
+        solve_two_opt(p, 0)
+    _warm = True
 
 
 def solvers() -> dict[str, SolverSpec]:
@@ -86,6 +113,8 @@ def solve(problem: Problem, solver: str = "default", *, seed: int = 0, **options
                           f"expected: {allowed}") from None
     if spec.max_n is not None and problem.n > spec.max_n:
         raise SolverError(f"solver {solver!r}: at most {spec.max_n} hotspots, got {problem.n}")
+    if spec.jit:
+        warm_up()   # one-off kernel loading is never part of the solver's time
     start = time.perf_counter()
     route = spec.fn(problem, seed, **options)
     elapsed = time.perf_counter() - start
@@ -105,9 +134,11 @@ def _solve_default(problem: Problem, seed: int = 0, *, kicks: int | None = None,
 
 register("exact", solve_exact, "Held-Karp dynamic programming, prize collecting (N <= 12)",
          max_n=MAX_EXACT)
-register("default", _solve_default, "exact up to 12 hotspots, else iterated local search (ils)")
-register("two-opt", solve_two_opt, "the paper's optimizer: nearest neighbour + 2-opt, prize collecting")
-register("ils", solve_ils, "2-opt + Or-opt with neighbour lists, double-bridge kicks, prize collecting")
+register("default", _solve_default, "exact up to 12 hotspots, else iterated local search (ils)", jit=True)
+register("two-opt", solve_two_opt, "the paper's optimizer: nearest neighbour + 2-opt, prize collecting",
+         jit=True)
+register("ils", solve_ils, "2-opt + Or-opt with neighbour lists, double-bridge kicks, prize collecting",
+         jit=True)
 register("ortools", _refs.solve_ortools, "OR-Tools routing, disjunction penalties, guided local search "
          "(time limit)", available=lambda: _refs.has_module("ortools"), requires="ortools")
 register("elkai", _refs.solve_elkai, "LKH-3 via elkai (non-commercial licence), then prize collecting",

@@ -62,6 +62,32 @@ def trajectory_from_json(doc: Any, where: str = "plan") -> Trajectory:
     return Trajectory(str(label), tuple(route), number("distance_m"), number("completion_time_s"))
 
 
+def with_appearing(scenario: Scenario, schedule) -> Scenario:
+    """``scenario`` with the hotspots that appear during its mission (``schedule``'s ``appear`` events,
+    the first life of each id not already there) added after its own, with their users, so that a
+    mission's ``served`` list can be drawn."""
+    from uavai.network.events import APPEAR
+    from uavai.network.scenario import Users
+
+    seen = set(scenario.ids)
+    extra = []
+    for e in schedule or ():
+        if e.kind == APPEAR and e.hotspot not in seen:
+            seen.add(e.hotspot)
+            extra.append(e)
+    if not extra:
+        return scenario
+    u = scenario.users
+    xy = [u.xy, *(np.reshape(e.user_xy, (-1, 2)) for e in extra)]
+    which = [u.hotspot, *(np.full(len(np.reshape(e.user_xy, (-1, 2))), scenario.n + k, dtype=np.int64)
+                          for k, e in enumerate(extra))]
+    demand = [u.demand_mbit, *(np.reshape(e.user_demand_mbit, -1) for e in extra)]
+    return Scenario(scenario.depot, (*scenario.ids, *(e.hotspot for e in extra)),
+                    np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in extra)]),
+                    Users(np.vstack(xy), np.concatenate(which), np.concatenate(demand)),
+                    scenario.params, scenario.uav, scenario.channel, scenario.seed)
+
+
 def _check(scenario: Scenario, trajectories: Sequence[Trajectory]) -> list[np.ndarray]:
     index = {h: i for i, h in enumerate(scenario.ids)}
     out = []
@@ -145,4 +171,4 @@ def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: s
     return line
 
 
-__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectory_from_json"]
+__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectory_from_json", "with_appearing"]
