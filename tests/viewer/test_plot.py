@@ -76,6 +76,7 @@ def test_plot_scenario_only(files, capsys, tmp_path: Path) -> None:
     (["--plan", "bad.json", "--out", "x.png"], "error: --plan bad.json: not a JSON result"),
     (["--plan", "foreign.json", "--out", "x.png"], "error: --plan foreign.json: hotspot 'zzz' is not in"),
     (["--plan", "ids.json", "--out", "x.png"], "error: --plan ids.json: expected a 'route'"),
+    (["--out", "folder.png"], "error: cannot write folder.png"),
 ])
 def test_plot_errors_are_one_line(files, capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                   args: list[str], message: str) -> None:
@@ -85,6 +86,7 @@ def test_plot_errors_are_one_line(files, capsys, tmp_path: Path, monkeypatch: py
     Path("bad.json").write_text("{not json")
     Path("foreign.json").write_text(json.dumps({"route": ["zzz"], "distance_m": 1.0}))
     Path("ids.json").write_text(json.dumps({"route": [1, 2]}))
+    Path("folder.png").mkdir()
     code, out, err = run(capsys, "plot", scenario, *args)
     assert code == 2 and out == "" and err.startswith(message) and err.count("\n") == 1, err
     assert not list(tmp_path.glob("x.*"))

@@ -28,6 +28,9 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
 
     if Path(out).suffix.lower().lstrip(".") not in FORMATS:
         raise ParameterError(f"--out: expected a .png or .svg file, got {out!r}")
+    from uavai.fileio import check_target
+
+    check_target(out)          # a folder or a device is refused before anything is computed
     if plan_files and method is not None:
         raise ParameterError("--plan and --method: give one of them (a plan to draw, or a method to plan"
                              " with)")

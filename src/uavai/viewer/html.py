@@ -18,8 +18,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from uavai.fileio import atomic_write
 from uavai.mission.simulator import MissionResult
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule
@@ -35,7 +33,8 @@ def _num(x: float, digits: int = 2) -> float | None:
 
 def mission_data(scenario: Scenario, result: MissionResult, schedule: EventSchedule | None = None
                  ) -> dict[str, Any]:
-    """The data the page embeds: area, depot, lives, waypoints, events and the mission's figures."""
+    """The data the page embeds: area, depot, lives, the UAVs' waypoints (``uavs``: one entry per UAV,
+    label, colour, [t, x, y] rows), events and the mission's figures."""
     lives = mission_lives(scenario, schedule, result)
     p = scenario.params
     return {
@@ -51,7 +50,9 @@ def mission_data(scenario: Scenario, result: MissionResult, schedule: EventSched
                    "servedAt": _num(lives.served_s[k]), "missedAt": _num(lives.missed_s[k]),
                    "reason": lives.reasons[k], "rate": _num(lives.rate_mbps[k]), "isNew": bool(lives.new[k])}
                   for k, h in enumerate(lives.ids)],
-        "waypoints": [[_num(t), _num(x), _num(y)] for t, x, y in np.asarray(result.waypoints).tolist()],
+        # one entry per UAV: a mission flies one; several (a fleet) are drawn each in its colour
+        "uavs": [{"label": result.method, "colour": draw.UAV,
+                  "waypoints": [[_num(t), _num(x), _num(y)] for t, x, y in result.waypoints.tolist()]}],
         "events": [{"t": _num(e.time_s), "kind": e.kind, "id": e.hotspot,
                     **({"x": _num(e.centre[0]), "y": _num(e.centre[1])} if e.kind == APPEAR else {})}
                    for e in (schedule or ())],
