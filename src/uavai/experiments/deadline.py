@@ -259,7 +259,8 @@ def summarise_deadline(rows: Sequence[Row]) -> list[Row]:
         out.append({
             "n_hotspots": n, "factor": f, "method": m, "instances": len(mine),
             "data_mbit": float(np.mean([r["data_mbit"] for r in mine])),
-            "ratio_mean": float(np.nanmean(ratio)), "ratio_min": float(np.nanmin(ratio)),
+            "ratio_mean": float(np.nanmean(ratio)) if np.isfinite(ratio).any() else math.nan,
+            "ratio_min": float(np.nanmin(ratio)) if np.isfinite(ratio).any() else math.nan,
             "served": float(np.mean([r["served"] for r in mine])),
             "met": sum(r["deadline_met"] for r in mine), "late_max_s": max(r["late_s"] for r in mine),
             "precision": true / flagged if flagged and filtered else math.nan,
@@ -468,7 +469,9 @@ def _write_csv(path: Any, rows: Sequence[Row]) -> None:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for r in rows:
-        w.writerow([repr(r[c]) if isinstance(r[c], float) else r[c] for c in COLUMNS])
+        # a ratio that does not exist (the upper bound delivered nothing) is an empty field, never 'nan'
+        w.writerow([("" if not math.isfinite(r[c]) else repr(r[c])) if isinstance(r[c], float) else r[c]
+                    for c in COLUMNS])
     with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
         fh.write(buf.getvalue())
 
@@ -492,7 +495,7 @@ def read_csv(path: Any, expected: int | None = None) -> list[Row] | None:
         if c in ("n_hotspots", "instance", "seed", "served", "deadline_met", "observed",
                  "perturbed_observed", "flagged", "true_flags", "replans"):
             return int(v)
-        return float(v)
+        return float(v) if v != "" else math.nan
 
     return [{c: parse(c, v) for c, v in zip(COLUMNS, line, strict=True)} for line in table[1:]]
 
