@@ -89,3 +89,13 @@ def test_full_knowledge_optimizer_fits_the_deadline_and_delivers_most(bundle):
     assert prior.deadline_met
     assert data_before_s(prior, deadline) <= data_before_s(full, deadline) * 1.05
     assert sum(e.kind in ("abnormal", "observed") for e in prior.events) == len(prior.observations)
+
+
+def test_a_deadline_shorter_than_any_service_serves_nothing_and_does_not_fail(bundle):
+    sc = random_scenario(6, 3)
+    for deadline in (1.0, 150.0):
+        inf = InFlight(bundle.world, threshold=threshold(bundle), hidden_demand=True)
+        res = simulate_mission(sc, make_planner("ain", bundle, seed=0),
+                               params=MissionParams(deadline_s=deadline), inflight=inf)
+        assert res.served == () and res.deadline_met
+        assert {r for _, r in res.missed} == {"deadline"}

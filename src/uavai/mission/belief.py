@@ -148,7 +148,10 @@ class InFlight:
         data = np.array([self.data_mbit(h, d) for h, d in zip(ids, true_data_mbit, strict=True)])
         problem = Problem(depot, centres, data, service, speed_mps, TSPWPParams(budget_s=float(budget_s)),
                           start=np.asarray(start, dtype=float))
-        route = prize_collect(problem, np.arange(len(ids), dtype=np.int64))
+        try:
+            route = prize_collect(problem, np.arange(len(ids), dtype=np.int64))
+        except SolverError:          # not even the way home fits: nothing more to serve
+            return []
         return [ids[k] for k in route]
 
 
