@@ -409,7 +409,7 @@ def plot_deadline(rows: Sequence[Row]):
     fs = sorted({s["factor"] for s in summary})
     ns = sorted({s["n_hotspots"] for s in summary})
     methods = [m for m in dict.fromkeys(s["method"] for s in summary) if m != UPPER]
-    fig = Figure(figsize=(5.2 * len(fs), 6.4), layout="constrained")
+    fig = Figure(figsize=(5.2 * len(fs), 7.4), layout="constrained")
     axes = fig.subplots(2, len(fs), squeeze=False)
     width = 0.8 / max(1, len(methods))
     cmap = [f"C{k % 10}" for k in range(len(methods))]
@@ -431,7 +431,8 @@ def plot_deadline(rows: Sequence[Row]):
         axes[0][col].axhline(95, color="k", lw=0.8, ls="--")
         axes[0][col].set_ylim(50, 110)
         axes[1][col].set_ylim(0, 105)
-    axes[0][0].legend(fontsize=6, loc="lower left", ncol=2)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
     return fig
 
 
