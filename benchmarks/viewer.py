@@ -106,7 +106,7 @@ def main() -> None:
         dyn, page = tmp / "dyn100.json", tmp / "mission.html"
         assert cli_main(["scenario", "--hotspots", "100", "--seed", "1", "--appear", "10", "--disappear",
                          "10", "--users-change", "5", "--out", str(dyn)]) == 0
-        assert cli_main(["mission", str(dyn), "--method", "optimizer", "--html", str(page)]) == 0
+        assert cli_main(["mission", str(dyn), "--method", "optimizer", "--quiet", "--html", str(page)]) == 0
         size_mb = page.stat().st_size / 1e6
         rows.append(("HTML viewer, 100-hotspot mission with 25 events, size", f"{size_mb:.3f} MB"))
         played = _play_in_browser(page)
