@@ -47,6 +47,13 @@ def no_replan(model=None, *, seed=0):
     return object()
 
 factory_not_callable = 3
+
+class Crashes(Reverse):
+    def plan(self, scenario):
+        return 1 / 0
+
+def plan_raises(model=None, *, seed=0):
+    return Crashes(seed)
 '''
 
 
@@ -138,6 +145,18 @@ def test_a_bad_plug_in_is_one_error_line_naming_it(plugin_dir, scenario_file, ca
         err = capsys.readouterr().err
         assert err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
         assert method in err
+
+
+def test_a_plug_in_whose_plan_raises_is_one_error_line(plugin_dir, scenario_file, capsys) -> None:
+    planner = make_planner("uavai_test_plugin:plan_raises", seed=4)
+    assert planner.seed == 4 and planner.name == "reverse"          # the plug-in's own attributes
+    with pytest.raises(PlannerError, match=r"planner plug-in 'uavai_test_plugin:plan_raises': plan raised "
+                                           r"ZeroDivisionError: division by zero"):
+        planner.plan(random_scenario(3, seed=0))
+    for command in ("plan", "mission"):
+        assert main([command, scenario_file, "--method", "uavai_test_plugin:plan_raises"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "ZeroDivisionError" in err and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("method", ["uavai_test_plugin_nope:factory", "broken-ep"])

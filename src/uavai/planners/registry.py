@@ -18,7 +18,8 @@ by :func:`planner_factory` or by hand; a class may carry them as class attribute
 Nothing here is imported before it is asked for: modules are imported when a method is resolved, and
 the entry points are read only for a name that is not built in (or to list them). Every failure of a
 plug-in (cannot be imported, no such factory, the factory raises, the object has no ``plan`` or
-``replan``) is one :class:`~uavai.planners.base.PlannerError` naming the plug-in.
+``replan``, or its ``plan`` or ``replan`` raises) is one :class:`~uavai.planners.base.PlannerError`
+naming the plug-in.
 """
 
 from __future__ import annotations
@@ -197,7 +198,36 @@ def make_planner(method: str, model: Any = None, *, seed: int = 0, **options: An
         raise PlannerError(f"planner plug-in {method!r}: its factory returned a value of type "
                            f"{type(planner).__name__} without {' and '.join(missing)} (a planner needs plan "
                            "and replan methods)")
-    return planner
+    return planner if info.source == BUILT_IN else PluginPlanner(method, planner)
+
+
+class PluginPlanner:
+    """A plug-in's planner as :func:`make_planner` returns it: ``plan`` and ``replan`` are the
+    plug-in's, with any exception other than a :class:`~uavai.errors.UavaiError` turned into one
+    :class:`~uavai.planners.base.PlannerError` naming the plug-in (a command prints it as one
+    ``error:`` line, not a traceback). Every other attribute is the plug-in planner's (``.planner``)."""
+
+    def __init__(self, method: str, planner: Any) -> None:
+        self.method, self.planner = method, planner
+        self.name = getattr(planner, "name", method)
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(self.__dict__["planner"], attr)
+
+    def _call(self, what: str, fn: Callable, *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except UavaiError:
+            raise
+        except Exception as exc:
+            raise PlannerError(f"planner plug-in {self.method!r}: {what} raised {type(exc).__name__}: "
+                               f"{exc}") from None
+
+    def plan(self, scenario: Any) -> Any:
+        return self._call("plan", self.planner.plan, scenario)
+
+    def replan(self, scenario: Any, start_xy: Any, route: Any, added: Any) -> Any:
+        return self._call("replan", self.planner.replan, scenario, start_xy, route, added)
 
 
 def list_planners() -> list[PlannerInfo | tuple[str, str, str]]:
