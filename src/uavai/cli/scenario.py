@@ -60,11 +60,13 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
               help="Hotspots that appear during the mission (inactive map ones, then fresh ones).")
 @click.option("--disappear", "n_disappear", type=click.IntRange(min=0), default=0, show_default=True,
               help="Active hotspots that disappear during the mission.")
+@click.option("--uavs", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="UAVs of the fleet, all at the depot (written as the file's fleet section when > 1).")
 @click.option("--users-change", "n_users", type=click.IntRange(min=0), default=0, show_default=True,
               help="Other active hotspots whose users are drawn anew during the mission.")
 def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
                      clusters: int, cluster_sigma: float | None, out: str, n_appear: int,
-                     n_disappear: int, n_users: int) -> None:
+                     n_disappear: int, n_users: int, uavs: int) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
     from uavai.errors import ScenarioError
     from uavai.fileio import check_target
@@ -88,8 +90,11 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         hmap = None if which == "test" else spec.build(params, spec.size_for(n_hotspots, params))
         events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
                                      n_users=n_users, hmap=hmap).to_list()
-    save_scenario(out, scenario, events=events)
+    from uavai.network.fleet import Fleet
+
+    save_scenario(out, scenario, events=events, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots of the {which} map (seed {seed}),"
                f" {len(scenario.users.hotspot)} users,"
                f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
-               + (f", {len(events)} events" if events else ""))
+               + (f", {len(events)} events" if events else "")
+               + (f", {uavs} UAVs" if uavs > 1 else ""))

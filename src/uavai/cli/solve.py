@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from uavai.cli import cli
+from uavai.cli._fleet import UAVS_HELP, is_fleet
 
 
 @cli.command("solve")
@@ -15,19 +16,23 @@ from uavai.cli import cli
               help="Seed of the solver's randomness.")
 @click.option("--budget", "budget_s", type=float, default=None,
               help="Hard bound on the completion time in seconds (default: none).")
+@click.option("--uavs", type=click.IntRange(1, 64), default=None, help=UAVS_HELP)
 @click.option("--time-limit", "time_limit_s", type=float, default=None, metavar="S",
               help="Stop the solver after S seconds (solvers with a time limit: `uavai solvers`).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
 @click.option("--quiet", "-q", is_flag=True,
               help="Summarise the route (first and last hotspots, counts) instead of every id.")
-def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None,
+def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | None, uavs: int | None,
                   time_limit_s: float | None, as_json: bool, quiet: bool) -> None:
-    """Solve the scenario in SCENARIO with an optimizer and print the route and its metrics."""
+    """Solve the scenario in SCENARIO with an optimizer and print the route and its metrics.
+
+    With K UAVs (--uavs or the file's fleet section) the fleet optimizer minimises the makespan and
+    the budget bounds every UAV's completion time (docs/fleet.md)."""
     import math
 
     from uavai.cli._output import print_result, route_result
     from uavai.errors import ParameterError
-    from uavai.network.scenario_io import load_scenario
+    from uavai.network.scenario_io import load_fleet_scenario
     from uavai.params import MAX_TIME_S, TSPWPParams
     from uavai.routing.solvers import solve, solvers
     from uavai.routing.tspwp import Problem
@@ -42,7 +47,15 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
             raise ParameterError(f"--time-limit: solver {solver!r} takes no time limit"
                                  f" (these do: {with_limit})")
         options["time_limit_s"] = float(time_limit_s)
-    scenario = load_scenario(scenario_file)
+    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
+    if is_fleet(scenario, fleet):
+        from uavai.cli._fleet import fleet_result, print_fleet_result
+        from uavai.routing.fleet import FleetProblem, solve_fleet
+
+        fp = FleetProblem.from_scenario(scenario, fleet, TSPWPParams(budget_s=budget_s))
+        sol = solve_fleet(fp, solver, seed=seed, **options)
+        print_fleet_result(fleet_result(scenario, fp, list(sol.routes), sol.time_s, solver=solver), as_json)
+        return
     problem = Problem.from_scenario(scenario, TSPWPParams(budget_s=budget_s))
     solution = solve(problem, solver, seed=seed, **options)
     print_result(route_result(scenario, problem, solution.route, solution.time_s, solver=solver), as_json,

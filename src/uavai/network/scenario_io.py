@@ -27,6 +27,7 @@ import numpy as np
 
 from uavai.errors import ParameterError, ScenarioError
 from uavai.fileio import atomic_write
+from uavai.network.fleet import Fleet, fleet_from_dict
 from uavai.network.scenario import DEPOT_ID, Scenario, Users, draw_users
 from uavai.params import (
     MAX_DEMAND_MBIT,
@@ -146,6 +147,29 @@ def load_scenario_document(path: str | os.PathLike) -> tuple[Scenario, dict[str,
 def load_scenario(path: str | os.PathLike) -> Scenario:
     """Read a scenario file (see :func:`load_scenario_document`)."""
     return load_scenario_document(path)[0]
+
+
+def fleet_of(scenario: Scenario, data: dict[str, Any], source: str = "scenario") -> Fleet:
+    """The fleet of a loaded document's ``fleet`` section (one UAV at the depot without it)."""
+    return fleet_from_dict(data.get("fleet"), scenario.depot, scenario.params.width_m,
+                           scenario.params.height_m, source)
+
+
+def load_fleet_scenario(path: str | os.PathLike, uavs: int | None = None
+                        ) -> tuple[Scenario, Fleet, dict[str, Any]]:
+    """Read a scenario file with its fleet: ``(scenario, fleet, document)``. ``uavs``, when given,
+    overrides the file's number of UAVs (all at the depot; a file with one depot per UAV must agree)."""
+    scenario, data = load_scenario_document(path)
+    fleet = fleet_of(scenario, data, os.fspath(path))
+    if uavs is not None:
+        if fleet.k == 1 and "fleet" not in data:
+            fleet = Fleet.shared(scenario.depot, uavs)
+        else:
+            try:
+                fleet = fleet.with_uavs(uavs)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{os.fspath(path)}: {exc}") from None
+    return scenario, fleet, data
 
 
 # -------------------------------------------------------------------------------------- validation
@@ -309,6 +333,8 @@ def _schema_message(error: Any, area: tuple[float, float, float]) -> str:
         return f"expected a non-empty string, got {_show(got)}"
     if kind == "minItems":
         return f"expected at least {expected} item(s), got none"
+    if kind == "maxItems":
+        return f"expected at most {expected} item(s), got {len(got)}"
     if kind == "const":
         return f"expected {_show(expected)}, got {_show(got)}"
     if kind == "enum":
@@ -499,6 +525,7 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     seed = int(data.get("seed", DEFAULT_SEED))
     users = _assemble_users(centres, explicit, fixed_counts, seed, params)
     drew = len(explicit) < len(hotspots)
+    fleet_from_dict(data.get("fleet"), depot, params.width_m, params.height_m, source)  # checked here
     try:
         scenario = Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
                             params=params, uav=uav, channel=channel,
@@ -512,12 +539,13 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
 # ----------------------------------------------------------------------------------------- writing
 
 
-def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None) -> dict[str, Any]:
+def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None,
+                     fleet: Fleet | None = None) -> dict[str, Any]:
     """The document :func:`save_scenario` writes: every parameter and every user explicit.
 
     ``params`` is written without ``depot_x``/``depot_y``: the depot is ``depot``. Users are listed
     under their hotspot, in their order in ``scenario.users``. ``events`` (a list), when given, is
-    stored as it is.
+    stored as it is; ``fleet``, when it is not the default one UAV at the depot, as ``fleet``.
     """
     if DEPOT_ID in scenario.ids:  # pragma: no cover - Scenario itself refuses it
         raise ScenarioError(f"hotspot id {DEPOT_ID!r} is reserved for the depot")
@@ -546,6 +574,9 @@ def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None) -> 
     doc["hotspots"] = hotspots
     if events is not None:
         doc["events"] = list(events)
+    section = fleet.to_dict(scenario.depot) if fleet is not None else None
+    if section is not None:
+        doc["fleet"] = section
     return doc
 
 
@@ -583,13 +614,13 @@ def _dumps(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _dumps_scenario(scenario: Scenario, events: list[Any] | None) -> str:
-    """``_dumps(scenario_to_dict(scenario, events=events))``, the same bytes, written straight from the
-    arrays (10,000 hotspots x 25 users in a fraction of a second instead of seconds): ``json.dumps``
-    writes a finite float as its ``repr``."""
-    head = scenario_to_dict(scenario.subset(np.zeros(0, dtype=np.int64)), events=events)
+def _dumps_scenario(scenario: Scenario, events: list[Any] | None, fleet: Fleet | None = None) -> str:
+    """``_dumps(scenario_to_dict(scenario, events=events, fleet=fleet))``, the same bytes, written
+    straight from the arrays (10,000 hotspots x 25 users in a fraction of a second instead of seconds):
+    ``json.dumps`` writes a finite float as its ``repr``."""
+    head = scenario_to_dict(scenario.subset(np.zeros(0, dtype=np.int64)), events=events, fleet=fleet)
     del head["hotspots"]
-    events_doc = head.pop("events", None)
+    trailing = {k: head.pop(k) for k in ("events", "fleet") if k in head}
     lines = _dumps(head).rstrip("\n").split("\n")[:-1]     # without the closing brace
     lines[-1] += ","
     users = scenario.users
@@ -614,17 +645,18 @@ def _dumps_scenario(scenario: Scenario, events: list[Any] | None) -> str:
                          for k in range(lo, hi)])
             body[-1] = body[-1][:-1]
             body.append(f"    ]}}{end}")
-        body.append("  ]" + ("," if events_doc is not None else ""))
+        body.append("  ]" + ("," if trailing else ""))
     else:
-        body.append('  "hotspots": []' + ("," if events_doc is not None else ""))
-    if events_doc is not None:
-        tail = _dumps({"events": events_doc}).rstrip("\n").split("\n")[1:-1]
+        body.append('  "hotspots": []' + ("," if trailing else ""))
+    if trailing:
+        tail = _dumps(trailing).rstrip("\n").split("\n")[1:-1]
         body.extend(tail)
     return "\n".join([*lines, *body, "}"]) + "\n"
 
 
-def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[Any] | None = None) -> None:
-    """Write ``scenario`` (and ``events``, if given) to ``path`` atomically; reloads exactly.
+def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[Any] | None = None,
+                  fleet: Fleet | None = None) -> None:
+    """Write ``scenario`` (and ``events`` and ``fleet``, if given) to ``path`` atomically; reloads exactly.
 
     Raises
     ------
@@ -632,7 +664,7 @@ def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[A
         When ``events`` cannot be written as JSON (e.g. it holds NaN) or ``path`` cannot be written.
     """
     try:
-        text = _dumps_scenario(scenario, events)
+        text = _dumps_scenario(scenario, events, fleet)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{os.fspath(path)}: cannot write as JSON: {exc}") from None
     try:
@@ -645,6 +677,8 @@ def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[A
 __all__ = [
     "DEFAULT_SEED",
     "FORMAT_VERSION",
+    "fleet_of",
+    "load_fleet_scenario",
     "load_scenario",
     "load_scenario_document",
     "save_scenario",

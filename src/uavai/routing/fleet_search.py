@@ -1,0 +1,513 @@
+"""Our fleet heuristic ``ils``: least makespan for K UAVs (docs/fleet.md).
+
+Works on any symmetric matrix of edge times over K depots and N hotspots whose sums along a closed route
+are that UAV's completion time (:attr:`uavai.routing.fleet.FleetProblem.time_cost`, or a planner's
+predicted times), so learned planners reuse it (:func:`improve_fleet`).
+
+1. Construction. Shared depot: route first, cluster second: one tour over every hotspot (our single-UAV
+   local search, :func:`uavai.routing.local_search.improve_tour`), cut into K consecutive pieces by an
+   exact split of least makespan, over every rotation and both directions of the tour. Own depots:
+   greedy insertion, each hotspot (in tour order) where the resulting makespan is least.
+2. Local search on the makespan: inter-route moves between the critical (last to return) UAV and each
+   other one: relocate (a hotspot moves), swap* (two hotspots trade routes, each inserted at its best
+   place in the other) and 2-opt* (the routes trade tails, either direction); best move first,
+   accepted when the larger of the two times decreases; then intra-route 2-opt + Or-opt
+   (``improve_tour``) on each changed route; repeated until neither finds anything.
+3. Iterated: ``kicks`` ruin-and-recreate perturbations (a hotspot and its nearest ones, 5-15 % of N,
+   are removed and greedily re-inserted where the makespan grows least), each followed by the local
+   search; record-to-record acceptance (within ``accept`` of the best makespan, shrinking linearly to
+   0); the best routes are returned.
+
+Deterministic: same seed, same routes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from uavai.errors import SolverError
+from uavai.routing.fleet import FleetProblem
+from uavai.routing.local_search import improve_tour, nearest_neighbour_tour
+
+_EPS = 1e-9
+#: Record-to-record acceptance: a kicked solution within this fraction of the best makespan becomes the
+#: current one, the threshold shrinking linearly to 0 over the kicks (docs/fleet.md).
+ACCEPT = 0.01
+#: Share of the hotspots one ruin removes: drawn uniformly between these fractions (at least 2 to 4).
+RUIN = (0.05, 0.15)
+
+
+def default_fleet_kicks(n: int, k: int) -> int:
+    """Ruin-and-recreate iterations of ``ils`` (measured with benchmarks/fleet.py, docs/fleet.md)."""
+    return 0 if k == 1 else max(100, 3 * n)
+
+
+# ------------------------------------------------------------------------------------------ kernels
+@njit(cache=True)
+def _cost(c, dep, nodes, m):
+    if m == 0:
+        return 0.0
+    t = c[dep, nodes[0]] + c[nodes[m - 1], dep]
+    for i in range(m - 1):
+        t += c[nodes[i], nodes[i + 1]]
+    return t
+
+
+@njit(cache=True)
+def _split(c, dep, tour, kk):
+    """Least-makespan cut of ``tour`` (hotspot nodes) into at most ``kk`` consecutive pieces from the
+    depot ``dep``, over every rotation and both directions. Returns (cut starts (kk + 1,), order)."""
+    n = len(tour)
+    best = np.inf
+    best_cuts = np.zeros(kk + 1, dtype=np.int64)
+    best_seq = tour.copy()
+    seq = np.empty(n, dtype=np.int64)
+    path = np.empty(n + 1)
+    f = np.empty((kk + 1, n + 1))
+    arg = np.zeros((kk + 1, n + 1), dtype=np.int64)
+    for direction in range(2):
+        for r in range(n):
+            for i in range(n):
+                if direction == 0:
+                    seq[i] = tour[(r + i) % n]
+                else:
+                    seq[i] = tour[(r - i) % n]
+            path[0] = 0.0
+            for i in range(1, n):
+                path[i] = path[i - 1] + c[seq[i - 1], seq[i]]
+            # f[k, j]: best makespan of the first j nodes in k pieces
+            for j in range(n + 1):
+                f[0, j] = np.inf
+            f[0, 0] = 0.0
+            for k in range(1, kk + 1):
+                for j in range(n + 1):
+                    f[k, j] = f[k - 1, j]
+                    arg[k, j] = j
+                    for i in range(j):
+                        piece = c[dep, seq[i]] + path[j - 1] - path[i] + c[seq[j - 1], dep]
+                        v = max(f[k - 1, i], piece)
+                        if v < f[k, j] - _EPS:
+                            f[k, j] = v
+                            arg[k, j] = i
+            if f[kk, n] < best - _EPS:
+                best = f[kk, n]
+                j = n
+                for k in range(kk, 0, -1):
+                    best_cuts[k] = j
+                    j = arg[k, j]
+                best_cuts[0] = 0
+                best_seq[:] = seq
+    return best_cuts, best_seq
+
+
+@njit(cache=True)
+def _insert_greedy(c, deps, rt, ln, tt, nodes):
+    """Insert each of ``nodes`` where the resulting makespan is least (ties: least added time)."""
+    kk = len(deps)
+    for v in nodes:
+        ms = 0.0
+        for k in range(kk):
+            ms = max(ms, tt[k])
+        best_s = np.inf
+        best_d = np.inf
+        bk = -1
+        bp = -1
+        for k in range(kk):
+            m = ln[k]
+            for p in range(m + 1):
+                a = deps[k] if p == 0 else rt[k, p - 1]
+                b = deps[k] if p == m else rt[k, p]
+                d = c[a, v] + c[v, b] - (c[a, b] if m > 0 else 0.0)
+                s = max(ms, tt[k] + d)
+                if s < best_s - _EPS or (s <= best_s + _EPS and d < best_d):
+                    best_s, best_d, bk, bp = s, d, k, p
+        for q in range(ln[bk], bp, -1):
+            rt[bk, q] = rt[bk, q - 1]
+        rt[bk, bp] = v
+        ln[bk] += 1
+        tt[bk] += best_d
+
+
+@njit(cache=True)
+def _prefix(c, dep, nodes, m, pre, inn):
+    """pre[i]: time from the depot through the first i nodes; inn[i]: internal time of nodes i..m-1."""
+    pre[0] = 0.0
+    for i in range(1, m + 1):
+        a = dep if i == 1 else nodes[i - 2]
+        pre[i] = pre[i - 1] + c[a, nodes[i - 1]]
+    inn[m] = 0.0
+    if m > 0:
+        inn[m - 1] = 0.0
+    for i in range(m - 2, -1, -1):
+        inn[i] = inn[i + 1] + c[nodes[i], nodes[i + 1]]
+
+
+@njit(cache=True)
+def _top3(c, dep, nodes, m, others, mo, cost3, edge3):
+    """For each node of ``others[:mo]``: its three cheapest insertion edges into ``nodes[:m]`` (edge t
+    lies before position t) and their added times, cheapest first."""
+    for u in range(mo):
+        v = others[u]
+        for r in range(3):
+            cost3[u, r] = np.inf
+            edge3[u, r] = -1
+        prev = dep
+        for t in range(m + 1):
+            nxt = dep if t == m else nodes[t]
+            d = c[prev, v] + c[v, nxt] - c[prev, nxt]
+            if d < cost3[u, 2]:
+                if d < cost3[u, 1]:
+                    cost3[u, 2], edge3[u, 2] = cost3[u, 1], edge3[u, 1]
+                    if d < cost3[u, 0]:
+                        cost3[u, 1], edge3[u, 1] = cost3[u, 0], edge3[u, 0]
+                        cost3[u, 0], edge3[u, 0] = d, t
+                    else:
+                        cost3[u, 1], edge3[u, 1] = d, t
+                else:
+                    cost3[u, 2], edge3[u, 2] = d, t
+            prev = nxt
+
+
+@njit(cache=True)
+def _insert_without(cost3, edge3, u, i, merged):
+    """Least added time of node u (row of the top-3 tables) in a route whose position i is removed (the
+    edges i and i + 1 disappear, ``merged`` is the insertion cost on the new edge) and its position."""
+    for r in range(3):
+        t = edge3[u, r]
+        if t < 0:
+            break
+        if t != i and t != i + 1:
+            if cost3[u, r] < merged:
+                return cost3[u, r], (t if t < i else t - 1)
+            break
+    return merged, i
+
+
+@njit(cache=True)
+def _remove_insert(rt, k, m, skip, v, pos):
+    """Route k (m nodes): drop position ``skip``, then put ``v`` at position ``pos``."""
+    for t in range(skip, m - 1):
+        rt[k, t] = rt[k, t + 1]
+    for t in range(m - 1, pos, -1):
+        rt[k, t] = rt[k, t - 1]
+    rt[k, pos] = v
+
+
+@njit(cache=True)
+def _inter(c, deps, rt, ln, tt, dirty):
+    """Inter-route local search on the makespan (relocate, swap, 2-opt*); marks changed routes."""
+    kk = len(deps)
+    nmax = rt.shape[1]
+    pre_a = np.empty(nmax + 1)
+    inn_a = np.empty(nmax + 1)
+    pre_b = np.empty(nmax + 1)
+    inn_b = np.empty(nmax + 1)
+    bb = np.empty(nmax, dtype=np.int64)
+    buf = np.empty(2 * nmax, dtype=np.int64)
+    c3a = np.empty((nmax, 3))
+    c3b = np.empty((nmax, 3))
+    e3a = np.empty((nmax, 3), dtype=np.int64)
+    e3b = np.empty((nmax, 3), dtype=np.int64)
+    moved = False
+    while True:
+        a = 0
+        for k in range(1, kk):
+            if tt[k] > tt[a]:
+                a = k
+        ta = tt[a]
+        ma = ln[a]
+        da = deps[a]
+        best_g = _EPS * max(1.0, ta)
+        kind = -1
+        mb_b = -1
+        mi = -1
+        mj = -1
+        mo = 0
+        _prefix(c, da, rt[a], ma, pre_a, inn_a)
+        for b in range(kk):
+            if b == a:
+                continue
+            tb = tt[b]
+            mb = ln[b]
+            db = deps[b]
+            # relocate: node i of a into edge j of b
+            for i in range(ma):
+                v = rt[a, i]
+                p = da if i == 0 else rt[a, i - 1]
+                q = da if i == ma - 1 else rt[a, i + 1]
+                rem = c[p, v] + c[v, q] - (c[p, q] if ma > 1 else 0.0)
+                ta2 = ta - rem
+                for j in range(mb + 1):
+                    x = db if j == 0 else rt[b, j - 1]
+                    y = db if j == mb else rt[b, j]
+                    add = c[x, v] + c[v, y] - (c[x, y] if mb > 0 else 0.0)
+                    tb2 = tb + add
+                    g = ta - max(ta2, tb2)
+                    if g > best_g:
+                        best_g, kind, mb_b, mi, mj = g, 0, b, i, j
+            # swap*: node i of a and node j of b trade routes, each at its best place in the other
+            # (top-3 insertion tables: O(|a| |b|) per pair of routes)
+            _top3(c, da, rt[a], ma, rt[b], mb, c3b, e3b)       # nodes of b into a
+            _top3(c, db, rt[b], mb, rt[a], ma, c3a, e3a)       # nodes of a into b
+            for i in range(ma):
+                v = rt[a, i]
+                p = da if i == 0 else rt[a, i - 1]
+                q = da if i == ma - 1 else rt[a, i + 1]
+                rem_a = c[p, v] + c[v, q] - c[p, q]
+                for j in range(mb):
+                    w = rt[b, j]
+                    x = db if j == 0 else rt[b, j - 1]
+                    y = db if j == mb - 1 else rt[b, j + 1]
+                    ins_w, pw = _insert_without(c3b, e3b, j, i, c[p, w] + c[w, q] - c[p, q])
+                    ta2 = ta - rem_a + ins_w
+                    if ta - ta2 <= best_g:
+                        continue
+                    ins_v, pv = _insert_without(c3a, e3a, i, j, c[x, v] + c[v, y] - c[x, y])
+                    tb2 = tb - (c[x, w] + c[w, y] - c[x, y]) + ins_v
+                    g = ta - max(ta2, tb2)
+                    if g > best_g:
+                        best_g, kind, mb_b, mi, mj, mo = g, 1, b, i, j, pw * (nmax + 1) + pv
+            # 2-opt*: head of a (i nodes) + tail of b (from j), head of b (j nodes) + tail of a (from i)
+            for orient in range(2):
+                for t in range(mb):
+                    bb[t] = rt[b, t] if orient == 0 else rt[b, mb - 1 - t]
+                _prefix(c, db, bb, mb, pre_b, inn_b)
+                for i in range(ma + 1):
+                    ha = da if i == 0 else rt[a, i - 1]
+                    for j in range(mb + 1):
+                        if (i == 0 and j == 0) or (i == ma and j == mb):
+                            continue
+                        hb = db if j == 0 else bb[j - 1]
+                        if j < mb:
+                            ta2 = pre_a[i] + c[ha, bb[j]] + inn_b[j] + c[bb[mb - 1], da]
+                        else:
+                            ta2 = pre_a[i] + (c[ha, da] if i > 0 else 0.0)
+                        if i < ma:
+                            tb2 = pre_b[j] + c[hb, rt[a, i]] + inn_a[i] + c[rt[a, ma - 1], db]
+                        else:
+                            tb2 = pre_b[j] + (c[hb, db] if j > 0 else 0.0)
+                        g = ta - max(ta2, tb2)
+                        if g > best_g:
+                            best_g, kind, mb_b, mi, mj, mo = g, 2, b, i, j, orient
+        if kind < 0:
+            return moved
+        moved = True
+        b = mb_b
+        mb = ln[b]
+        if kind == 0:
+            v = rt[a, mi]
+            for t in range(mi, ma - 1):
+                rt[a, t] = rt[a, t + 1]
+            ln[a] = ma - 1
+            for t in range(mb, mj, -1):
+                rt[b, t] = rt[b, t - 1]
+            rt[b, mj] = v
+            ln[b] = mb + 1
+        elif kind == 1:
+            v = rt[a, mi]
+            w = rt[b, mj]
+            _remove_insert(rt, a, ma, mi, w, mo // (nmax + 1))
+            _remove_insert(rt, b, mb, mj, v, mo % (nmax + 1))
+        else:
+            for t in range(mb):
+                bb[t] = rt[b, t] if mo == 0 else rt[b, mb - 1 - t]
+            na = 0
+            for t in range(mi):
+                buf[na] = rt[a, t]
+                na += 1
+            for t in range(mj, mb):
+                buf[na] = bb[t]
+                na += 1
+            nb = 0
+            for t in range(mj):
+                buf[nmax + nb] = bb[t]
+                nb += 1
+            for t in range(mi, ma):
+                buf[nmax + nb] = rt[a, t]
+                nb += 1
+            for t in range(na):
+                rt[a, t] = buf[t]
+            for t in range(nb):
+                rt[b, t] = buf[nmax + t]
+            ln[a] = na
+            ln[b] = nb
+        tt[a] = _cost(c, deps[a], rt[a], ln[a])
+        tt[b] = _cost(c, deps[b], rt[b], ln[b])
+        dirty[a] = True
+        dirty[b] = True
+
+
+@njit(cache=True)
+def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
+    """Remove ``seed_node`` and its q - 1 nearest hotspots (``rank``: hotspots by time from each)."""
+    kk = len(deps)
+    out = np.empty(q, dtype=np.int64)
+    out[0] = seed_node
+    cnt = 1
+    for t in range(rank.shape[1]):
+        if cnt >= q:
+            break
+        v = rank[seed_node, t]
+        if v != seed_node:
+            out[cnt] = v
+            cnt += 1
+    out = out[:cnt]
+    for k in range(kk):
+        m = 0
+        for t in range(ln[k]):
+            v = rt[k, t]
+            keep = True
+            for u in out:
+                if u == v:
+                    keep = False
+                    break
+            if keep:
+                rt[k, m] = v
+                m += 1
+        ln[k] = m
+        tt[k] = _cost(c, deps[k], rt[k], m)
+    return out
+
+
+# ---------------------------------------------------------------------------------------- driver
+def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: np.ndarray,
+           dirty: np.ndarray) -> None:
+    """2-opt + Or-opt on every dirty route (our single-UAV local search), depot fixed at the front."""
+    for k in np.flatnonzero(dirty):
+        m = int(ln[k])
+        if m >= 3:
+            nodes = np.concatenate([[deps[k]], rt[k, :m]])
+            tour = improve_tour(c[np.ix_(nodes, nodes)], np.arange(m + 1))
+            tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+            rt[k, :m] = nodes[tour[1:]]
+            tt[k] = _cost(c, deps[k], rt[k], m)
+        dirty[k] = False
+
+
+def _local_search(c, deps, rt, ln, tt) -> None:
+    dirty = np.ones(len(deps), dtype=np.bool_)
+    _intra(c, deps, rt, ln, tt, dirty)
+    for _ in range(100):
+        if not _inter(c, deps, rt, ln, tt, dirty):
+            break
+        _intra(c, deps, rt, ln, tt, dirty)
+
+
+def _key(tt: np.ndarray) -> tuple[float, float]:
+    return float(tt.max()), float(tt.sum())
+
+
+def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    tol = 1e-9 * max(1.0, b[0])
+    return a[0] < b[0] - tol or (a[0] <= b[0] + tol and a[1] < b[1] - tol)
+
+
+def construct(c: np.ndarray, deps: np.ndarray, hotspots: np.ndarray) -> list[np.ndarray]:
+    """Step 1: initial routes (node ids of ``c``) over ``hotspots`` for the UAVs at ``deps``."""
+    kk = len(deps)
+    n = len(hotspots)
+    if n == 0:
+        return [np.zeros(0, dtype=np.int64) for _ in range(kk)]
+    nodes = np.concatenate([[deps[0]], hotspots])
+    sub = np.ascontiguousarray(c[np.ix_(nodes, nodes)])
+    tour = improve_tour(sub, nearest_neighbour_tour(sub, 0))
+    tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+    order = nodes[tour[1:]]
+    if np.all(deps == deps[0]) or kk == 1:
+        cuts, seq = _split(c, int(deps[0]), order, kk)
+        return [seq[cuts[k]: cuts[k + 1]].copy() for k in range(kk)]
+    rt = np.zeros((kk, n), dtype=np.int64)
+    ln = np.zeros(kk, dtype=np.int64)
+    tt = np.zeros(kk)
+    _insert_greedy(c, deps, rt, ln, tt, order)
+    return [rt[k, : ln[k]].copy() for k in range(kk)]
+
+
+def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, kicks: int = 0,
+                  seed: int = 0, accept: float = ACCEPT) -> list[np.ndarray]:
+    """Steps 2-3 on routes of node ids of the symmetric time matrix ``c`` (route k from node deps[k]).
+
+    Returns routes over the same nodes whose makespan (largest closed-route sum of ``c``) is never
+    larger than the input's; same seed, same routes.
+    """
+    c = np.ascontiguousarray(c, dtype=np.float64)
+    deps = np.ascontiguousarray(deps, dtype=np.int64)
+    kk = len(deps)
+    if len(routes) != kk:
+        raise SolverError(f"fleet local search: {len(routes)} routes for {kk} depots")
+    if c.ndim != 2 or c.shape[0] != c.shape[1] or not np.isfinite(c).all():
+        raise SolverError("fleet local search: expected a finite square time matrix")
+    hot = np.concatenate([np.zeros(0, dtype=np.int64), *[np.asarray(r, dtype=np.int64) for r in routes]])
+    n = len(hot)
+    if kicks < 0:
+        raise SolverError(f"fleet local search: expected kicks >= 0, got {kicks}")
+    rt = np.zeros((kk, max(n, 1)), dtype=np.int64)
+    ln = np.zeros(kk, dtype=np.int64)
+    for k, r in enumerate(routes):
+        ln[k] = len(r)
+        rt[k, : len(r)] = r
+    tt = np.array([_cost_py(c, int(deps[k]), rt[k], int(ln[k])) for k in range(kk)])
+    if n == 0 or kk == 1:
+        if kk == 1:
+            _intra(c, deps, rt, ln, tt, np.ones(1, dtype=np.bool_))
+        return [rt[k, : ln[k]].copy() for k in range(kk)]
+    _local_search(c, deps, rt, ln, tt)
+    best = (rt.copy(), ln.copy(), tt.copy())
+    cur = (rt.copy(), ln.copy(), tt.copy())
+    if kicks and n >= 4:
+        rng = np.random.default_rng(seed)
+        rank = np.ascontiguousarray(hot[np.argsort(c[np.ix_(hot, hot)], axis=1, kind="stable")])
+        full_rank = np.zeros((c.shape[0], n), dtype=np.int64)
+        full_rank[hot] = rank
+        lo, hi = max(2, round(RUIN[0] * n)), max(4, round(RUIN[1] * n))
+        for it in range(kicks):
+            q = int(rng.integers(lo, hi + 1))
+            v = int(hot[rng.integers(n)])
+            removed = _ruin(c, deps, rt, ln, tt, v, min(q, n), full_rank)
+            rng.shuffle(removed)
+            _insert_greedy(c, deps, rt, ln, tt, removed)
+            _local_search(c, deps, rt, ln, tt)
+            key = _key(tt)
+            best_key = _key(best[2])
+            # record-to-record travel: within a threshold of the best, shrinking linearly to 0
+            threshold = accept * (1.0 - it / kicks) * best_key[0]
+            if key[0] <= best_key[0] + threshold or not _better(_key(cur[2]), key):
+                cur = (rt.copy(), ln.copy(), tt.copy())
+                if _better(key, best_key):
+                    best = (rt.copy(), ln.copy(), tt.copy())
+            else:
+                rt[:], ln[:], tt[:] = cur[0], cur[1], cur[2]
+    rt, ln, _ = best
+    return [rt[k, : ln[k]].copy() for k in range(kk)]
+
+
+def _cost_py(c: np.ndarray, dep: int, nodes: np.ndarray, m: int) -> float:
+    return float(_cost(c, dep, nodes, m))
+
+
+# -------------------------------------------------------------------------------------------- solvers
+def solve_fleet_ils(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None,
+                    accept: float = ACCEPT) -> list[np.ndarray]:
+    """Our heuristic (module docstring); one UAV: the single-UAV ``default`` solver exactly."""
+    if fp.k == 1:
+        from uavai.routing.solvers import solve
+
+        return [solve(fp.uav_problem(0), "default", seed=seed).route]
+    kicks = default_fleet_kicks(fp.n, fp.k) if kicks is None else kicks
+    if isinstance(kicks, bool) or not isinstance(kicks, int | np.integer) or kicks < 0:
+        raise SolverError(f"ils: expected kicks an integer >= 0, got {kicks!r}")
+    c = fp.time_cost
+    deps = np.arange(fp.k, dtype=np.int64)
+    routes = construct(c, deps, np.arange(fp.k, fp.k + fp.n, dtype=np.int64))
+    routes = improve_fleet(c, deps, routes, kicks=int(kicks), seed=seed, accept=float(accept))
+    return [r - fp.k for r in routes]
+
+
+def solve_fleet_default(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None) -> list[np.ndarray]:
+    """``exact`` for N <= 10 and K <= 3 (K > 1), else ``ils``; one UAV: the single-UAV default."""
+    from uavai.routing.fleet_exact import MAX_EXACT_K, MAX_EXACT_N, solve_fleet_exact
+
+    if 1 < fp.k <= MAX_EXACT_K and fp.n <= MAX_EXACT_N:
+        return solve_fleet_exact(fp, seed)
+    return solve_fleet_ils(fp, seed, kicks=kicks)

@@ -1,0 +1,66 @@
+"""``--uavs K`` on uavai scenario / solve / plan / mission (docs/fleet.md)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from uavai.cli import main
+
+
+def run(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture
+def s12(tmp_path: Path, capsys: pytest.CaptureFixture) -> Path:
+    path = tmp_path / "s12.json"
+    assert run(capsys, "scenario", "--hotspots", "12", "--seed", "2", "--out", str(path))[0] == 0
+    return path
+
+
+def test_scenario_writes_the_fleet(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "f.json"
+    code, out, _ = run(capsys, "scenario", "--hotspots", "6", "--uavs", "3", "--out", str(path))
+    assert code == 0 and out.rstrip().endswith(", 3 UAVs")
+    assert json.loads(path.read_text())["fleet"] == {"uavs": 3}
+    code, out, _ = run(capsys, "solve", str(path), "--json")
+    result = json.loads(out)
+    assert result["n_uavs"] == 3 and len(result["uavs"]) == 3
+
+
+def test_solve_fleet_json(s12: Path, capsys: pytest.CaptureFixture) -> None:
+    code, out, err = run(capsys, "solve", str(s12), "--uavs", "3", "--json")
+    assert code == 0 and err == "" and len(out.splitlines()) == 1
+    r = json.loads(out)
+    assert r["makespan_s"] == r["completion_time_s"] == max(u["completion_time_s"] for u in r["uavs"])
+    assert r["distance_m"] == pytest.approx(sum(u["distance_m"] for u in r["uavs"]))
+    assert r["sum_rate_mbps"] == pytest.approx(sum(u["sum_rate_mbps"] for u in r["uavs"]))
+    served = [h for u in r["uavs"] for h in u["route"]]
+    assert len(served) == len(set(served)) == 12 - len(r["skipped"])
+    code, text, _ = run(capsys, "solve", str(s12), "--uavs", "3")
+    assert code == 0 and "12 hotspots, 3 UAVs" in text and "makespan" in text
+
+
+def test_one_uav_is_todays_output(s12: Path, capsys: pytest.CaptureFixture) -> None:
+    _, plain, _ = run(capsys, "solve", str(s12), "--json")
+    _, one, _ = run(capsys, "solve", str(s12), "--json", "--uavs", "1")
+    a, b = json.loads(plain), json.loads(one)
+    a.pop("plan_time_ms"), b.pop("plan_time_ms")
+    assert a == b and "uavs" not in a
+
+
+@pytest.mark.parametrize("args", [("--uavs", "0"), ("--uavs", "65"), ("--uavs", "x")])
+def test_bad_uavs(s12: Path, capsys: pytest.CaptureFixture, args: tuple[str, ...]) -> None:
+    code, out, err = run(capsys, "solve", str(s12), *args)
+    assert code == 2 and out == "" and "--uavs" in err
+
+
+def test_unknown_fleet_solver(s12: Path, capsys: pytest.CaptureFixture) -> None:
+    code, out, err = run(capsys, "solve", str(s12), "--uavs", "2", "--solver", "two-opt")
+    assert code == 2 and out == ""
+    assert err.startswith("error: unknown fleet solver 'two-opt'") and err.count("\n") == 1
