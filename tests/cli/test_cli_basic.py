@@ -162,7 +162,7 @@ def test_help_does_not_import_heavy_modules() -> None:
 
 @pytest.mark.parametrize(("args", "message"), [
     (["solve"], "error: Missing argument 'SCENARIO'. (see 'uavai solve --help')"),
-    (["solve", "--bogus", "x"], "error: No such option '--bogus'. (see 'uavai solve --help')"),
+    (["solve", "--zzqq", "x"], "error: No such option '--zzqq'. (see 'uavai solve --help')"),
     (["frob"], "error: No such command 'frob'."),
     (["reproduce", "--instances", "0"],
      "error: Invalid value for '--instances': 0 is not in the range x>=1. (see 'uavai reproduce --help')"),
