@@ -65,8 +65,9 @@ def test_imports_point_down_the_pipeline() -> None:
 
 def test_no_planner_imports_another_planner() -> None:
     # modules of uavai.planners that are no planner: the protocol, the registry, the shared steps
+    # (active inference; the fleet machinery, which makes single-UAV planners by name)
     shared = {"uavai.planners", "uavai.planners.base", "uavai.planners.registry",
-              "uavai.planners.active_inference"}
+              "uavai.planners.active_inference", "uavai.planners.fleet"}
     wrong = [f"{m} -> {o}" for m, imported in _graph().items() if m.startswith("uavai.planners.")
              and m not in shared for o in imported if o.startswith("uavai.planners") and o not in shared]
     assert wrong == []

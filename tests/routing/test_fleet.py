@@ -11,9 +11,10 @@ from uavai.errors import RouteError, SolverError
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.params import TSPWPParams
-from uavai.routing.fleet import FleetProblem, fleet_metrics, route_times_s, solve_fleet, validate_routes
+from uavai.routing.fleet import FleetProblem, fleet_metrics, route_times_s, validate_routes
 from uavai.routing.fleet_exact import solve_fleet_exact
 from uavai.routing.fleet_search import construct, improve_fleet
+from uavai.routing.fleet_solvers import solve_fleet
 from uavai.routing.solvers import solve
 from uavai.routing.tspwp import Problem
 

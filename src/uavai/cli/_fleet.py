@@ -81,3 +81,91 @@ def print_fleet_result(result: dict[str, Any], as_json: bool) -> None:
     import json
 
     click.echo(json.dumps(result, allow_nan=False) if as_json else format_fleet_result(result))
+
+
+def write_fleet_trajectory_csv(path: str, result: Any) -> int:
+    """q_u(t) of every UAV and slot as CSV rows ``uav,slot,t_s,x_m,y_m``; returns the rows written."""
+    import csv
+
+    import numpy as np
+
+    from uavai.errors import UavaiError
+    from uavai.fileio import atomic_write
+
+    qs = [u.trajectory() for u in result.uavs]
+    if not all(np.all(np.isfinite(q)) for q in qs):
+        raise UavaiError(f"{path}: the trajectory has a non-finite position or time; nothing written")
+    with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["uav", "slot", "t_s", "x_m", "y_m"])
+        for k, q in enumerate(qs):
+            for s, (t, x, y) in enumerate(q, start=1):
+                out.writerow([k, s, repr(float(t)), repr(float(x)), repr(float(y))])
+    return sum(len(q) for q in qs)
+
+
+def _fleet_summary(result: Any, n_known: int) -> str:
+    d = result.to_dict()
+    lines = [
+        f"method            {d['method']}, {d['n_uavs']} UAVs",
+        f"served            {len(d['served'])} of {n_known} hotspots",
+        f"makespan          {d['makespan_s']:.1f} s (the last UAV back)",
+        f"distance          {d['distance_m']:.1f} m in total",
+        f"sum-rate          {d['sum_rate_mbps']:.1f} Mbit/s",
+        f"plan time         {d['plan_ms']:.2f} ms",
+    ]
+    if len(result.replan_ms):
+        lines.append(f"replans           {len(result.replan_ms)}, p50 {d['replan_ms_p50']:.3f} ms,"
+                     f" max {d['replan_ms_max']:.3f} ms")
+    for u in d["uavs"]:
+        lines.append(f"UAV {u['uav']:<13} {len(u['served'])} served, {u['distance_m']:.1f} m, "
+                     f"back at {u['completion_time_s']:.1f} s")
+    if d["deadline_s"] is not None:
+        met = "met" if d["deadline_met"] else "NOT met"
+        lines.append(f"deadline          {d['deadline_s']:.1f} s, {met}")
+    for m in d["missed"]:
+        lines.append(f"missed            {m['hotspot']} (UAV {m['uav']}): {m['reason']}")
+    return "\n".join(lines)
+
+
+def fleet_mission(scenario: Scenario, schedule: Any, fleet: Fleet, model_path: str | None, method: str,
+                  seed: int,
+                  deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
+                  gif_path: str | None, frames: int, png_path: str | None) -> None:
+    """``uavai mission`` with K UAVs (docs/fleet.md)."""
+    import json
+
+    from uavai.cli._output import check_finite
+    from uavai.fileio import check_target
+    from uavai.mission.fleet import simulate_fleet
+    from uavai.mission.simulator import MissionParams
+    from uavai.planners import check_planner_size
+    from uavai.planners.fleet import make_fleet_planner
+
+    for target in (trajectory_path, gif_path, png_path):
+        if target is not None:
+            check_target(target)
+    params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
+    check_planner_size(method, scenario.n + sum(e.kind == "appear" for e in schedule))
+    model = None
+    if model_path is not None:
+        from uavai.learning.model_io import load_model
+
+        model = load_model(model_path)
+    planner = make_fleet_planner(method, model, seed=seed)
+    result = simulate_fleet(scenario, fleet, planner, schedule, params)
+    summary = result.to_dict()
+    check_finite(summary, "mission")
+    if trajectory_path is not None:
+        write_fleet_trajectory_csv(trajectory_path, result)
+    if png_path is not None or gif_path is not None:
+        from uavai.mission.fleet_figures import animate_fleet_mission, plot_fleet_mission
+
+        if png_path is not None:
+            plot_fleet_mission(png_path, scenario, result, schedule)
+        if gif_path is not None:
+            animate_fleet_mission(gif_path, scenario, result, schedule, frames=frames)
+    if as_json:
+        click.echo(json.dumps(summary, allow_nan=False))
+    else:
+        click.echo(_fleet_summary(result, scenario.n + sum(e.kind == "appear" for e in schedule)))

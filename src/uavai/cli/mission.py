@@ -8,6 +8,7 @@ import json
 import click
 
 from uavai.cli import cli
+from uavai.cli._fleet import UAVS_HELP, fleet_mission, is_fleet
 from uavai.errors import ParameterError, ScenarioError
 
 
@@ -107,11 +108,33 @@ def _summary(result, n_known: int, quiet: bool = False) -> str:
               help="Count the missed hotspots by reason instead of listing them.")
 @click.option("--html", "html_path", metavar="FILE", default=None,
               help="Write the mission viewer: one self-contained HTML file (play button, slider).")
+@click.option("--uavs", type=click.IntRange(1, 64), default=None, help=UAVS_HELP)
+@click.option("--plot", "png_path", metavar="FILE", default=None,
+              help="With K UAVs: write a PNG of every UAV's trajectory, one colour each.")
 def mission_command(scenario_file: str, model_path: str | None, method: str, seed: int,
                     deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
                     gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
-                    open_loop: bool, quiet: bool, html_path: str | None) -> None:
-    """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md)."""
+                    open_loop: bool, quiet: bool, html_path: str | None, uavs: int | None,
+                    png_path: str | None) -> None:
+    """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md).
+
+    With K UAVs (--uavs or the file's fleet section) METHOD's fleet planner flies them at once
+    (docs/fleet.md)."""
+    from uavai.network.scenario_io import load_fleet_scenario
+
+    scenario0, fleet, _ = load_fleet_scenario(scenario_file, uavs)
+    if is_fleet(scenario0, fleet):
+        if use_filter or hidden_demand or open_loop:
+            raise ParameterError("--filter, --hidden-demand and --open-loop: single-UAV missions only "
+                                 "(give --uavs 1)")
+        if html_path is not None:
+            raise ParameterError("--html: single-UAV missions only for now; use --plot or --animate")
+        scenario, schedule = load_mission_file(scenario_file)
+        fleet_mission(scenario, schedule, fleet, model_path, method, seed, deadline_s, slot_s, as_json,
+                      trajectory_path, gif_path, frames, png_path)
+        return
+    if png_path is not None:
+        raise ParameterError("--plot: fleet missions only (--uavs K > 1); use --animate for one UAV")
     from uavai.cli._output import check_finite
     from uavai.fileio import check_target
     from uavai.mission.simulator import MissionParams, simulate_mission

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from uavai.cli import cli
+from uavai.cli._fleet import UAVS_HELP, is_fleet
 
 
 @cli.command("plan")
@@ -15,23 +16,42 @@ from uavai.cli import cli
               help="Planner: a name of `uavai planners` or package.module:factory.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the planner's randomness (probable words, kicks).")
+@click.option("--uavs", type=click.IntRange(1, 64), default=None, help=UAVS_HELP)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (docs/model.md §7 keys).")
 @click.option("--quiet", "-q", is_flag=True,
               help="Summarise the route (first and last hotspots, counts) instead of every id.")
-def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, as_json: bool,
-                 quiet: bool) -> None:
-    """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics."""
+def plan_command(scenario_file: str, model_file: str | None, method: str, seed: int, uavs: int | None,
+                 as_json: bool, quiet: bool) -> None:
+    """Plan the mission of SCENARIO with the world model in MODEL and print the route and its metrics.
+
+    With K UAVs (--uavs or the file's fleet section) METHOD's fleet planner plans K routes
+    (docs/fleet.md)."""
     import time
 
     from uavai.cli._output import print_result, route_result
     from uavai.learning.model_io import load_model
-    from uavai.network.scenario_io import load_scenario
+    from uavai.network.scenario_io import load_fleet_scenario
     from uavai.planners import check_planner_size, make_planner
     from uavai.routing.tspwp import Problem
 
-    scenario = load_scenario(scenario_file)
+    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
     check_planner_size(method, scenario.n)
     bundle = load_model(model_file) if model_file is not None else None
+    if is_fleet(scenario, fleet):
+        from uavai.cli._fleet import fleet_result, print_fleet_result
+        from uavai.planners.fleet import make_fleet_planner
+        from uavai.routing.fleet import FleetProblem
+
+        planner = make_fleet_planner(method, bundle, seed=seed)
+        if scenario.n:
+            planner.plan_fleet(scenario.subset(range(min(scenario.n, 12))), fleet.depots)   # warm-up
+        start = time.perf_counter()
+        routes = planner.plan_fleet(scenario, fleet.depots)
+        elapsed = time.perf_counter() - start
+        fp = FleetProblem.from_scenario(scenario, fleet)
+        print_fleet_result(fleet_result(scenario, fp, list(routes), elapsed,
+                                        method=getattr(planner, "name", method)), as_json)
+        return
     planner = make_planner(method, bundle, seed=seed)
     if scenario.n:
         # one warm-up plan on a few hotspots, so that plan_time_ms excludes one-off JIT loading

@@ -50,7 +50,8 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
     scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
     if is_fleet(scenario, fleet):
         from uavai.cli._fleet import fleet_result, print_fleet_result
-        from uavai.routing.fleet import FleetProblem, solve_fleet
+        from uavai.routing.fleet import FleetProblem
+        from uavai.routing.fleet_solvers import solve_fleet
 
         fp = FleetProblem.from_scenario(scenario, fleet, TSPWPParams(budget_s=budget_s))
         sol = solve_fleet(fp, solver, seed=seed, **options)

@@ -42,6 +42,22 @@ class Planner(Protocol):
         ...
 
 
+@runtime_checkable
+class FleetPlanner(Planner, Protocol):
+    """A planner that also plans for K UAVs (docs/fleet.md): ``plan`` / ``replan`` are one UAV's."""
+
+    def plan_fleet(self, scenario: Scenario, depots: np.ndarray) -> list[np.ndarray]:
+        """K disjoint closed routes (hotspot indices), route k from and to ``depots[k]``."""
+        ...
+
+    def assign(self, scenario: Scenario, depots: np.ndarray, starts: np.ndarray,
+               routes: list[np.ndarray], added: int, active: np.ndarray) -> int:
+        """The UAV (index) that takes hotspot ``added``, which just appeared: ``starts[k]`` is where
+        UAV k is, ``routes[k]`` what it has left (indices into ``scenario``), ``active[k]`` whether it
+        can still take work. The chosen UAV then replans with :meth:`replan` on its own view."""
+        ...
+
+
 def check_seed(name: str, seed: Any) -> int:
     """A planner's seed as a Python int; PlannerError unless an integer >= 0 (numpy integers too)."""
     return check_int(f"{name}: seed", seed, error=PlannerError, numpy=True)

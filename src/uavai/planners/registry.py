@@ -42,6 +42,9 @@ PLANNERS: dict[str, str] = {
     "ain": "uavai.planners.ain:factory",
     "ain-paper": "uavai.planners.ain_paper:factory",
     "ql": "uavai.planners.ql:factory",
+    "fleet-optimizer": "uavai.planners.fleet_optimizer:factory",
+    "fleet-ain": "uavai.planners.fleet_ain:factory",
+    "fleet-ql": "uavai.planners.fleet_ql:factory",
 }
 
 #: The entry-point group third-party packages register planners in.

@@ -10,20 +10,18 @@ The fleet solvers minimise the makespan over routes that serve every hotspot (ti
 distance); then each UAV's route goes through the single-UAV prize-collecting step
 (:func:`uavai.routing.prize.prize_collect`: eq. 2's drop rule and, with ``TSPWPParams.budget_s``, the
 completion-time budget, a deadline per UAV). With one UAV, ``default`` and ``ils`` are exactly the
-single-UAV ``default`` solver.
+single-UAV ``default`` solver. The solvers: :mod:`uavai.routing.fleet_solvers`.
 """
 
 from __future__ import annotations
 
-import inspect
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from uavai.errors import RouteError, SolverError
+from uavai.errors import RouteError
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
@@ -178,105 +176,4 @@ def prize_step(fp: FleetProblem, routes: Sequence[np.ndarray]) -> list[np.ndarra
     return out
 
 
-# -------------------------------------------------------------------------------------------- solvers
-FleetSolverFn = Callable[..., list[np.ndarray]]
-
-
-@dataclass(frozen=True)
-class FleetSolverSpec:
-    name: str
-    fn: FleetSolverFn
-    description: str
-    available: Callable[[], bool] = field(default=lambda: True)
-    requires: str | None = None
-
-
-_REGISTRY: dict[str, FleetSolverSpec] = {}
-
-
-def register_fleet(name: str, fn: FleetSolverFn, description: str, *,
-                   available: Callable[[], bool] | None = None, requires: str | None = None) -> None:
-    """Add a fleet solver ``fn(fleet_problem, seed, **options) -> routes`` under ``name``."""
-    _REGISTRY[name] = FleetSolverSpec(name, fn, description, available or (lambda: True), requires)
-
-
-def fleet_solvers() -> dict[str, FleetSolverSpec]:
-    """Every registered fleet solver, available here or not."""
-    _load()
-    return dict(_REGISTRY)
-
-
-@dataclass(frozen=True, eq=False)
-class FleetSolution:
-    routes: tuple[np.ndarray, ...]
-    metrics: FleetMetrics
-    solver: str
-    time_s: float
-    n_hotspots: int
-
-    @property
-    def skipped(self) -> np.ndarray:
-        """Hotspot indices no UAV visits."""
-        used = np.concatenate([np.zeros(0, dtype=np.int64), *self.routes])
-        return np.setdiff1d(np.arange(self.n_hotspots), used)
-
-
-def solve_fleet(fp: FleetProblem, solver: str = "default", *, seed: int = 0, **options) -> FleetSolution:
-    """Solve ``fp`` with the named fleet solver, then the per-UAV prize step; routes validated."""
-    _load()
-    spec = _REGISTRY.get(solver)
-    if spec is None:
-        raise SolverError(f"unknown fleet solver {solver!r}; expected one of {', '.join(_REGISTRY)}")
-    if not spec.available():
-        needs = f" (needs the {spec.requires} package)" if spec.requires else ""
-        raise SolverError(f"fleet solver {solver!r} is not installed{needs}: pip install 'uavai[solvers]'")
-    try:
-        inspect.signature(spec.fn).bind(fp, seed, **options)
-    except TypeError:
-        allowed = ", ".join(p.name for p in inspect.signature(spec.fn).parameters.values()
-                            if p.kind is p.KEYWORD_ONLY) or "none"
-        raise SolverError(f"fleet solver {solver!r}: unknown option(s) {', '.join(sorted(options))}; "
-                          f"expected: {allowed}") from None
-    start = time.perf_counter()
-    routes = validate_routes(spec.fn(fp, seed, **options), fp.n, fp.k)
-    if not (fp.k == 1 and solver in ("default", "ils")):       # the single-UAV solver did it already
-        routes = prize_step(fp, routes)
-    elapsed = time.perf_counter() - start
-    routes = validate_routes(routes, fp.n, fp.k)
-    budget = fp.problem.weights.budget_s
-    metrics = fleet_metrics(fp, routes)
-    if budget is not None and metrics.makespan_s > budget + 1e-9:
-        raise SolverError(f"fleet solver {solver!r} returned a route over the budget")
-    return FleetSolution(tuple(routes), metrics, solver, elapsed, fp.n)
-
-
-_LOADED = False
-
-
-def _load() -> None:
-    """Register the built-in fleet solvers (imported lazily: they import this module)."""
-    global _LOADED
-    if _LOADED:
-        return
-    _LOADED = True
-    from uavai.routing import fleet_exact, fleet_references, fleet_search
-    from uavai.routing.references import has_module
-
-    register_fleet("exact", fleet_exact.solve_fleet_exact,
-                   f"subset DP: optimal makespan (N <= {fleet_exact.MAX_EXACT_N}, K <= "
-                   f"{fleet_exact.MAX_EXACT_K})")
-    register_fleet("ils", fleet_search.solve_fleet_ils,
-                   "split + inter-route relocate/swap/2-opt* and intra-route local search on the makespan, "
-                   "ruin-and-recreate kicks")
-    register_fleet("default", fleet_search.solve_fleet_default,
-                   "exact for N <= 10 and K <= 3, else ils (one UAV: the single-UAV default)")
-    register_fleet("ortools", fleet_references.solve_fleet_ortools,
-                   "OR-Tools routing, global span cost on time (time limit)",
-                   available=lambda: has_module("ortools"), requires="ortools")
-    register_fleet("pyvrp", fleet_references.solve_fleet_pyvrp,
-                   "PyVRP, bisection on the shift duration (time limit)",
-                   available=lambda: has_module("pyvrp"), requires="pyvrp")
-
-
-__all__ = ["FleetMetrics", "FleetProblem", "FleetSolution", "fleet_metrics", "fleet_solvers",
-           "prize_step", "register_fleet", "route_times_s", "solve_fleet", "validate_routes"]
+__all__ = ["FleetMetrics", "FleetProblem", "fleet_metrics", "prize_step", "route_times_s", "validate_routes"]

@@ -1,0 +1,129 @@
+"""Pictures of fleet missions: every UAV's trajectory in its own colour (PNG, and a GIF over time).
+
+Drawing only: the mission comes from :mod:`uavai.mission.fleet`. Written atomically.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from uavai.errors import ParameterError
+from uavai.fileio import write_with
+from uavai.mission.animation import hotspot_timeline
+from uavai.mission.fleet import FleetMissionResult
+from uavai.network.events import EventSchedule
+from uavai.network.scenario import Scenario
+
+#: UAV k is drawn in COLOURS[k % 10] (matplotlib's tab10 without red, kept for nothing else).
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+           "tab:cyan", "tab:gray", "tab:red")
+
+
+def _served_by(scenario: Scenario, schedule: EventSchedule | None, result: FleetMissionResult):
+    """Timeline of every hotspot ever active, the time it was served and by which UAV (-1: none)."""
+    lines = [hotspot_timeline(scenario, schedule, u) for u in result.uavs]
+    base = lines[0]
+    served = np.full(len(base.ids), math.inf)
+    by = np.full(len(base.ids), -1)
+    for k, tl in enumerate(lines):
+        better = tl.served_s < served
+        served[better], by[better] = tl.served_s[better], k
+    return base, served, by
+
+
+def _setup(ax, scenario: Scenario) -> None:
+    ax.set_xlim(0, scenario.params.width_m)
+    ax.set_ylim(0, scenario.params.height_m)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
+
+
+def plot_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: FleetMissionResult,
+                       schedule: EventSchedule | None = None, *, size_in: float = 5.0,
+                       dpi: int = 100) -> None:
+    """PNG of the whole mission: UAV k's path and the hotspots it served in colour k, its depot a
+    square; hotspots no UAV served are grey crosses."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    tl, _, by = _served_by(scenario, schedule, result)
+    fig, ax = plt.subplots(figsize=(size_in, size_in), dpi=dpi)
+    try:
+        _setup(ax, scenario)
+        c = tl.centres
+        ax.scatter(c[by < 0, 0], c[by < 0, 1], s=18, marker="x", color="0.6", lw=1)
+        for k, u in enumerate(result.uavs):
+            col = COLOURS[k % len(COLOURS)]
+            ax.plot(u.waypoints[:, 1], u.waypoints[:, 2], color=col, lw=1.0,
+                    label=f"UAV {k}: {u.completion_time_s:,.0f} s, {len(u.served)} served")
+            ax.scatter(c[by == k, 0], c[by == k, 1], s=16, color=col)
+            ax.plot(*result.depots[k], marker="s", color=col, mec="k", ms=6)
+        ax.set_title(f"{result.method}: makespan {result.makespan_s:,.0f} s, "
+                     f"{result.distance_m:,.0f} m", fontsize=8)
+        ax.legend(fontsize=6, loc="upper right")
+        write_with(path, lambda fh: fig.savefig(fh, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: FleetMissionResult,
+                          schedule: EventSchedule | None = None, *, frames: int = 40, fps: float = 8.0,
+                          size_in: float = 4.0, dpi: int = 80) -> int:
+    """GIF of the fleet flying: pending hotspots hollow (orange edge: appeared in flight), served ones
+    filled in the colour of the UAV that served them, vanished grey crosses; each UAV a triangle with
+    its path so far in its colour. Returns the number of frames."""
+    if not isinstance(frames, int) or not 2 <= frames <= 500:
+        raise ParameterError(f"animation.frames: expected an integer in [2, 500], got {frames!r}")
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    tl, served, by = _served_by(scenario, schedule, result)
+    times = np.linspace(0.0, max(result.makespan_s, 1e-9), frames)
+    fig, ax = plt.subplots(figsize=(size_in, size_in), dpi=dpi)
+    images = []
+    try:
+        for tau in times:
+            ax.clear()
+            _setup(ax, scenario)
+            alive = (tl.appear_s <= tau) & (tau < tl.vanish_s)
+            done = (served <= tau) & (by >= 0)
+            todo = alive & ~done
+            c = tl.centres
+            new = tl.appear_s > 0
+            ax.scatter(c[todo & ~new, 0], c[todo & ~new, 1], s=18, facecolors="none", edgecolors="k", lw=0.8)
+            ax.scatter(c[todo & new, 0], c[todo & new, 1], s=24, facecolors="none",
+                       edgecolors="tab:orange", lw=1.5)
+            ax.scatter(c[(tl.vanish_s <= tau) & ~done, 0], c[(tl.vanish_s <= tau) & ~done, 1], s=18,
+                       marker="x", color="0.6", lw=1)
+            for k, u in enumerate(result.uavs):
+                col = COLOURS[k % len(COLOURS)]
+                wt, wx, wy = u.waypoints.T
+                ax.scatter(c[done & (by == k), 0], c[done & (by == k), 1], s=18, color=col)
+                seen = wt <= tau
+                px, py = np.interp(tau, wt, wx), np.interp(tau, wt, wy)
+                ax.plot(np.append(wx[seen], px), np.append(wy[seen], py), color=col, lw=0.8)
+                ax.plot(*result.depots[k], marker="s", color=col, mec="k", ms=5)
+                ax.plot(px, py, marker="^", color=col, mec="k", ms=7)
+            ax.set_title(f"{result.method}  t = {tau:7.0f} s  served {int(done.sum())}"
+                         f"  pending {int(todo.sum())}", fontsize=7)
+            fig.canvas.draw()
+            rgba = np.asarray(fig.canvas.buffer_rgba())
+            images.append(Image.fromarray(rgba[..., :3]).convert("P", palette=Image.Palette.ADAPTIVE,
+                                                                 colors=64))
+    finally:
+        plt.close(fig)
+    duration = round(1000.0 / fps)
+    write_with(path, lambda fh: images[0].save(fh, format="GIF", save_all=True,
+                                                append_images=images[1:], duration=duration, loop=0))
+    return len(images)
+
+
+__all__ = ["COLOURS", "animate_fleet_mission", "plot_fleet_mission"]
