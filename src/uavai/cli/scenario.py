@@ -88,8 +88,10 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         from uavai.network.events import generate_events_for
 
         hmap = None if which == "test" else spec.build(params, spec.size_for(n_hotspots, params))
+        # with K UAVs the events fall during the fleet's shorter mission: window [0, sum tau_n / K]
+        window = None if uavs == 1 else (0.0, float(scenario.service_s.sum()) / uavs)
         events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
-                                     n_users=n_users, hmap=hmap).to_list()
+                                     n_users=n_users, hmap=hmap, window_s=window).to_list()
     from uavai.network.fleet import Fleet
 
     save_scenario(out, scenario, events=events, fleet=Fleet.shared(scenario.depot, uavs))

@@ -505,6 +505,16 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     sections += world_model_sections(out, config, rows, model_path, cache, workers, progress=progress,
                                      reuse=resumed, log=log)
     timings["world-model experiments"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    from uavai.experiments.fleet import fleet_config, fleet_section
+
+    fleet = fleet_section(out, fleet_config(config.hotspots, config.instances, config.seed,
+                                            config.experiment.methods, config.scenario), model_path)
+    timings["fleet experiment"] = time.perf_counter() - t0
+    if fleet is not None:
+        body, fleet_figs = fleet
+        body += "".join(f"\n\n![{c}]({p})\n\n*{c}*" for c, p in fleet_figs)
+        sections.append(("A fleet of UAVs", body))
     from uavai.experiments.report import build_report
 
     text = build_report(rows, methods=config.experiment.methods, parameters=params, figures=figs,

@@ -1,0 +1,109 @@
+"""Fleet planners side by side: makespan against the fleet optimizer, plan time, replanning per event.
+
+    python benchmarks/fleet_planners.py --model MODEL          # N = 100, K = 4, 5 instances
+    python benchmarks/fleet_planners.py --sizes 20,50,100 --uavs 2,3,4 --instances 5
+
+Static: ratio of each fleet planner's makespan to the fleet optimizer's (``fleet-optimizer``, the
+``default`` fleet solver) on test-map scenarios. Dynamic: the same scenarios with 10 % of N appearing,
+10 % disappearing and 5 % changing users (``generate_events_for``, times uniform in [0, sum tau_n / K],
+the fleet's mission), flown by ``simulate_fleet``; the time
+per event that made the fleet replan (assign + the owner's replan) and of the assignments alone.
+Without ``--model`` a model is trained first (5000 demonstrations, seed 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from uavai.learning.model_io import load_model
+from uavai.mission.fleet import simulate_fleet
+from uavai.network.events import generate_events_for
+from uavai.network.fleet import Fleet
+from uavai.network.scenario import random_scenario
+from uavai.planners.fleet import make_fleet_planner
+from uavai.routing.fleet import FleetProblem, fleet_metrics
+
+METHODS = ("fleet-optimizer", "fleet-ain", "fleet-ql")
+
+
+def _model(path: str | None):
+    if path is not None:
+        return load_model(path)
+    from uavai.cli import main
+
+    out = os.path.join(tempfile.mkdtemp(), "model.npz")
+    main(["train", "--out", out])
+    return load_model(out)
+
+
+def _seeds(n: int, count: int) -> list[int]:
+    return [int(s) % (2 ** 31) for s in np.random.SeedSequence(2024 + n).generate_state(count)]
+
+
+def run(bundle, sizes: list[int], uavs: list[int], count: int, dynamic: bool) -> None:
+    planners = {m: make_fleet_planner(m, bundle, seed=0) for m in METHODS}
+    warm = random_scenario(12, 0)
+    for p in planners.values():
+        p.plan_fleet(warm, Fleet.shared(warm.depot, 2).depots)
+    print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {os.getloadavg()[0]:.2f}, "
+          f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print("| N | K | method | makespan / optimizer median | max | plan ms median | replan ms p50 | p90 "
+          "| assign ms p50 | events |")
+    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+    for n in sizes:
+        for k in uavs:
+            ratios: dict[str, list[float]] = {m: [] for m in METHODS}
+            plan_ms: dict[str, list[float]] = {m: [] for m in METHODS}
+            event_ms: dict[str, list[float]] = {m: [] for m in METHODS}
+            assign_ms: dict[str, list[float]] = {m: [] for m in METHODS}
+            for seed in _seeds(n, count):
+                s = random_scenario(n, seed)
+                fleet = Fleet.shared(s.depot, k)
+                fp = FleetProblem.from_scenario(s, fleet)
+                spans = {}
+                for m, p in planners.items():
+                    t0 = time.perf_counter()
+                    routes = p.plan_fleet(s, fleet.depots)
+                    plan_ms[m].append((time.perf_counter() - t0) * 1e3)
+                    spans[m] = fleet_metrics(fp, routes).makespan_s
+                    if dynamic:
+                        sched = generate_events_for(s, seed, n_appear=round(0.1 * n),
+                                                    n_disappear=round(0.1 * n), n_users=round(0.05 * n),
+                                                    window_s=(0.0, float(s.service_s.sum()) / k))
+                        r = simulate_fleet(s, fleet, p, sched)
+                        event_ms[m].extend(r.event_ms)
+                        assign_ms[m].extend(a.assign_ms for a in r.assignments)
+                for m in METHODS:
+                    ratios[m].append(spans[m] / spans["fleet-optimizer"])
+            for m in METHODS:
+                ev = np.array(event_ms[m]) if event_ms[m] else np.array([np.nan])
+                asg = np.array(assign_ms[m]) if assign_ms[m] else np.array([np.nan])
+                print(f"| {n} | {k} | {m} | {statistics.median(ratios[m]):.4f} | {max(ratios[m]):.4f} | "
+                      f"{statistics.median(plan_ms[m]):.1f} | {np.median(ev):.3f} | "
+                      f"{np.percentile(ev, 90):.3f} | {np.median(asg):.3f} | {len(event_ms[m])} |",
+                      flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", default=None)
+    ap.add_argument("--sizes", default="100")
+    ap.add_argument("--uavs", default="4")
+    ap.add_argument("--instances", type=int, default=5)
+    ap.add_argument("--no-dynamic", action="store_true")
+    a = ap.parse_args(argv)
+    run(_model(a.model), [int(x) for x in a.sizes.split(",")], [int(x) for x in a.uavs.split(",")],
+        a.instances, not a.no_dynamic)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
