@@ -119,7 +119,8 @@ def test_builtin_names_win_and_list_declares_every_builtin() -> None:
     infos = {i.name: i for i in list_planners() if not isinstance(i, tuple)}
     assert {n: (i.kind, i.needs_model) for n, i in infos.items() if i.source == "built-in"} == {
         "optimizer": ("optimizer", False), "ain": ("learned", True), "ain-paper": ("learned", True),
-        "ql": ("learned", True)}
+        "ql": ("learned", True), "fleet-optimizer": ("optimizer", False), "fleet-ain": ("learned", True),
+        "fleet-ql": ("learned", True)}
 
 
 @pytest.mark.parametrize("method, message", [
@@ -131,8 +132,8 @@ def test_builtin_names_win_and_list_declares_every_builtin() -> None:
     ("uavai_test_plugin:no_replan", r"planner plug-in 'uavai_test_plugin:no_replan': its factory returned "
                                     r"a value of type object without plan and replan"),
     ("broken-ep", r"planner plug-in 'broken-ep': cannot import 'uavai_test_plugin_missing'"),
-    ("nn", r"unknown method 'nn'; expected one of optimizer, ain, ain-paper, ql, reverse, broken-ep, or "
-           r"package.module:factory"),
+    ("nn", r"unknown method 'nn'; expected one of optimizer, ain, ain-paper, ql, fleet-optimizer, fleet-ain, "
+           r"fleet-ql, reverse, broken-ep, or package.module:factory"),
     ("missing/file.py:factory", r"planner plug-in 'missing/file.py:factory': no such file"),
 ])
 def test_a_bad_plug_in_is_one_error_line_naming_it(plugin_dir, scenario_file, capsys, method,

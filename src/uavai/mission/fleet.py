@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from uavai.mission.simulator import MissionParams, MissionResult, _Mission
+from uavai.mission.simulator import MissionParams, MissionResult, _Mission, mission_result
 from uavai.network.events import APPEAR, EventSchedule
 from uavai.network.scenario import Scenario, Users
 from uavai.planners.base import PlannerError
@@ -135,21 +135,6 @@ class FleetMissionResult:
         }
 
 
-def _result(m: _Mission, method: str, plan_ms: float, params: MissionParams) -> MissionResult:
-    """The single-UAV result of one UAV's mission (as :func:`simulate_mission` builds it)."""
-    distance = float(np.sum(np.asarray(m.legs))) if m.legs else 0.0
-    hover = float(np.sum(np.asarray(m.hovers))) if m.hovers else 0.0
-    completion = m.takeoff_s + distance / m.v + hover if m.legs else 0.0
-    if abs(completion - m.t) > 1e-6 * max(1.0, m.t):  # pragma: no cover - an invariant
-        raise AssertionError(f"mission clock {m.t} != distance / v + hover {completion}")
-    return MissionResult(
-        method=method, served=tuple(m.served), missed=m.outcomes_missed(), events=tuple(m.log),
-        visits=tuple(m.visits), waypoints=np.array(m.waypoints, dtype=float), distance_m=distance,
-        completion_time_s=completion,
-        sum_rate_mbps=float(np.sum(np.asarray(m.rates))) if m.rates else 0.0, plan_ms=plan_ms,
-        speed_mps=m.v, params=params, takeoff_s=m.takeoff_s)
-
-
 def _fleet_state(missions: list[_Mission], e: Any) -> tuple[Scenario, np.ndarray, list[np.ndarray], int]:
     """Every hotspot known to any UAV now plus the one appearing, where each UAV is, what it has left."""
     ids: list[str] = []
@@ -239,7 +224,7 @@ def simulate_fleet(scenario: Scenario, depots: Any, planner: Any, schedule: Even
             event_ms.append(ms + ms_assign)
     for m in missions:
         m.advance(math.inf)
-    uavs = tuple(_result(m, name, plan_ms, params) for m in missions)
+    uavs = tuple(mission_result(m, name, plan_ms) for m in missions)
     return FleetMissionResult(name, uavs, depots, plan_ms, tuple(assignments), tuple(event_ms), params)
 
 
