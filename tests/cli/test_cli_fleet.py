@@ -64,3 +64,26 @@ def test_unknown_fleet_solver(s12: Path, capsys: pytest.CaptureFixture) -> None:
     code, out, err = run(capsys, "solve", str(s12), "--uavs", "2", "--solver", "two-opt")
     assert code == 2 and out == ""
     assert err.startswith("error: unknown fleet solver 'two-opt'") and err.count("\n") == 1
+
+
+def test_plan_and_mission_with_a_fleet(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "d.json"
+    assert run(capsys, "scenario", "--hotspots", "10", "--seed", "4", "--appear", "3", "--disappear", "2",
+               "--uavs", "2", "--out", str(path))[0] == 0
+    code, out, err = run(capsys, "plan", str(path), "--method", "optimizer", "--json")
+    assert code == 0 and json.loads(out)["n_uavs"] == 2
+    png, csv_path = tmp_path / "f.png", tmp_path / "q.csv"
+    code, out, err = run(capsys, "mission", str(path), "--method", "optimizer", "--json", "--plot", str(png),
+                         "--trajectory", str(csv_path))
+    assert code == 0 and err == ""
+    r = json.loads(out)
+    assert r["n_uavs"] == 2 and len(r["uavs"]) == 2 and r["completion_time_s"] == r["makespan_s"]
+    assert len(r["served"]) + len(r["missed"]) == 13
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert csv_path.read_text().splitlines()[0] == "uav,slot,t_s,x_m,y_m"
+    plugin = Path(__file__).resolve().parents[2] / "examples" / "nearest_neighbour.py"
+    code, out, err = run(capsys, "mission", str(path), "--method", f"{plugin}:factory")
+    assert code == 2 and "not a fleet planner" in err and err.count("\n") == 1
+    code, out, err = run(capsys, "mission", str(path), "--method", "optimizer", "--uavs", "1", "--plot",
+                         str(png))
+    assert code == 2 and err.startswith("error: --plot: fleet missions only")

@@ -11,7 +11,6 @@ from uavai.learning.demonstrations import make_demonstrations
 from uavai.learning.qlearning import train_qtable
 from uavai.learning.world_model import learn_world_model
 from uavai.mission.fleet import simulate_fleet
-from uavai.mission.fleet_figures import animate_fleet_mission, plot_fleet_mission
 from uavai.mission.simulator import MissionParams, simulate_mission
 from uavai.network.events import generate_events_for
 from uavai.network.fleet import Fleet
@@ -19,6 +18,7 @@ from uavai.network.scenario import random_scenario
 from uavai.planners import make_planner
 from uavai.planners.fleet import make_fleet_planner
 from uavai.routing.fleet import FleetProblem, fleet_metrics
+from uavai.viewer.fleet import animate_fleet_mission, plot_fleet_mission
 
 TIMING = ("plan_ms", "replan_ms_p50", "replan_ms_max", "method")
 

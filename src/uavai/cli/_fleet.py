@@ -159,7 +159,7 @@ def fleet_mission(scenario: Scenario, schedule: Any, fleet: Fleet, model_path: s
     if trajectory_path is not None:
         write_fleet_trajectory_csv(trajectory_path, result)
     if png_path is not None or gif_path is not None:
-        from uavai.mission.fleet_figures import animate_fleet_mission, plot_fleet_mission
+        from uavai.viewer.fleet import animate_fleet_mission, plot_fleet_mission
 
         if png_path is not None:
             plot_fleet_mission(png_path, scenario, result, schedule)

@@ -1,20 +1,21 @@
 """Pictures of fleet missions: every UAV's trajectory in its own colour (PNG, and a GIF over time).
 
-Drawing only: the mission comes from :mod:`uavai.mission.fleet`. Written atomically.
+Drawing only: the mission comes from :mod:`uavai.mission.fleet`. Written atomically. (The HTML viewer of
+docs/plotting.md draws one UAV's mission; fleets are drawn here.)
 """
 
 from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.fileio import write_with
-from uavai.mission.animation import hotspot_timeline
 from uavai.mission.fleet import FleetMissionResult
-from uavai.network.events import EventSchedule
+from uavai.network.events import APPEAR, DISAPPEAR, EventSchedule
 from uavai.network.scenario import Scenario
 
 #: UAV k is drawn in COLOURS[k % 10] (matplotlib's tab10 without red, kept for nothing else).
@@ -22,15 +23,42 @@ COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "ta
            "tab:cyan", "tab:gray", "tab:red")
 
 
+@dataclass(frozen=True)
+class _Timeline:
+    ids: tuple[str, ...]
+    centres: np.ndarray
+    appear_s: np.ndarray
+    vanish_s: np.ndarray
+
+
+def _timeline(scenario: Scenario, schedule: EventSchedule | None) -> _Timeline:
+    """Every hotspot ever active (its last life): centre, appearance and vanishing times (inf: never)."""
+    ids = list(scenario.ids)
+    centres = {h: scenario.centres[i] for i, h in enumerate(ids)}
+    appear = dict.fromkeys(ids, 0.0)
+    vanish = dict.fromkeys(ids, math.inf)
+    for e in schedule or ():
+        if e.kind == APPEAR:
+            if e.hotspot not in appear:
+                ids.append(e.hotspot)
+            centres[e.hotspot], appear[e.hotspot], vanish[e.hotspot] = e.centre, e.time_s, math.inf
+        elif e.kind == DISAPPEAR:
+            vanish[e.hotspot] = e.time_s
+    return _Timeline(tuple(ids), np.array([centres[h] for h in ids]).reshape(-1, 2),
+                     np.array([appear[h] for h in ids]), np.array([vanish[h] for h in ids]))
+
+
 def _served_by(scenario: Scenario, schedule: EventSchedule | None, result: FleetMissionResult):
     """Timeline of every hotspot ever active, the time it was served and by which UAV (-1: none)."""
-    lines = [hotspot_timeline(scenario, schedule, u) for u in result.uavs]
-    base = lines[0]
+    base = _timeline(scenario, schedule)
+    pos = {h: i for i, h in enumerate(base.ids)}
     served = np.full(len(base.ids), math.inf)
     by = np.full(len(base.ids), -1)
-    for k, tl in enumerate(lines):
-        better = tl.served_s < served
-        served[better], by[better] = tl.served_s[better], k
+    for k, u in enumerate(result.uavs):
+        for v in u.visits:
+            i = pos[v.hotspot]
+            if v.depart_s < served[i] or served[i] == math.inf:
+                served[i], by[i] = v.depart_s, k
     return base, served, by
 
 
