@@ -166,6 +166,8 @@ CLI_COMMANDS = st.one_of(
     st.tuples(st.just("mission"), st.lists(st.tuples(
         st.sampled_from(["--model", "--method", "--seed", "--deadline", "--slot", "--trajectory", "--animate",
                          "--frames", "{s}", "--json"]), ARG), max_size=4)),
+    st.tuples(st.just("plot"), st.lists(st.tuples(
+        st.sampled_from(["--plan", "--method", "--model", "--out", "--title", "--seed"]), ARG), max_size=3)),
     st.tuples(st.just("train"), st.lists(st.tuples(
         st.sampled_from(["--examples", "--seed", "--workers", "--out", "--map-size", "--cache"]), ARG),
         min_size=1, max_size=3)),
@@ -191,6 +193,7 @@ def cli_argv(case: tuple, subst: dict[str, str]) -> list[str]:
         "reproduce": ["--examples", "2", "--workers", "1", "--hotspots", "5", "--instances", "1", "--methods",
                       "optimizer", "--no-progress", "--out", f"{folder}/r", "--cache", f"{folder}/cache"],
         "scenario": ["--hotspots", "3", "--out", f"{folder}/out.json"],
+        "plot": [subst["{s}"], "--out", f"{folder}/p.png"],
     }
     argv = [command, *defaults.get(command, [])]
     for opt, arg in pairs:
