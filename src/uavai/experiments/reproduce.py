@@ -392,6 +392,16 @@ def world_model_sections(out: Path, config: ReproduceConfig, rows: Sequence[dict
     return out_sections
 
 
+def _deadline_parameters(config: ReproduceConfig) -> dict[str, Any]:
+    """The deadline experiment's configuration and the in-flight filter's constants, for the report."""
+    from uavai.experiments.deadline import reproduce_config
+    from uavai.learning.filtering import DEFAULT_QUANTILE, IN_FLIGHT_OBS_NOISE
+    from uavai.mission.belief import REPLAN_KICKS
+
+    return {**reproduce_config(config).to_dict(), "in_flight_obs_noise": IN_FLIGHT_OBS_NOISE,
+            "abnormality_quantile": DEFAULT_QUANTILE, "optimizer_replan_kicks_per_hotspot": REPLAN_KICKS}
+
+
 def git_state() -> dict[str, Any] | None:
     """The commit of the source tree and whether it has uncommitted changes (None outside git)."""
     import subprocess
@@ -418,6 +428,7 @@ def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -
         "optimizer": {"solver": "default", "seed": "per instance (planner seed)"},
         "qlearning": QLearningParams().to_dict(),
         "dynamic": dyn.to_dict() if (dyn := dynamic_config(config)) is not None else None,
+        "deadline": _deadline_parameters(config),
         "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
         "code": {"package_digest": package_digest(), "git": git_state()},
         "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
