@@ -70,14 +70,15 @@ def main() -> None:
                      _median_ms(lambda: random_scenario(10_000, 1).sum_rate_mbps, 5)))
         rows.append(("save_scenario, 10000 hotspots (~250,000 users)",
                      _median_ms(lambda: save_scenario(path, big), 3)))
-        cli = _cli_seconds(Path(tmp) / "big.json", 5)
+        cli, cli_cpu = _cli_seconds(Path(tmp) / "big.json", 5)
         big_mb = (Path(tmp) / "big.json").stat().st_size / 1e6
     print(f"# {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, numpy {np.__version__},"
           f" {platform.machine()}; {args.repeats} repeats, median")
     for label, ms in rows:
         print(f"{label:<68} {ms:8.3f} ms")
     print(f"{'file size, 100 hotspots':<68} {size_kb:8.1f} KiB")
-    print(f"{'uavai scenario --hotspots 10000 (fresh process), median of 5':<68} {cli:8.3f} s")
+    print(f"{'uavai scenario --hotspots 10000 (fresh process), median of 5, wall':<68} {cli:8.3f} s")
+    print(f"{'uavai scenario --hotspots 10000 (fresh process), median of 5, CPU':<68} {cli_cpu:8.3f} s")
     print(f"{'file size, 10000 hotspots':<68} {big_mb:8.1f} MB")
     target = rows[0][1]
     print(f"target < 5 ms for the 100 x 25 build: {'met' if target < 5 else 'MISSED'} ({target:.3f} ms)")
@@ -86,15 +87,20 @@ def main() -> None:
     print(f"load average: {os.getloadavg()[0]:.2f} (2 cores)")
 
 
-def _cli_seconds(out: Path, repeats: int) -> float:
-    """Median wall time of ``uavai scenario --hotspots 10000`` in a fresh interpreter."""
+def _cli_seconds(out: Path, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU time (s) of ``uavai scenario --hotspots 10000`` in a fresh interpreter."""
+    import resource
+
     cmd = [sys.executable, "-m", "uavai", "scenario", "--hotspots", "10000", "--out", str(out)]
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - start)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 if __name__ == "__main__":
