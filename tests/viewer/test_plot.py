@@ -143,3 +143,21 @@ def test_plot_a_mission_result_with_appearing_hotspots(capsys, tmp_path: Path) -
     assert set(served) - {h["id"] for h in doc["hotspots"]}, "some served hotspot should have appeared"
     code, out, err = run(capsys, "plot", dyn, "--plan", mission, "--out", tmp_path / "m.svg")
     assert code == 0 and err == "" and f"{len(served)} hotspots" in out
+
+
+def test_plot_a_fleet_plan_one_colour_per_uav(files, capsys, tmp_path: Path) -> None:
+    scenario, _ = files
+    fleet = tmp_path / "fleet.json"
+    fleet.write_text(json.dumps({"method": "fleet-x", "uavs": [
+        {"uav": 0, "depot": {"x": 1000.0, "y": 1000.0}, "route": ["h001"], "distance_m": 10.0},
+        {"uav": 1, "depot": {"x": 100.0, "y": 100.0}, "route": [], "completion_time_s": 5.0}]}))
+    doc = json.loads(scenario.read_text())
+    first = doc["hotspots"][0]["id"]
+    fleet.write_text(fleet.read_text().replace("h001", first))
+    code, out, err = run(capsys, "plot", scenario, "--plan", fleet, "--out", tmp_path / "f.svg")
+    assert code == 0 and err == "" and "fleet-x UAV 0: 10 m" in out and "fleet-x UAV 1: completion 5 s" in out
+    text = (tmp_path / "f.svg").read_text()
+    assert "depots" in text and "fleet-x UAV 1" in text
+    fleet.write_text(json.dumps({"uavs": [{"route": "h001"}]}))
+    code, out, err = run(capsys, "plot", scenario, "--plan", fleet, "--out", tmp_path / "g.svg")
+    assert code == 2 and err.startswith(f"error: --plan {fleet}: uavs[0]: expected a 'route'")

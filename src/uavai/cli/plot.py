@@ -24,7 +24,7 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
     from pathlib import Path
 
     from uavai.errors import ParameterError
-    from uavai.viewer.plot import FORMATS, Trajectory, plot_plan, trajectory_from_json
+    from uavai.viewer.plot import FORMATS, Trajectory, plot_plan, trajectories_from_json
 
     if Path(out).suffix.lower().lstrip(".") not in FORMATS:
         raise ParameterError(f"--out: expected a .png or .svg file, got {out!r}")
@@ -49,11 +49,11 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
             raise ParameterError(f"--plan {name}: no such file") from None
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise ParameterError(f"--plan {name}: not a JSON result ({type(exc).__name__})") from None
-        t = trajectory_from_json(doc, f"--plan {name}")
-        missing = [h for h in t.route if h not in set(drawn.ids)]
-        if missing:
-            raise ParameterError(f"--plan {name}: hotspot {missing[0]!r} is not in {scenario_file}")
-        trajectories.append(t)
+        for t in trajectories_from_json(doc, f"--plan {name}"):   # one per UAV for a fleet's plan
+            missing = [h for h in t.route if h not in set(drawn.ids)]
+            if missing:
+                raise ParameterError(f"--plan {name}: hotspot {missing[0]!r} is not in {scenario_file}")
+            trajectories.append(t)
     if method is not None:
         from uavai.cli._output import route_result
         from uavai.planners import make_planner

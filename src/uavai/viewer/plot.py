@@ -33,6 +33,7 @@ class Trajectory:
     route: tuple[str, ...]
     distance_m: float | None = None
     completion_time_s: float | None = None
+    depot: tuple[float, float] | None = None     # None: the scenario's depot
 
     def legend(self) -> str:
         parts = [self.label]
@@ -44,6 +45,12 @@ class Trajectory:
         return parts[0] + ": " + ", ".join(parts[1:])
 
 
+def _number(doc: dict, key: str) -> float | None:
+    value = doc.get(key)
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    return float(value) if ok else None
+
+
 def trajectory_from_json(doc: Any, where: str = "plan") -> Trajectory:
     """The :class:`Trajectory` of a result printed by ``uavai solve/plan --json`` (``route``) or
     ``uavai mission --json`` (``served``, in service order); anything else is one ParameterError."""
@@ -53,13 +60,25 @@ def trajectory_from_json(doc: Any, where: str = "plan") -> Trajectory:
     if not isinstance(route, list) or not all(isinstance(h, str) for h in route):
         raise ParameterError(f"{where}: expected a 'route' (or 'served') list of hotspot ids")
     label = doc.get("method") or (f"optimizer ({doc['solver']})" if doc.get("solver") else "plan")
+    return Trajectory(str(label), tuple(route), _number(doc, "distance_m"), _number(doc, "completion_time_s"))
 
-    def number(key: str) -> float | None:
-        value = doc.get(key)
-        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-        return float(value) if ok else None
 
-    return Trajectory(str(label), tuple(route), number("distance_m"), number("completion_time_s"))
+def trajectories_from_json(doc: Any, where: str = "plan") -> list[Trajectory]:
+    """Every route of a result: one for a single UAV, one per UAV for a fleet's plan (``uavs``: a list of
+    objects with ``route``, and optionally ``depot`` {x, y}, ``distance_m``, ``completion_time_s``)."""
+    if not (isinstance(doc, dict) and isinstance(doc.get("uavs"), list)):
+        return [trajectory_from_json(doc, where)]
+    method = str(doc.get("method") or "fleet")
+    out = []
+    for k, uav in enumerate(doc["uavs"]):
+        t = trajectory_from_json(uav, f"{where}: uavs[{k}]")
+        depot = uav.get("depot") if isinstance(uav, dict) else None
+        xy = None
+        if isinstance(depot, dict) and all(_number(depot, c) is not None for c in ("x", "y")):
+            xy = (float(depot["x"]), float(depot["y"]))
+        out.append(Trajectory(f"{method} UAV {uav.get('uav', k)}", t.route, t.distance_m, t.completion_time_s,
+                              xy))
+    return out
 
 
 def with_appearing(scenario: Scenario, schedule) -> Scenario:
@@ -132,9 +151,12 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
                                           label="not visited", zorder=2))
         for k, (t, r) in enumerate(zip(trajectories, routes, strict=True)):
             colour = draw.TRAJECTORY_COLOURS[k % len(draw.TRAJECTORY_COLOURS)]
-            handles.append(_draw_route(ax, scenario, r, colour, t.legend(), p, many=len(routes) > 1))
-        handles.append(ax.scatter(*scenario.depot, marker="s", s=60, color=draw.DEPOT, zorder=5,
-                                  label="depot"))
+            handles.append(_draw_route(ax, scenario, r, colour, t.legend(), p, many=len(routes) > 1,
+                                       depot=t.depot))
+        depots = np.array([scenario.depot, *(t.depot for t in trajectories if t.depot is not None)])
+        depots = np.unique(depots, axis=0)                # a fleet's UAVs may start from other depots
+        handles.append(ax.scatter(depots[:, 0], depots[:, 1], marker="s", s=60, color=draw.DEPOT, zorder=5,
+                                  label="depot" if len(depots) == 1 else "depots"))
         for v in draw.size_legend_values(rmax):
             handles.append(ax.scatter([], [], s=float(draw.marker_sizes(np.array([v]), rmax, scenario.n)[0]),
                                       color=draw.PENDING, alpha=0.55, lw=0, label=f"R = {v:g} Mbit/s"))
@@ -147,9 +169,11 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
     return path
 
 
-def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: str, p, *, many: bool):
+def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: str, p, *, many: bool,
+                depot: tuple[float, float] | None = None):
     """The closed path depot -> route -> depot with an arrow on every leg and, for short routes, numbers."""
-    pts = np.vstack([scenario.depot, scenario.centres[route], scenario.depot])
+    home = scenario.depot if depot is None else np.asarray(depot, dtype=float)
+    pts = np.vstack([home, scenario.centres[route], home])
     (line,) = ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.1 if len(route) < 300 else 0.6,
                       alpha=0.9, label=label, zorder=3)
     legs = np.diff(pts, axis=0)
@@ -171,4 +195,5 @@ def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: s
     return line
 
 
-__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectory_from_json", "with_appearing"]
+__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectories_from_json",
+           "trajectory_from_json", "with_appearing"]
