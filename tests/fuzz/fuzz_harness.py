@@ -35,7 +35,8 @@ HOSTILE_NUMBERS = ["0", "-0.0", "-1", "1e-320", "1e-308", "5e-324", "1e308", "-1
                    "NaN",
                    "Infinity", "-Infinity", "1" + "0" * 400, "123456789012345678901234567890", "2", "0.5",
                    "1e15", "1e-9", "3e8"]
-HOSTILE_VALUES = ['"x"', '""', "null", "true", "[]", "{}", '"\\udc00"', '"depot"', '[1, 2]', '{"x": 1}']
+HOSTILE_VALUES = ['"x"', '""', "null", "true", "[]", "{}", '"\\udc00"', '"depot"', '[1, 2]', '{"x": 1}',
+                  '[{"x": 1e300, "y": 0}]', '[{"x": 10, "y": 10}, {"x": 1990, "y": 1990}]', "3", "65"]
 #: Scenario fields a mutation may set (section, key), besides hotspot and user fields.
 PARAM_FIELDS = [("uav", "speed_mps"), ("uav", "altitude_m"),
                 ("channel", "carrier_hz"), ("channel", "light_mps"), ("channel", "power_w"),
@@ -44,7 +45,8 @@ PARAM_FIELDS = [("uav", "speed_mps"), ("uav", "altitude_m"),
                 ("params", "width_m"), ("params", "height_m"), ("params", "user_radius_m"),
                 ("params", "users_mean"), ("params", "requests_mean"), ("params", "request_mbit"),
                 ("params", "n_train_hotspots"), ("params", "n_new_hotspots"), ("params", "map_seed"),
-                ("depot", "x"), ("depot", "y"), ("", "seed"), ("", "version")]
+                ("depot", "x"), ("depot", "y"), ("", "seed"), ("", "version"),
+                ("fleet", "uavs"), ("fleet", "depots")]
 TIME_LIMIT_S = 60
 _NON_FINITE = re.compile(r"(?<![A-Za-z_])(nan|NaN|inf|Inf|Infinity)(?![A-Za-z_])")
 
@@ -164,6 +166,8 @@ def _route_problems(data: Any, doc: dict | None, mission: bool) -> list[str]:
         data = {**data, "route": route, "skipped": [h.get("id") for h in doc.get("hotspots", [])
                                                     if isinstance(h, dict) and h.get("id") not in route],
                 "n_hotspots": len(doc.get("hotspots", []))}
+    if isinstance(data.get("uavs"), list):            # a fleet: each UAV's route from its own depot
+        return _fleet_problems(data, doc)
     route = data.get("route")
     if not isinstance(route, list) or len(set(route)) != len(route):
         return ["silent-wrong"]
@@ -178,6 +182,32 @@ def _route_problems(data: Any, doc: dict | None, mission: bool) -> list[str]:
             return ["silent-wrong"]
         if data.get("n_hotspots") != len(ids):
             return ["silent-wrong"]
+    return []
+
+
+def _fleet_problems(data: dict, doc: dict | None) -> list[str]:
+    uavs = data["uavs"]
+    routes = [u.get("route") for u in uavs if isinstance(u, dict)]
+    if len(routes) != len(uavs) or not all(isinstance(r, list) for r in routes):
+        return ["silent-wrong"]
+    flat = [h for r in routes for h in r]
+    if len(set(flat)) != len(flat):
+        return ["silent-wrong"]
+    if doc is None:
+        return []
+    ids = {h.get("id") for h in doc.get("hotspots", []) if isinstance(h, dict)}
+    if not set(flat) <= ids or set(data.get("skipped", [])) | set(flat) != ids:
+        return ["silent-wrong"]
+    total = 0.0
+    for u, r in zip(uavs, routes, strict=True):
+        depot = u.get("depot", {})
+        length = _route_length({**doc, "depot": depot}, r, {})
+        reported = u.get("distance_m", math.nan)
+        if length is None or not math.isclose(reported, length, rel_tol=1e-9, abs_tol=1e-6):
+            return ["silent-wrong"]
+        total += length
+    if not math.isclose(data.get("distance_m", math.nan), total, rel_tol=1e-9, abs_tol=1e-6):
+        return ["silent-wrong"]
     return []
 
 

@@ -34,6 +34,7 @@ MUTATIONS = st.lists(MUTATION, min_size=1, max_size=3)
 SCENARIO_COMMANDS = [
     ["solve", "{s}", "--json"],
     ["solve", "{s}", "--solver", "two-opt", "--json"],
+    ["solve", "{s}", "--uavs", "2", "--json"],
     ["solve", "{s}"],
     ["plan", "{s}", "--model", "{m}", "--method", "ain", "--json"],
     ["plan", "{s}", "--model", "{m}", "--method", "ain-paper", "--json"],
@@ -160,7 +161,8 @@ CLI_COMMANDS = st.one_of(
         st.sampled_from(["--hotspots", "--seed", "--map", "--appear", "--disappear", "--users-change",
                          "--map-size", "--area", "--clusters", "--out"]), ARG), max_size=4)),
     st.tuples(st.just("solve"), st.lists(st.tuples(
-        st.sampled_from(["--solver", "--seed", "--budget", "--json", "{s}"]), ARG), max_size=3)),
+        st.sampled_from(["--solver", "--seed", "--budget", "--uavs", "--time-limit", "--json", "{s}"]), ARG),
+        max_size=3)),
     st.tuples(st.just("plan"), st.lists(st.tuples(
         st.sampled_from(["--model", "--method", "--seed", "{s}", "--json"]), ARG), max_size=4)),
     st.tuples(st.just("mission"), st.lists(st.tuples(
