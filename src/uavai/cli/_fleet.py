@@ -131,7 +131,8 @@ def _fleet_summary(result: Any, n_known: int) -> str:
 def fleet_mission(scenario: Scenario, schedule: Any, fleet: Fleet, model_path: str | None, method: str,
                   seed: int,
                   deadline_s: float | None, slot_s: float, as_json: bool, trajectory_path: str | None,
-                  gif_path: str | None, frames: int, png_path: str | None) -> None:
+                  gif_path: str | None, frames: int, png_path: str | None, html_path: str | None = None
+                  ) -> None:
     """``uavai mission`` with K UAVs (docs/fleet.md)."""
     import json
 
@@ -142,7 +143,7 @@ def fleet_mission(scenario: Scenario, schedule: Any, fleet: Fleet, model_path: s
     from uavai.planners import check_planner_size
     from uavai.planners.fleet import make_fleet_planner
 
-    for target in (trajectory_path, gif_path, png_path):
+    for target in (trajectory_path, gif_path, png_path, html_path):
         if target is not None:
             check_target(target)
     params = MissionParams(slot_s=slot_s, deadline_s=deadline_s)
@@ -158,6 +159,10 @@ def fleet_mission(scenario: Scenario, schedule: Any, fleet: Fleet, model_path: s
     check_finite(summary, "mission")
     if trajectory_path is not None:
         write_fleet_trajectory_csv(trajectory_path, result)
+    if html_path is not None:
+        from uavai.viewer.fleet import write_fleet_html
+
+        write_fleet_html(html_path, scenario, result, schedule)
     if png_path is not None or gif_path is not None:
         from uavai.viewer.fleet import animate_fleet_mission, plot_fleet_mission
 

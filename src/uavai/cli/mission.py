@@ -127,11 +127,9 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         if use_filter or hidden_demand or open_loop:
             raise ParameterError("--filter, --hidden-demand and --open-loop: single-UAV missions only "
                                  "(give --uavs 1)")
-        if html_path is not None:
-            raise ParameterError("--html: single-UAV missions only for now; use --plot or --animate")
         scenario, schedule = load_mission_file(scenario_file)
         fleet_mission(scenario, schedule, fleet, model_path, method, seed, deadline_s, slot_s, as_json,
-                      trajectory_path, gif_path, frames, png_path)
+                      trajectory_path, gif_path, frames, png_path, html_path)
         return
     if png_path is not None:
         raise ParameterError("--plot: fleet missions only (--uavs K > 1); use --animate for one UAV")

@@ -154,4 +154,51 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
     return len(images)
 
 
-__all__ = ["COLOURS", "animate_fleet_mission", "plot_fleet_mission"]
+
+
+#: UAV k's colour on the HTML page (the hex values of :data:`COLOURS`).
+HEX = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#7f7f7f",
+       "#d62728")
+
+
+def _merged(result: FleetMissionResult):
+    """One :class:`~uavai.mission.simulator.MissionResult` holding every UAV's visits and misses (for the
+    page's hotspot lives and counts), completed at the makespan."""
+    import dataclasses
+
+    visits = tuple(sorted((v for u in result.uavs for v in u.visits), key=lambda v: v.arrive_s))
+    return dataclasses.replace(
+        result.uavs[0], method=result.method, served=result.served,
+        missed=tuple((h, r) for h, r, _ in result.missed), visits=visits,
+        distance_m=result.distance_m, completion_time_s=result.makespan_s, sum_rate_mbps=result.sum_rate_mbps)
+
+
+def write_fleet_html(path: str | os.PathLike, scenario: Scenario, result: FleetMissionResult,
+                     schedule: EventSchedule | None = None) -> None:
+    """The mission viewer page (docs/plotting.md) of a fleet mission: every UAV's trajectory in its own
+    colour (the page draws a list of UAVs), the hotspots' lives and counts of the whole fleet."""
+    import json
+
+    from uavai.fileio import atomic_write
+    from uavai.viewer.html import mission_data, mission_html
+
+    merged = _merged(result)
+    title = f"uavai mission: {result.method}, {len(result.uavs)} UAVs, {scenario.n} hotspots"
+    data = mission_data(scenario, merged, schedule)
+
+    def payload(d: dict) -> str:
+        return json.dumps(d, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
+
+    text = mission_html(scenario, merged, schedule, title=title)
+    old = payload(data)
+    data["uavs"] = [{"label": f"UAV {k}", "colour": HEX[k % len(HEX)],
+                     "waypoints": [[round(float(t), 2), round(float(x), 2), round(float(y), 2)]
+                                   for t, x, y in u.waypoints.tolist()]}
+                    for k, u in enumerate(result.uavs)]
+    if old not in text:  # pragma: no cover - the page format changed
+        raise ParameterError("fleet viewer: the mission page no longer embeds its data as expected")
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(text.replace(old, payload(data)))
+
+
+__all__ = ["COLOURS", "HEX", "animate_fleet_mission", "plot_fleet_mission", "write_fleet_html"]
