@@ -60,6 +60,18 @@ def _noop(x: int) -> int:
     return x
 
 
+def _cpu_s() -> float:
+    """CPU seconds (user + system) of this process so far (every thread)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def worker_cpu(client) -> dict[str, float]:
+    return client.run(_cpu_s)
+
+
 def overhead_per_task(executor, n: int = 2000) -> float:
     """Wall time per no-op task submitted and collected as the sweep does (submit + as_completed), ms."""
     list(as_completed([executor.submit(_noop, k) for k in range(50)]))    # warm
@@ -81,16 +93,22 @@ def speed(tmp: Path) -> None:
               tmp / "warm", cache_dir=cache)                           # train the model, compile numba
     print(f"sweep of {config.n_tasks} tasks ({config.n_points} points, methods {', '.join(config.methods)})")
     print(f"  {uptime()}")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_s()
     serial = run_sweep(config, tmp / "serial", cache_dir=cache)
-    t_serial = time.perf_counter() - t0
-    print(f"  serial, in process:           {t_serial:7.2f} s")
+    t_serial, cpu_serial = time.perf_counter() - t0, _cpu_s() - c0
+    print(f"  serial, in process:           {t_serial:7.2f} s wall, {cpu_serial:6.2f} s CPU")
 
+    import resource
+
+    ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     with ProcessPoolExecutor(2) as pool:
         t0 = time.perf_counter()
         run_sweep(config, tmp / "pool", executor=pool, cache_dir=cache)
         t_pool = time.perf_counter() - t0
-    print(f"  process pool, 2 workers:      {t_pool:7.2f} s   speed-up {t_serial / t_pool:.2f}x")
+    ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    pool_cpu = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
+    print(f"  process pool, 2 workers:      {t_pool:7.2f} s wall, {pool_cpu:6.2f} s CPU in the workers "
+          f"(start-up and imports included); speed-up {t_serial / t_pool:.2f}x")
 
     t_start = time.perf_counter()
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -98,18 +116,33 @@ def speed(tmp: Path) -> None:
             distributed.Client(cluster) as client:
         started = time.perf_counter() - t_start
         ex = client.get_executor(pure=False)
+        w0, c0 = worker_cpu(client), _cpu_s()
         t0 = time.perf_counter()
         dask_run = run_sweep(config, tmp / "dask", executor=ex, cache_dir=cache)
         t_dask = time.perf_counter() - t0
+        w1, c1 = worker_cpu(client), _cpu_s()
+        per_worker = [w1[w] - w0[w] for w in w0]
+        client_cpu = c1 - c0                   # the client and the LocalCluster's scheduler (one process)
+        n0, d0 = worker_cpu(client), _cpu_s()
         per_task = overhead_per_task(ex)
+        n_noop = 2000
+        n1, d1 = worker_cpu(client), _cpu_s()
+        noop_cpu = (sum(n1[w] - n0[w] for w in n0) + d1 - d0) / (n_noop + 50) * 1e3
     drop = [c for c, _ in serial.columns].index("plan_time_ms")
     same = [r[:drop] + r[drop + 1:] for r in serial.rows] == [r[:drop] + r[drop + 1:] for r in dask_run.rows]
-    print(f"  Dask LocalCluster, 2 workers: {t_dask:7.2f} s   speed-up {t_serial / t_dask:.2f}x "
-          f"(cluster start {started:.1f} s more; {t_serial / (t_dask + started):.2f}x with it); "
+    cpus = " + ".join(f"{c:.2f}" for c in per_worker)
+    print(f"  Dask LocalCluster, 2 workers: {t_dask:7.2f} s wall, CPU {cpus} s "
+          f"in the workers + {client_cpu:.2f} s in the client/scheduler; speed-up {t_serial / t_dask:.2f}x "
+          f"(cluster start {started:.1f} s more: {t_serial / (t_dask + started):.2f}x with it); "
           f"table equal to serial (timing apart): {same}")
-    lost = (2 * t_dask - t_serial) / config.n_tasks * 1e3
-    print(f"  scheduling overhead: {per_task:.2f} ms per no-op task (submit + as_completed, 2000 tasks); "
-          f"{lost:.2f} ms of worker time per sweep task beyond the serial run's")
+    overhead_cpu = (sum(per_worker) + client_cpu - cpu_serial) / config.n_tasks * 1e3
+    busiest = max(max(per_worker), (sum(per_worker) + client_cpu) / 2)
+    print(f"  CPU-time view (robust to other load): overhead {overhead_cpu:.2f} ms CPU per sweep task "
+          f"(workers + client/scheduler - serial); an idle 2-core machine would give at most "
+          f"{cpu_serial / busiest:.2f}x (serial CPU / max(busiest worker, all CPU / 2)), projected, not "
+          "measured")
+    print(f"  scheduling a no-op task (submit + as_completed, 2000 tasks): {per_task:.2f} ms wall, "
+          f"{noop_cpu:.2f} ms CPU (workers + client/scheduler)")
     print(f"  {uptime()}")
 
 

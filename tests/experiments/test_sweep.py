@@ -244,3 +244,19 @@ def test_a_dead_worker_pool_is_one_error_and_the_sweep_resumes(tmp_path: Path) -
     assert written <= 3
     again = run_sweep(config, tmp_path / "o", cache_dir=tmp_path / "cache")
     assert again.tasks_run == 16 - written and len(again.rows) == 16
+
+
+def test_tasks_go_in_chunks_with_the_serial_rows(tmp_path: Path, monkeypatch) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from uavai.experiments import sweep as sweep_module
+
+    assert sweep_module.chunk_size(100, 2) == 1 and sweep_module.chunk_size(25_000, 2) == 196
+    monkeypatch.setattr(sweep_module, "CHUNKS_PER_WORKER", 2)        # 16 tasks, 2 workers: chunks of 4
+    config = config_of(TOML)
+    serial = run_sweep(config, tmp_path / "serial", cache_dir=tmp_path / "cache")
+    with ThreadPoolExecutor(2) as pool:
+        chunked = run_sweep(config, tmp_path / "pool", executor=pool, parallelism=2,
+                            cache_dir=tmp_path / "cache")
+    assert chunked.tasks_run == 16
+    assert untimed(chunked.rows, serial.columns) == untimed(serial.rows, serial.columns)

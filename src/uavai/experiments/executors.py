@@ -83,17 +83,27 @@ def _check_versions(client: Any, where: str) -> int:
     return len(answers)
 
 
+def _close(obj: Any) -> None:
+    """Close a Dask client or cluster; a failure while closing (a lost connection: the rows are
+    already on disk) is not the user's error."""
+    try:
+        obj.close()
+    except Exception:
+        pass
+
+
 @contextmanager
 def _quiet_dask_logs() -> Iterator[None]:
-    """Dask's client logs (e.g. "Couldn't gather 1 keys, rescheduling" after a worker died: the
-    scheduler runs those tasks again) stay off the user's terminal; errors still reach it."""
+    """Dask's own log lines (e.g. "Couldn't gather 1 keys, rescheduling" after a worker died: the
+    scheduler runs those tasks again) stay off the user's terminal; a failure reaches the user as the
+    sweep's one error line."""
     import distributed  # noqa: F401 - sets up its loggers (each with its own level)
 
     names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
     loggers = [logging.getLogger(n) for n in names]
     before = [lg.level for lg in loggers]
     for lg in loggers:
-        lg.setLevel(logging.ERROR)
+        lg.setLevel(logging.CRITICAL + 1)
     try:
         yield
     finally:
@@ -130,7 +140,7 @@ def _open(stack: ExitStack, workers: int | None, scheduler: str | None,
             yield ExecutorInfo(client.get_executor(pure=False), f"Dask cluster at {scheduler} ({n} workers)",
                                client, n)
         finally:
-            client.close()
+            _close(client)
         return
     if dask_local is not None:
         check_int("--dask-local:", dask_local, 1, hi=MAX_WORKERS, error=UavaiError)
@@ -147,9 +157,9 @@ def _open(stack: ExitStack, workers: int | None, scheduler: str | None,
                 yield ExecutorInfo(client.get_executor(pure=False),
                                    f"local Dask cluster, {dask_local} worker processes", client, dask_local)
             finally:
-                client.close()
+                _close(client)
         finally:
-            cluster.close()
+            _close(cluster)
         return
     workers = workers or os.cpu_count() or 1
     check_int("--workers:", workers, 1, hi=MAX_WORKERS, error=UavaiError)

@@ -26,7 +26,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -93,6 +93,21 @@ def _lost_workers(exc: BaseException) -> str | None:
     if isinstance(exc, CancelledError):
         return "the executor cancelled the tasks (a Dask scheduler lost or closed?)"
     return None
+
+
+def run_chunk(items: Sequence[tuple[Callable, Any]]) -> list[list[dict]]:
+    """Run several tasks in one submission (one worker, in order); their rows, task by task."""
+    return [fn(task) for fn, task in items]
+
+
+#: Submissions per worker a sweep aims at: enough to balance the load (largest tasks first), few
+#: enough that the scheduler's cost per submission (a few ms on a busy machine) stays small.
+CHUNKS_PER_WORKER = 64
+
+
+def chunk_size(n_tasks: int, workers: int) -> int:
+    """Tasks per submission: 1 up to ``CHUNKS_PER_WORKER`` x ``workers`` tasks, more beyond."""
+    return max(1, -(-n_tasks // (CHUNKS_PER_WORKER * max(1, workers))))
 
 
 def _task_size(task: Any) -> int:
@@ -193,14 +208,17 @@ def _guard(out: Path, config: SweepConfig) -> dict[str, Any]:
 
 
 def run_sweep(config: SweepConfig, out_dir: str | os.PathLike, *, executor: Executor | None = None,
-              cache_dir: str | os.PathLike | None = None, model_workers: int | None = None,
+              parallelism: int = 2, cache_dir: str | os.PathLike | None = None,
+              model_workers: int | None = None,
               progress: Callable[[int, int], None] | None = None, show_progress: bool = False,
               check_model: Callable[[str | None], None] | None = None,
               log: Callable[[str], None] = lambda s: None) -> SweepRun:
     """Run (or resume) ``config`` into ``out_dir``; return the whole table.
 
     ``executor``: any :class:`concurrent.futures.Executor` (not shut down here); None runs every task
-    serially in this process. ``progress(done, total)`` is called after each task (in tasks).
+    serially in this process. ``parallelism``: the executor's workers; tasks are submitted in chunks
+    of :func:`chunk_size` and at most ``max(8, 4 x parallelism)`` chunks at a time.
+    ``progress(done, total)`` is called after each task (in tasks).
     ``check_model(path)`` is called with each model file before any task (e.g. that a cluster's
     workers can read it).
     """
@@ -265,14 +283,32 @@ def run_sweep(config: SweepConfig, out_dir: str | os.PathLike, *, executor: Exec
             for point, fn, task in work:
                 record(point, fn(task))
         else:
-            futures: dict[Future, SweepPoint] = {}
+            # largest instances first (the last chunks to finish are then short ones), in chunks of
+            # similar tasks; at most ``inflight`` chunks are submitted at a time, more as they complete
+            work.sort(key=lambda w: -_task_size(w[2]))
+            size = chunk_size(len(work), parallelism)
+            chunks = [work[k:k + size] for k in range(0, len(work), size)]
+            del work
+            inflight = max(8, 4 * parallelism)
+            futures: dict[Future, list[SweepPoint]] = {}
+            pending = iter(chunks)
+
+            def submit_next() -> None:
+                chunk = next(pending, None)
+                if chunk is not None:
+                    futures[executor.submit(run_chunk, [(fn, task) for _, fn, task in chunk])] = \
+                        [point for point, _, _ in chunk]
+
             try:
-                # largest instances first: the last tasks to finish are then short ones
-                for point, fn, task in sorted(work, key=lambda w: -_task_size(w[2])):
-                    futures[executor.submit(fn, task)] = point
-                del work
-                for fut in as_completed(futures):
-                    record(futures.pop(fut), fut.result())
+                for _ in range(inflight):
+                    submit_next()
+                while futures:
+                    done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        chunk_points = futures.pop(fut)
+                        for point, part in zip(chunk_points, fut.result(), strict=True):
+                            record(point, part)
+                        submit_next()
             except BaseException as exc:
                 for fut in futures:
                     fut.cancel()
@@ -313,7 +349,8 @@ def sweep(config: SweepConfig, out_dir: str | os.PathLike, *, workers: int | Non
                 bar.n = done
                 bar.refresh()
 
-            result = run_sweep(config, out, executor=info.executor, cache_dir=cache_dir,
+            result = run_sweep(config, out, executor=info.executor, parallelism=info.workers,
+                               cache_dir=cache_dir,
                                model_workers=info.workers if info.client is None else None,
                                progress=tick, show_progress=progress, check_model=info.check_workers_read,
                                log=log)
