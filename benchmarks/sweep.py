@@ -4,7 +4,8 @@ Targets: on a 2-worker local Dask cluster a sweep of >= 200 tasks runs >= 1.7x f
 (on an idle 2-core machine); scheduling overhead <= 5 ms per task; the client process of a
 100,000-row sweep stays <= 1 GB.
 
-    python benchmarks/sweep.py                 # speed-up and overhead (200 tasks)
+    python benchmarks/sweep.py                 # speed-up and overhead (200 tasks, N = 50 and 100)
+    python benchmarks/sweep.py --hotspots 30,60   # the same with lighter tasks
     python benchmarks/sweep.py --memory        # also the 100,000-row sweep (a few minutes)
 
 Every figure is measured in this run; `uptime` is printed beside them (the machine may be shared).
@@ -24,7 +25,7 @@ from pathlib import Path
 
 SPEED = """
 [sweep]
-hotspots = [30, 60]
+hotspots = [HOTSPOTS]
 instances = 25
 seeds = [0]
 methods = ["optimizer", "ain"]
@@ -81,17 +82,19 @@ def overhead_per_task(executor, n: int = 2000) -> float:
     return 1e3 * (time.perf_counter() - t0) / n
 
 
-def speed(tmp: Path) -> None:
+def speed(tmp: Path, hotspots: str) -> None:
     import distributed
 
     from uavai.experiments.sweep import run_sweep
     from uavai.experiments.sweep_config import parse_sweep_config
 
-    config = parse_sweep_config(tomllib.loads(SPEED))
+    text = SPEED.replace("HOTSPOTS", hotspots)
+    config = parse_sweep_config(tomllib.loads(text))
     cache = tmp / "cache"
-    run_sweep(parse_sweep_config(tomllib.loads(SPEED.replace("instances = 25", "instances = 1"))),
+    run_sweep(parse_sweep_config(tomllib.loads(text.replace("instances = 25", "instances = 1"))),
               tmp / "warm", cache_dir=cache)                           # train the model, compile numba
-    print(f"sweep of {config.n_tasks} tasks ({config.n_points} points, methods {', '.join(config.methods)})")
+    print(f"sweep of {config.n_tasks} tasks ({config.n_points} points, N = {hotspots}, methods "
+          f"{', '.join(config.methods)})")
     print(f"  {uptime()}")
     t0, c0 = time.perf_counter(), _cpu_s()
     serial = run_sweep(config, tmp / "serial", cache_dir=cache)
@@ -190,11 +193,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--memory", action="store_true", help="also the 100,000-row memory run")
     ap.add_argument("--only-memory", action="store_true", help="only the 100,000-row memory run")
+    ap.add_argument("--hotspots", default="50, 100", help="N values of the 200-task sweep [50, 100]")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         if not args.only_memory:
-            speed(tmp)
+            speed(tmp, args.hotspots)
         if args.memory or args.only_memory:
             memory(tmp)
 
