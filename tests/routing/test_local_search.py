@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -13,7 +14,10 @@ from uavai.routing.local_search import (
     improve_tour,
     nearest_neighbour_tour,
     neighbour_lists,
+    neighbour_lists_xy,
+    optimise_points,
     tour_length,
+    tour_length_xy,
 )
 
 
@@ -135,3 +139,68 @@ def test_threshold_acceptance_returns_the_best_tour_seen() -> None:
     assert np.array_equal(a, improve_tour(cost, nn, max_kicks=3000, seed=2, accept=0.3))
     with pytest.raises(SolverError, match="accept >= 0"):
         improve_tour(cost, nn, accept=-1.0)
+
+
+# ---------------------------------------------------------------------------------- from coordinates
+def points(n: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(0, 1000, (n, 2))
+
+
+def test_neighbour_lists_xy_match_the_matrix_lists() -> None:
+    xy = points(80, 3)
+    cost = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
+    a = neighbour_lists_xy(xy, 7)
+    b = neighbour_lists(cost, 7)
+    assert a.shape == (80, 7) and not (a == np.arange(80)[:, None]).any()
+    assert np.allclose(cost[np.arange(80)[:, None], a], cost[np.arange(80)[:, None], b])
+    dup = np.vstack([xy[:5], xy[:5]])                      # duplicate points: self never listed
+    d = neighbour_lists_xy(dup, 3)
+    assert not (d == np.arange(10)[:, None]).any()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_points_reach_brute_force_optimum_with_or3opt(seed: int) -> None:
+    xy = points(8, 20 + seed)
+    cost = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
+    tour = optimise_points(xy, max_kicks=300, seed=seed, or3opt=True)
+    assert is_permutation(tour, 8)
+    assert tour_length_xy(xy, tour) == pytest.approx(brute_tour(cost), rel=1e-12)
+    mat = improve_tour(cost, np.arange(8), max_kicks=300, seed=seed, or3opt=True)
+    assert tour_length(cost, mat) == pytest.approx(brute_tour(cost), rel=1e-12)
+
+
+def test_points_greedy_start_fixed_edge_and_never_longer() -> None:
+    xy = points(300, 4)
+    greedy = optimise_points(xy, max_kicks=0, or_opt=False, neighbours=1)     # greedy + weak search
+    ls = optimise_points(xy)
+    ils = optimise_points(xy, max_kicks=2000, seed=1, accept=0.3, or3opt=True)
+    assert is_permutation(greedy, 300) and is_permutation(ils, 300)
+    assert tour_length_xy(xy, ils) < tour_length_xy(xy, ls) <= tour_length_xy(xy, greedy)
+    xy[7] = xy[200] + 900.0                                  # a far-away pair held together
+    tour = optimise_points(xy, max_kicks=500, seed=2, fixed_edge=(7, 200), or3opt=True)
+    i = int(np.flatnonzero(tour == 7)[0])
+    assert 200 in (tour[(i + 1) % 300], tour[i - 1])
+
+
+def test_points_chunked_time_limit_gives_the_same_tour_and_stall_stops() -> None:
+    xy = points(400, 5)
+    a = optimise_points(xy, max_kicks=3000, seed=3, accept=0.3, or3opt=True)
+    b = optimise_points(xy, max_kicks=3000, seed=3, accept=0.3, or3opt=True, time_limit_s=1e6)
+    assert np.array_equal(a, b)                              # kicks in chunks resume exactly
+    t = time.perf_counter()
+    optimise_points(points(3000, 6), max_kicks=10**7, seed=0, time_limit_s=0.3)
+    assert time.perf_counter() - t < 5.0                      # stopped by the limit, not 10^7 kicks
+    s1 = optimise_points(xy, max_kicks=10**6, stall_kicks=50, seed=3)
+    s2 = optimise_points(xy, max_kicks=10**6, stall_kicks=50, seed=3)
+    assert np.array_equal(s1, s2)
+
+
+def test_points_bad_input() -> None:
+    with pytest.raises(SolverError, match="points"):
+        optimise_points(np.zeros((4, 3)))
+    with pytest.raises(SolverError, match="points"):
+        optimise_points(np.array([[0.0, np.nan], [1.0, 1.0]]))
+    with pytest.raises(SolverError, match="time_limit_s"):
+        optimise_points(points(10, 0), time_limit_s=0.0)
+    with pytest.raises(SolverError, match="stall_kicks"):
+        optimise_points(points(10, 0), stall_kicks=-1)

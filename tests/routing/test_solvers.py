@@ -156,3 +156,17 @@ def test_unknown_and_unavailable_solvers(monkeypatch) -> None:
     assert "ghost" not in available_solvers()
     with pytest.raises(SolverError, match="needs the ghostpkg package"):
         solve(p, "ghost")
+
+
+def test_ils_builds_no_distance_matrix() -> None:
+    import tracemalloc
+
+    rng = np.random.default_rng(0)
+    n = 3000
+    p = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (n, 2)), rng.uniform(10, 90, n), np.full(n, 60.0))
+    tracemalloc.start()
+    sol = solve(p, "ils", kicks=200)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert sol.metrics.served == n
+    assert peak < 0.25 * 8 * n * n                           # a dense matrix alone is 72 MB

@@ -3,7 +3,9 @@
 Both build a tour over every hotspot (closed from the depot, or the open path start -> ... -> depot
 when ``Problem.start`` is set) with :mod:`uavai.routing.local_search`, then run the prize-collecting
 step of :mod:`uavai.routing.prize` (drop / re-add hotspots, budget), re-optimising the tour of the
-visited hotspots after every change.
+visited hotspots after every change. ``two-opt`` works on the (N + 2)^2 distance matrix (plain 2-opt
+looks at every pair of edges); ``ils`` works from the coordinates (k-d tree candidate lists,
+distances computed in the kernel) and never builds a matrix.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ import time
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing.local_search import improve_path, improve_tour, nearest_neighbour_tour
-from uavai.routing.prize import extended_dist_m, prize_collect
+from uavai.routing.local_search import improve_path, improve_tour, nearest_neighbour_tour, optimise_points
+from uavai.routing.prize import extended_dist_m, extended_points, prize_collect
 from uavai.routing.tspwp import Problem
 
 ACCEPT = 0.3
@@ -23,8 +25,20 @@ ACCEPT = 0.3
 
 
 def default_kicks(n: int) -> int:
-    """ILS iteration budget for ``n`` hotspots (tuned with benchmarks/optimizer.py, docs/optimizer.md)."""
-    return 100 * n
+    """ILS kick cap for ``n`` hotspots (the stall rule usually stops it earlier; docs/optimizer.md)."""
+    return KICKS_PER_NODE * n
+
+
+def default_stall(n: int) -> int:
+    """ILS stall rule: stop after this many kicks in a row without a shorter tour (docs/optimizer.md)."""
+    return STALL_BASE + STALL_PER_NODE * n
+
+
+KICKS_PER_NODE = 30
+STALL_BASE = 50
+STALL_PER_NODE = 2
+"""Kick cap (:func:`default_kicks`) and stall rule (:func:`default_stall`) constants, tuned with
+benchmarks/optimizer.py (docs/optimizer.md)."""
 
 
 def reorder(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, neighbours: int,
@@ -61,37 +75,72 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
     return tour[tour != origin - 1]
 
 
+def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, stall: int, seed: int,
+                   has_start: bool, accept: float, deadline: float | None = None) -> np.ndarray:
+    """:func:`reorder` on the extended points ``pts`` (:func:`uavai.routing.prize.extended_points`):
+    ILS from the route's order with distances from coordinates (no matrix)."""
+    route = np.asarray(route, dtype=np.int64)
+    if len(route) < 2:
+        return route
+    time_limit = None if deadline is None else max(deadline - time.perf_counter(), 1e-6)
+    if has_start:
+        nodes = np.concatenate([[n + 1], route + 1, [0]])
+        m = len(nodes)
+        out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
+                              fixed_edge=(m - 1, 0), accept=accept, or3opt=True, time_limit_s=time_limit)
+        out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
+        if out[-1] != m - 1:
+            out[1:] = out[1:][::-1]
+        return nodes[out[1:-1]] - 1
+    nodes = np.concatenate([[0], route + 1])
+    out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
+                          seed=seed, accept=accept, or3opt=True, time_limit_s=time_limit)
+    out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
+    return nodes[out[1:]] - 1
+
+
+def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighbours: int,
+                  time_limit_s: float | None, accept: float) -> np.ndarray:
+    """``ils``: greedy-edge tour, ILS with the stall rule, prize collecting (all from coordinates)."""
+    n = problem.n
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    deadline = None if time_limit_s is None else time.perf_counter() + time_limit_s
+    pts = extended_points(problem)
+    has_start = problem.start is not None
+    m = n + 2 if has_start else n + 1
+    tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
+                           fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
+                           accept=accept, or3opt=True, time_limit_s=time_limit_s)
+    tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+    if has_start:
+        if tour[1] != n + 1:
+            tour[1:] = tour[1:][::-1]
+        route = tour[2:] - 1                        # start -> ... -> depot
+    else:
+        route = tour[1:] - 1
+
+    def reoptimise(r: np.ndarray) -> np.ndarray:
+        return reorder_points(pts, r, n, kicks=kicks // 4, stall=stall, seed=seed, has_start=has_start,
+                              accept=accept, deadline=deadline)
+
+    return prize_collect(problem, route, reoptimise)
+
+
 def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: bool,
-           time_limit_s: float | None = None, accept: float = 0.0) -> np.ndarray:
+           accept: float = 0.0) -> np.ndarray:
     n = problem.n
     if n == 0:
         return np.zeros(0, dtype=np.int64)
     d = extended_dist_m(problem)
     has_start = problem.start is not None
     route = nearest_neighbour_route(problem)
-    deadline = None if time_limit_s is None else time.perf_counter() + time_limit_s
-    if deadline is None:
-        route = reorder(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
-                       has_start=has_start, accept=accept)
-    else:
-        # chunks of kicks until the iteration budget or the time limit: then not repeatable exactly
-        chunk = max(1, min(kicks, 2 * n))
-        done = 0
-        seeds = np.random.SeedSequence(seed)
-        while True:
-            step = min(chunk, kicks - done)
-            sub_seed = int(seeds.spawn(1)[0].generate_state(1, np.uint64)[0])
-            route = reorder(d, route, n, kicks=step, seed=sub_seed, neighbours=neighbours,
-                           or_opt=or_opt, has_start=has_start, accept=accept)
-            done += step
-            if done >= kicks or time.perf_counter() >= deadline:
-                break
+    route = reorder(d, route, n, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=or_opt,
+                    has_start=has_start, accept=accept)
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
-        # past the time limit, the prize-collecting step re-optimises by local search only (no kicks)
-        late = deadline is not None and time.perf_counter() >= deadline
-        return reorder(d, r, n, kicks=0 if late else kicks // 4, seed=seed, neighbours=neighbours,
-                      or_opt=or_opt, has_start=has_start, accept=accept)
+        return reorder(d, r, n, kicks=kicks // 4, seed=seed, neighbours=neighbours, or_opt=or_opt,
+                       has_start=has_start, accept=accept)
 
     return prize_collect(problem, route, reoptimise)
 
@@ -106,22 +155,28 @@ def solve_two_opt(problem: Problem, seed: int = 0) -> np.ndarray:
 
 
 def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neighbours: int = 10,
-              time_limit_s: float | None = None, accept: float = ACCEPT) -> np.ndarray:
-    """Iterated local search: 2-opt + Or-opt with K nearest neighbours, ``kicks`` double-bridge
-    perturbations (default :func:`default_kicks`), then prize collecting. ``accept``: a kicked tour
-    longer by at most this many mean edge lengths still becomes the current tour (default 0.3).
+              time_limit_s: float | None = None, accept: float = ACCEPT,
+              stall: int | None = None) -> np.ndarray:
+    """Iterated local search from the coordinates: greedy-edge start, 2-opt + Or-opt + Or-3opt with
+    the K = ``neighbours`` nearest points (k-d tree), double-bridge kicks, then prize collecting.
 
-    Stops after ``kicks`` iterations (same seed, same route); ``time_limit_s`` may stop it earlier,
-    and then the route depends on the machine's speed.
+    Stops after ``stall`` kicks in a row without a shorter tour (default :func:`default_stall`) or
+    after ``kicks`` kicks (default :func:`default_kicks`): same seed, same route. ``time_limit_s``
+    may stop it earlier (checked between chunks of kicks), and then the route depends on the
+    machine's speed. ``accept``: a kicked tour longer by at most this many mean edge lengths still
+    becomes the current tour (default 0.3).
     """
     kicks = default_kicks(problem.n) if kicks is None else int(kicks)
+    stall = default_stall(problem.n) if stall is None else int(stall)
     if kicks < 0:
         raise SolverError(f"ils: expected kicks >= 0, got {kicks}")
+    if stall < 0:
+        raise SolverError(f"ils: expected stall >= 0, got {stall}")
     if neighbours < 1:
         raise SolverError(f"ils: expected neighbours >= 1, got {neighbours}")
     if not accept >= 0:
         raise SolverError(f"ils: expected accept >= 0, got {accept}")
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"ils: expected time_limit_s > 0, got {time_limit_s}")
-    return _solve(problem, kicks=kicks, seed=seed, neighbours=neighbours, or_opt=True,
-                  time_limit_s=time_limit_s, accept=float(accept))
+    return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
+                         time_limit_s=time_limit_s, accept=float(accept))

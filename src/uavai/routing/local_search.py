@@ -1,39 +1,48 @@
-"""Iterated local search for the symmetric TSP on any cost matrix (numba).
+"""Iterated local search for the symmetric TSP, on a cost matrix or on points in the plane (numba).
 
 The core used by the ``two-opt`` and ``ils`` solvers and reusable by planners:
 
 ``improve_tour(cost, tour, *, max_kicks=0, seed=0, fixed_edge=None, neighbours=10, or_opt=True,
-accept=0.0) -> tour``
+accept=0.0, or3opt=False, stall_kicks=0) -> tour``
     ``cost`` float64[n, n] symmetric, ``tour`` int64[n] a permutation of 0..n-1 (a closed tour).
     Local search to a local optimum of 2-opt + Or-opt (segments of 1-3 nodes moved, either
-    orientation) over the ``neighbours`` nearest nodes of each node, with don't-look bits kept as a
-    queue of active nodes. Then ``max_kicks`` perturbations, each a segment double-bridge near a random
-    position (two adjacent short blocks swapped) followed by local search from the touched nodes only;
-    a kick is kept when the tour is not longer (or longer by at most ``accept`` mean edge lengths),
-    else undone; the best tour seen is returned. ``max_kicks=0`` means local search only.
-    Deterministic for a seed (own splitmix64 generator, no global state). ``fixed_edge=(a, b)`` is an
-    edge that is in the input tour and that no move removes.
+    orientation; with ``or3opt`` also Or-3opt, the segment swap of sequential 3-opt, any length)
+    over the ``neighbours`` nearest nodes of each node, with don't-look bits kept as a queue of
+    active nodes. Then ``max_kicks`` perturbations, each a segment double-bridge
+    near a random position (two adjacent short blocks swapped) followed by local search from the
+    touched nodes only; a kick is kept when the tour is not longer (or longer by at most ``accept``
+    mean edge lengths), else undone from a journal of the changed positions; the best tour seen is
+    returned. ``max_kicks=0`` means local search only; ``stall_kicks`` > 0 stops once that many kicks
+    in a row did not improve the best tour. Deterministic for a seed (own splitmix64 generator, no
+    global state). ``fixed_edge=(a, b)`` is an edge that is in the input tour and that no move removes.
 
 ``improve_path(cost, path, *, max_kicks=0, seed=0, ...) -> path``
     The same for an open path whose endpoints ``path[0]`` and ``path[-1]`` stay fixed: solved as the
     closed tour with the edge (path[-1], path[0]) fixed.
 
-Both return a new int64 array, never longer than the input under ``cost``. Cost of one call: the
-neighbour lists, O(n^2) (argpartition), then O(n K) per local-search sweep; at n = 100 local search
-alone takes well under a millisecond once numba has compiled (cached on disk after the first run).
+``optimise_points(xy, tour=None, *, ...) -> tour``
+    The same search on points ``xy`` float64[n, 2] with Euclidean costs computed in the kernel (no
+    n x n matrix): k-nearest-neighbour candidate lists from a k-d tree (scipy), a greedy-edge start
+    tour when none is given, and an optional time limit checked between chunks of kicks.
+
+All return a new int64 array, never longer than the input. Cost of one call on a matrix: the
+neighbour lists, O(n^2) (argpartition), then O(n K) per local-search sweep; on points the lists cost
+O(n log n) and the memory is O(n K).
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from numba import njit
 
 from uavai.errors import SolverError
 
-__all__ = ["improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists", "tour_length"]
+__all__ = ["improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
+           "neighbour_lists_xy", "optimise_points", "tour_length", "tour_length_xy"]
 
 _EPS = 1e-10
-
 
 # --------------------------------------------------------------------------------------------- helpers
 @njit(cache=True)
@@ -53,21 +62,42 @@ def _randint(state: np.ndarray, m: int) -> int:
 
 
 @njit(cache=True)
+def _c(cost: np.ndarray, xy: np.ndarray, i: int, j: int) -> float:
+    """Cost of the edge (i, j): Euclidean from the points ``xy`` when it has rows, else ``cost[i, j]``."""
+    if xy.shape[0] > 0:
+        dx = xy[i, 0] - xy[j, 0]
+        dy = xy[i, 1] - xy[j, 1]
+        return np.sqrt(dx * dx + dy * dy)
+    return cost[i, j]
+
+
+@njit(cache=True)
 def _is_fixed(u: int, v: int, fa: int, fb: int) -> bool:
     return (u == fa and v == fb) or (u == fb and v == fa)
 
 
 @njit(cache=True)
-def _tour_length(cost: np.ndarray, tour: np.ndarray) -> float:
+def _tour_length(cost: np.ndarray, xy: np.ndarray, tour: np.ndarray) -> float:
     n = len(tour)
     total = 0.0
     for i in range(n):
-        total += cost[tour[i], tour[(i + 1) % n]]
+        total += _c(cost, xy, tour[i], tour[(i + 1) % n])
     return total
 
 
 @njit(cache=True)
-def _reverse(tour: np.ndarray, pos: np.ndarray, i: int, j: int) -> None:
+def _put(tour: np.ndarray, pos: np.ndarray, p: int, v: int, jr: np.ndarray, jn: np.ndarray) -> None:
+    """tour[p] = v, logging the position in the journal ``jr`` (count ``jn[0]``, beyond its size: full)."""
+    tour[p] = v
+    pos[v] = p
+    k = jn[0]
+    if k < len(jr):
+        jr[k] = p
+    jn[0] = k + 1
+
+
+@njit(cache=True)
+def _reverse(tour, pos, i, j, jr, jn) -> None:
     """Reverse the cyclic stretch of positions i..j (or its complement, whichever is shorter).
 
     Both give the same cycle; only the orientation of the array differs.
@@ -80,34 +110,32 @@ def _reverse(tour: np.ndarray, pos: np.ndarray, i: int, j: int) -> None:
     for _ in range(inner // 2):
         a = tour[i]
         b = tour[j]
-        tour[i] = b
-        pos[b] = i
-        tour[j] = a
-        pos[a] = j
+        _put(tour, pos, i, b, jr, jn)
+        _put(tour, pos, j, a, jr, jn)
         i = (i + 1) % n
         j = (j - 1) % n
 
 
 @njit(cache=True)
-def _move2(tour: np.ndarray, pos: np.ndarray, a: int, a2: int, b: int, b2: int) -> None:
+def _move2(tour, pos, a, a2, b, b2, jr, jn) -> None:
     """2-opt move: remove edges (a, a2), (b, b2), add (a, b), (a2, b2).
 
     Requires the same orientation for both edges: a2 = succ(a) and b2 = succ(b), or both preds.
     """
     n = len(tour)
     if tour[(pos[a] + 1) % n] == a2:
-        _reverse(tour, pos, pos[a2], pos[b])
+        _reverse(tour, pos, pos[a2], pos[b], jr, jn)
     else:
-        _reverse(tour, pos, pos[a], pos[b2])
+        _reverse(tour, pos, pos[a], pos[b2], jr, jn)
 
 
 @njit(cache=True)
-def _move_segment(tour: np.ndarray, pos: np.ndarray, s1: int, seg_len: int, x: int, rev: bool) -> None:
+def _move_segment(tour, pos, s1, seg_len, x, rev, seg, jr, jn) -> None:
     """Or-opt move: the forward segment of ``seg_len`` nodes starting at ``s1`` goes between ``x`` and
-    succ(x) (``x`` outside the segment), reversed when ``rev``. Shifts the shorter side of the tour."""
+    succ(x) (``x`` outside the segment), reversed when ``rev``. Shifts the shorter side of the tour;
+    ``seg`` is a scratch array of at least 3 entries."""
     n = len(tour)
     i = pos[s1]
-    seg = np.empty(3, dtype=np.int64)
     for k in range(seg_len):
         seg[k] = tour[(i + k) % n]
     if rev:
@@ -119,25 +147,15 @@ def _move_segment(tour: np.ndarray, pos: np.ndarray, s1: int, seg_len: int, x: i
     m2 = n - seg_len - m1                            # nodes from succ(x) to pred(segment start)
     if m1 <= m2:
         for k in range(m1):
-            v = tour[(i + seg_len + k) % n]
-            dst = (i + k) % n
-            tour[dst] = v
-            pos[v] = dst
+            _put(tour, pos, (i + k) % n, tour[(i + seg_len + k) % n], jr, jn)
         for k in range(seg_len):
-            dst = (i + m1 + k) % n
-            tour[dst] = seg[k]
-            pos[seg[k]] = dst
+            _put(tour, pos, (i + m1 + k) % n, seg[k], jr, jn)
     else:
         j = (pos[x] + 1) % n
         for k in range(m2 - 1, -1, -1):
-            v = tour[(j + k) % n]
-            dst = (j + k + seg_len) % n
-            tour[dst] = v
-            pos[v] = dst
+            _put(tour, pos, (j + k + seg_len) % n, tour[(j + k) % n], jr, jn)
         for k in range(seg_len):
-            dst = (j + k) % n
-            tour[dst] = seg[k]
-            pos[seg[k]] = dst
+            _put(tour, pos, (j + k) % n, seg[k], jr, jn)
 
 
 @njit(cache=True)
@@ -153,21 +171,72 @@ def _push(queue: np.ndarray, inq: np.ndarray, head_tail: np.ndarray, v: int) -> 
 
 # ------------------------------------------------------------------------------------- local search
 @njit(cache=True)
-def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> float:
-    """Apply the first improving 2-opt or Or-opt move around node ``a``; return its gain (0 if none)."""
+def _or3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, queue, inq, ht, jr, jn) -> float:
+    """Or-3opt from the tour edge (t1, t2): the pure sequential 3-opt move (segment swap, no reversal).
+
+    With t2 next to t1 (direction dr), t3 a neighbour of t2, t4 = the node after t3, t5 a neighbour
+    of t4 between t2 and t3 and t6 the node after t5, the edges (t1, t2), (t3, t4), (t5, t6) are
+    replaced by (t2, t3), (t4, t5), (t6, t1): t1 S1 S2 t4 -> t1 S2 S1 t4 with S1 = t2..t5 and
+    S2 = t6..t3 (a segment of any length moved, both orientations kept). Applied as three 2-opt
+    flips of the shorter sides. Returns the gain of the first improving move (0 if none).
+    """
+    n = len(tour)
+    k_near = neigh.shape[1]
+    if _is_fixed(t1, t2, fa, fb):
+        return 0.0
+    dr = 1 if tour[(pos[t1] + 1) % n] == t2 else -1
+    d12 = _c(cost, xy, t1, t2)
+    p2 = pos[t2]
+    for k3 in range(k_near):
+        t3 = neigh[t2, k3]
+        g1 = d12 - _c(cost, xy, t2, t3)
+        if g1 <= _EPS:
+            break
+        if t3 == t1:
+            continue
+        t4 = tour[(pos[t3] + dr) % n]
+        if t4 == t1 or _is_fixed(t3, t4, fa, fb):
+            continue
+        off3 = ((pos[t3] - p2) * dr) % n
+        d34 = _c(cost, xy, t3, t4)
+        for k5 in range(k_near):
+            t5 = neigh[t4, k5]
+            g2 = g1 + d34 - _c(cost, xy, t4, t5)
+            if g2 <= _EPS:
+                break
+            if ((pos[t5] - p2) * dr) % n >= off3:
+                continue                                   # t5 must lie in t2 .. pred(t3)
+            t6 = tour[(pos[t5] + dr) % n]
+            if _is_fixed(t5, t6, fa, fb):
+                continue
+            gain = g2 + _c(cost, xy, t5, t6) - _c(cost, xy, t6, t1)
+            if gain > _EPS:
+                _move2(tour, pos, t1, t2, t3, t4, jr, jn)
+                _move2(tour, pos, t1, t3, t6, t5, jr, jn)
+                _move2(tour, pos, t3, t5, t2, t4, jr, jn)
+                for v in (t1, t2, t3, t4, t5, t6):
+                    _push(queue, inq, ht, v)
+                return gain
+    return 0.0
+
+
+@njit(cache=True)
+def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq, ht, jr, jn, seg) -> float:
+    """Apply the first improving 2-opt, Or-3opt (when ``or3``) or Or-opt move around node ``a``;
+    return its gain (0 if none)."""
     n = len(tour)
     k_near = neigh.shape[1]
     for direction in range(2):
-        # ---- 2-opt: new edge (a, c) replaces (a, a2); (c, c2) replaced by (a2, c2)
         if direction == 0:
             a2 = tour[(pos[a] + 1) % n]
         else:
             a2 = tour[(pos[a] - 1) % n]
         if not _is_fixed(a, a2, fa, fb):
-            d1 = cost[a, a2]
+            # ---- 2-opt: new edge (a, c) replaces (a, a2); (c, c2) replaced by (a2, c2)
+            d1 = _c(cost, xy, a, a2)
             for kk in range(k_near):
                 c = neigh[a, kk]
-                g1 = d1 - cost[a, c]
+                g1 = d1 - _c(cost, xy, a, c)
                 if g1 <= _EPS:
                     break
                 if direction == 0:
@@ -176,9 +245,9 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
                     c2 = tour[(pos[c] - 1) % n]
                 if c == a2 or c2 == a or _is_fixed(c, c2, fa, fb):
                     continue
-                gain = g1 + cost[c, c2] - cost[a2, c2]
+                gain = g1 + _c(cost, xy, c, c2) - _c(cost, xy, a2, c2)
                 if gain > _EPS:
-                    _move2(tour, pos, a, a2, c, c2)
+                    _move2(tour, pos, a, a2, c, c2, jr, jn)
                     _push(queue, inq, ht, a)
                     _push(queue, inq, ht, a2)
                     _push(queue, inq, ht, c)
@@ -186,6 +255,10 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
                     return gain
         if not or_opt or n < 8:
             continue
+        if or3:
+            gain = _or3opt(cost, xy, neigh, tour, pos, a, a2, fa, fb, queue, inq, ht, jr, jn)
+            if gain > 0.0:
+                return gain
         # ---- Or-opt: the segment a..e (seg_len nodes in this direction) moves next to a neighbour c
         for seg_len in range(1, 4):
             if direction == 0:
@@ -200,13 +273,13 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
                 s1 = e
             if _is_fixed(p, a, fa, fb) or _is_fixed(e, nx, fa, fb):
                 continue
-            g0 = cost[p, a] + cost[e, nx] - cost[p, nx]
+            g0 = _c(cost, xy, p, a) + _c(cost, xy, e, nx) - _c(cost, xy, p, nx)
             if g0 <= _EPS:
                 continue
             i0 = pos[s1]
             for kk in range(k_near):
                 c = neigh[a, kk]
-                g1 = g0 - cost[a, c]
+                g1 = g0 - _c(cost, xy, a, c)
                 if g1 <= _EPS:
                     break
                 if (pos[c] - i0) % n < seg_len:
@@ -218,7 +291,7 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
                         c2 = tour[(pos[c] - 1) % n]
                     if (pos[c2] - i0) % n < seg_len or _is_fixed(c, c2, fa, fb):
                         continue
-                    gain = g1 + cost[c, c2] - cost[e, c2]
+                    gain = g1 + _c(cost, xy, c, c2) - _c(cost, xy, e, c2)
                     if gain > _EPS:
                         # (x, y) with y = succ(x); a next to c, e next to c2
                         if side == 0:
@@ -227,7 +300,7 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
                         else:
                             x = c2
                             rev = a == s1                     # e first after x, a last
-                        _move_segment(tour, pos, s1, seg_len, x, rev)
+                        _move_segment(tour, pos, s1, seg_len, x, rev, seg, jr, jn)
                         _push(queue, inq, ht, a)
                         _push(queue, inq, ht, e)
                         _push(queue, inq, ht, p)
@@ -239,16 +312,18 @@ def _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht) -> 
 
 
 @njit(cache=True)
-def _local_search(cost, neigh, tour, pos, fa, fb, or_opt, queue, inq, ht) -> float:
+def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht, jr, jn) -> float:
     """Run until the queue of active nodes is empty; return the total gain."""
     n = len(tour)
+    seg = np.empty(3, dtype=np.int64)
     total = 0.0
     while ht[0] < ht[1]:
         a = queue[ht[0] % n]
         ht[0] += 1
         inq[a] = False
         while True:
-            g = _improve_node(cost, neigh, tour, pos, a, fa, fb, or_opt, queue, inq, ht)
+            g = _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq, ht,
+                              jr, jn, seg)
             if g <= 0.0:
                 break
             total += g
@@ -256,11 +331,11 @@ def _local_search(cost, neigh, tour, pos, fa, fb, or_opt, queue, inq, ht) -> flo
 
 
 @njit(cache=True)
-def _double_bridge(cost, tour, pos, state, fa, fb, max_block, queue, inq, ht) -> float:
+def _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf) -> float:
     """Swap two adjacent short blocks B, C after a random position: A B C D -> A C B D.
 
     Queues the six endpoints of the changed edges and returns the length change (inf when the cut
-    would remove the fixed edge: then nothing changes).
+    would remove the fixed edge: then nothing changes). ``buf``: scratch of 2 ``max_block`` entries.
     """
     n = len(tour)
     i = _randint(state, n)
@@ -275,66 +350,194 @@ def _double_bridge(cost, tour, pos, state, fa, fb, max_block, queue, inq, ht) ->
     if (_is_fixed(a_end, b_start, fa, fb) or _is_fixed(b_end, c_start, fa, fb)
             or _is_fixed(c_end, d_start, fa, fb)):
         return np.inf
-    delta = (cost[a_end, c_start] + cost[c_end, b_start] + cost[b_end, d_start]
-             - cost[a_end, b_start] - cost[b_end, c_start] - cost[c_end, d_start])
-    buf = np.empty(l1 + l2, dtype=np.int64)
+    delta = (_c(cost, xy, a_end, c_start) + _c(cost, xy, c_end, b_start) + _c(cost, xy, b_end, d_start)
+             - _c(cost, xy, a_end, b_start) - _c(cost, xy, b_end, c_start) - _c(cost, xy, c_end, d_start))
     for k in range(l2):
         buf[k] = tour[(i + l1 + 1 + k) % n]
     for k in range(l1):
         buf[l2 + k] = tour[(i + 1 + k) % n]
     for k in range(l1 + l2):
-        dst = (i + 1 + k) % n
-        tour[dst] = buf[k]
-        pos[buf[k]] = dst
+        _put(tour, pos, (i + 1 + k) % n, buf[k], jr, jn)
     for v in (a_end, b_start, b_end, c_start, c_end, d_start):
         _push(queue, inq, ht, v)
     return delta
 
 
 @njit(cache=True)
-def _ils(cost, neigh, tour, fa, fb, or_opt, max_kicks, state, accept) -> np.ndarray:
-    """Local search, then ``max_kicks`` kicks each followed by local search.
-
-    A kicked tour replaces the current one when it is longer by at most ``accept`` times the mean
-    edge length of the best tour (0: only when not longer); the best tour seen is returned.
-    """
+def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3) -> None:
+    """Local search from every node, in sweeps until one finds nothing (a reversal can make a move
+    feasible at a node whose bit is off; the last sweep makes the tour a true local optimum)."""
     n = len(tour)
-    tour = tour.copy()
-    pos = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        pos[tour[i]] = i
     queue = np.empty(n, dtype=np.int64)
     inq = np.zeros(n, dtype=np.bool_)
     ht = np.zeros(2, dtype=np.int64)
-    while True:                       # sweeps over every node until one finds nothing: a reversal
-        for i in range(n):            # can make a move feasible at nodes whose bits are off
+    jr = np.empty(0, dtype=np.int64)
+    jn = np.zeros(1, dtype=np.int64)
+    while True:
+        for i in range(n):
             _push(queue, inq, ht, tour[i])
-        if _local_search(cost, neigh, tour, pos, fa, fb, or_opt, queue, inq, ht) <= 0.0:
+        if _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht,
+                         jr, jn) <= 0.0:
             break
-    if n < 8 or max_kicks <= 0:
-        return tour
-    max_block = min(50, (n - 2) // 3)
-    cur = tour.copy()
-    cur_pos = pos.copy()
-    best = tour.copy()
-    cur_len = _tour_length(cost, tour)
-    best_len = cur_len
-    for _ in range(max_kicks):
-        delta = _double_bridge(cost, tour, pos, state, fa, fb, max_block, queue, inq, ht)
+
+
+@njit(cache=True)
+def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, n_kicks, stall_kicks,
+           state, accept, stats, block) -> None:
+    """Up to ``n_kicks`` kicks (blocks of 1..``block`` nodes), each followed by local search from the
+    touched nodes (resumable).
+
+    ``tour``/``pos`` hold the current tour (``cur`` a copy of it), ``best`` the best tour seen;
+    ``stats`` = [kicks done, kicks since the best improved, current length, best length], updated.
+    A kicked tour replaces the current one when it is longer by at most ``accept`` times the mean
+    edge length of the best tour (0: only when not longer); else it is undone from the journal of
+    changed positions. Stops early once ``stall_kicks`` (> 0) kicks in a row did not improve the best.
+    """
+    n = len(tour)
+    max_block = min(block, (n - 2) // 3)
+    queue = np.empty(n, dtype=np.int64)
+    inq = np.zeros(n, dtype=np.bool_)
+    ht = np.zeros(2, dtype=np.int64)
+    jr = np.empty(max(4096, 4 * n), dtype=np.int64)
+    jn = np.zeros(1, dtype=np.int64)
+    buf = np.empty(2 * max_block, dtype=np.int64)
+    cur_len = stats[2]
+    best_len = stats[3]
+    for _ in range(n_kicks):
+        if stall_kicks > 0 and stats[1] >= stall_kicks:
+            break
+        stats[0] += 1
+        stats[1] += 1
+        jn[0] = 0
+        delta = _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
-        delta -= _local_search(cost, neigh, tour, pos, fa, fb, or_opt, queue, inq, ht)
+        delta -= _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht, jr, jn)
+        full = jn[0] > len(jr)
         if delta <= 0.0 or delta <= accept * best_len / n:
-            cur[:] = tour
-            cur_pos[:] = pos
+            if full:
+                cur[:] = tour
+            else:
+                for k in range(jn[0]):
+                    cur[jr[k]] = tour[jr[k]]
             cur_len += delta
             if cur_len < best_len - 1e-9 * abs(best_len):
                 best[:] = tour
                 best_len = cur_len
+                stats[1] = 0
         else:
-            tour[:] = cur
-            pos[:] = cur_pos
-    return best
+            if full:
+                tour[:] = cur
+                for i in range(n):
+                    pos[tour[i]] = i
+            else:
+                for k in range(jn[0]):
+                    p = jr[k]
+                    tour[p] = cur[p]
+                    pos[cur[p]] = p
+    stats[2] = cur_len
+    stats[3] = best_len
+
+
+@njit(cache=True)
+def _greedy(cost, xy, neigh, fa, fb) -> np.ndarray:
+    """Greedy-edge tour: candidate edges (node, K nearest) shortest first, each taken when both ends
+    have degree < 2 and it closes no cycle (the fixed edge first); the fragments are then chained
+    by nearest free endpoint."""
+    n = len(neigh)
+    k = neigh.shape[1]
+    m = n * k
+    eu = np.empty(m, dtype=np.int64)
+    ev = np.empty(m, dtype=np.int64)
+    el = np.empty(m)
+    for i in range(n):
+        for kk in range(k):
+            eu[i * k + kk] = i
+            ev[i * k + kk] = neigh[i, kk]
+            el[i * k + kk] = _c(cost, xy, i, neigh[i, kk])
+    order = np.argsort(el, kind="mergesort")
+    deg = np.zeros(n, dtype=np.int64)
+    adj = np.full((n, 2), -1, dtype=np.int64)
+    root = np.arange(n)
+    if fa >= 0:
+        adj[fa, 0] = fb
+        adj[fb, 0] = fa
+        deg[fa] = 1
+        deg[fb] = 1
+        root[fb] = fa
+    for q in range(m):
+        u = eu[order[q]]
+        v = ev[order[q]]
+        if deg[u] >= 2 or deg[v] >= 2:
+            continue
+        ru = u
+        while root[ru] != ru:
+            root[ru] = root[root[ru]]
+            ru = root[ru]
+        rv = v
+        while root[rv] != rv:
+            root[rv] = root[root[rv]]
+            rv = root[rv]
+        if ru == rv:
+            continue
+        root[ru] = rv
+        adj[u, deg[u]] = v
+        adj[v, deg[v]] = u
+        deg[u] += 1
+        deg[v] += 1
+    ends = np.empty(n, dtype=np.int64)
+    n_ends = 0
+    for i in range(n):
+        if deg[i] < 2:
+            ends[n_ends] = i
+            n_ends += 1
+    tour = np.empty(n, dtype=np.int64)
+    seen = np.zeros(n, dtype=np.bool_)
+    e = ends[0] if n_ends > 0 else 0
+    filled = 0
+    while True:
+        prev = -1
+        v = e
+        while True:
+            tour[filled] = v
+            filled += 1
+            seen[v] = True
+            nxt = adj[v, 0] if adj[v, 0] != prev else adj[v, 1]
+            if nxt < 0 or seen[nxt]:
+                break
+            prev = v
+            v = nxt
+        if filled >= n:
+            break
+        best = -1
+        best_d = np.inf
+        for q in range(n_ends):
+            u = ends[q]
+            if not seen[u]:
+                d = _c(cost, xy, v, u)
+                if d < best_d:
+                    best_d = d
+                    best = u
+        e = best
+    return tour
+
+
+@njit(cache=True)
+def _nearest_neighbour(cost: np.ndarray, first: int) -> np.ndarray:
+    n = len(cost)
+    tour = np.empty(n, dtype=np.int64)
+    used = np.zeros(n, dtype=np.bool_)
+    tour[0] = first
+    used[first] = True
+    for i in range(1, n):
+        cur = tour[i - 1]
+        best, best_d = -1, np.inf
+        for j in range(n):
+            if not used[j] and cost[cur, j] < best_d:
+                best, best_d = j, cost[cur, j]
+        tour[i] = best
+        used[best] = True
+    return tour
 
 
 # ------------------------------------------------------------------------------------- public API
@@ -354,6 +557,22 @@ def neighbour_lists(cost: np.ndarray, k: int) -> np.ndarray:
     return np.ascontiguousarray(np.take_along_axis(part, order, axis=1), dtype=np.int64)
 
 
+def neighbour_lists_xy(xy: np.ndarray, k: int) -> np.ndarray:
+    """int64[n, k']: the k' = min(k, n - 1) nearest other points of every point (k-d tree), nearest first."""
+    from scipy.spatial import cKDTree
+
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    n = len(xy)
+    k = min(k, n - 1)
+    if k <= 0:
+        return np.zeros((n, 0), dtype=np.int64)
+    _, idx = cKDTree(xy).query(xy, k=k + 1)
+    idx = np.asarray(idx, dtype=np.int64).reshape(n, k + 1)
+    own = idx == np.arange(n)[:, None]
+    own[~own.any(axis=1), -1] = True             # duplicate points: the point itself may be missing
+    return np.ascontiguousarray(idx[~own].reshape(n, k))
+
+
 def tour_length(cost: np.ndarray, tour: np.ndarray) -> float:
     """Length of the closed tour under ``cost``."""
     tour = np.asarray(tour, dtype=np.int64)
@@ -362,22 +581,13 @@ def tour_length(cost: np.ndarray, tour: np.ndarray) -> float:
     return float(cost[tour, np.roll(tour, -1)].sum())
 
 
-@njit(cache=True)
-def _nearest_neighbour(cost: np.ndarray, first: int) -> np.ndarray:
-    n = len(cost)
-    tour = np.empty(n, dtype=np.int64)
-    used = np.zeros(n, dtype=np.bool_)
-    tour[0] = first
-    used[first] = True
-    for i in range(1, n):
-        cur = tour[i - 1]
-        best, best_d = -1, np.inf
-        for j in range(n):
-            if not used[j] and cost[cur, j] < best_d:
-                best, best_d = j, cost[cur, j]
-        tour[i] = best
-        used[best] = True
-    return tour
+def tour_length_xy(xy: np.ndarray, tour: np.ndarray) -> float:
+    """Euclidean length of the closed tour over the points ``xy``."""
+    tour = np.asarray(tour, dtype=np.int64)
+    if len(tour) < 2:
+        return 0.0
+    seg = xy[np.roll(tour, -1)] - xy[tour]
+    return float(np.sqrt(np.einsum("ij,ij->i", seg, seg)).sum())
 
 
 def nearest_neighbour_tour(cost: np.ndarray, first: int = 0) -> np.ndarray:
@@ -402,13 +612,67 @@ def _check_tour(tour: np.ndarray, n: int) -> np.ndarray:
     return tour
 
 
+def _check_options(max_kicks: int, accept: float, neighbours: int, stall_kicks: int) -> None:
+    if max_kicks < 0:
+        raise SolverError(f"local search: expected max_kicks >= 0, got {max_kicks}")
+    if not accept >= 0.0:
+        raise SolverError(f"local search: expected accept >= 0, got {accept}")
+    if neighbours < 1:
+        raise SolverError(f"local search: expected neighbours >= 1, got {neighbours}")
+    if stall_kicks < 0:
+        raise SolverError(f"local search: expected stall_kicks >= 0, got {stall_kicks}")
+
+
+def _fixed(tour: np.ndarray, fixed_edge: tuple[int, int] | None) -> tuple[int, int]:
+    if fixed_edge is None:
+        return -1, -1
+    n = len(tour)
+    fa, fb = int(fixed_edge[0]), int(fixed_edge[1])
+    i = int(np.flatnonzero(tour == fa)[0]) if 0 <= fa < n else -1
+    if i < 0 or not (0 <= fb < n) or fb not in (tour[(i + 1) % n], tour[i - 1]):
+        raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not an edge of the tour")
+    return fa, fb
+
+
+def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarray, fa: int, fb: int, *,
+            or_opt: bool, or3: bool, max_kicks: int, stall_kicks: int, seed: int, accept: float,
+            deadline: float | None = None) -> np.ndarray:
+    """Local search, then the kicks in chunks (the same tour whatever the chunking), stopped by
+    ``max_kicks``, ``stall_kicks`` or ``deadline`` (``time.perf_counter`` value, checked per chunk)."""
+    n = len(tour)
+    tour = tour.copy()
+    pos = np.empty(n, dtype=np.int64)
+    pos[tour] = np.arange(n)
+    _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3)
+    if n < 8 or max_kicks <= 0 or (deadline is not None and time.perf_counter() >= deadline):
+        return tour
+    state = np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF)], dtype=np.uint64)
+    length = _tour_length(cost, xy, tour)
+    stats = np.array([0.0, 0.0, length, length])
+    cur = tour.copy()
+    best = tour.copy()
+    chunk = max_kicks if deadline is None else max(20, 200_000 // n)
+    while stats[0] < max_kicks:
+        before = stats[0]
+        _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3,
+               int(min(chunk, max_kicks - stats[0])), stall_kicks, state, accept, stats, 50)
+        if stats[0] == before or (deadline is not None and time.perf_counter() >= deadline):
+            break
+    return best
+
+
+_NO_POINTS = np.zeros((0, 2))
+_NO_COST = np.zeros((0, 0))
+
+
 def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
                  fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
-                 or_opt: bool = True, accept: float = 0.0) -> np.ndarray:
-    """Improve a closed tour: 2-opt + Or-opt local search, then ``max_kicks`` double-bridge kicks.
+                 or_opt: bool = True, accept: float = 0.0, or3opt: bool = False,
+                 stall_kicks: int = 0) -> np.ndarray:
+    """Improve a closed tour: 2-opt (or LK chains) + Or-opt local search, then double-bridge kicks.
 
     ``improve_tour(cost: float64[n, n], tour: int64[n], *, max_kicks=0, seed=0, fixed_edge=None,
-    neighbours=10, or_opt=True, accept=0.0) -> int64[n]``
+    neighbours=10, or_opt=True, accept=0.0, or3opt=False, stall_kicks=0) -> int64[n]``
 
     Parameters
     ----------
@@ -422,6 +686,8 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
     or_opt : also move segments of 1-3 nodes.
     accept : a kicked tour becomes the current one when it is longer by at most ``accept`` mean edge
         lengths (0: only when not longer); the best tour seen is returned either way.
+    or3opt : also Or-3opt moves (with ``or_opt``): a segment of any length moved elsewhere.
+    stall_kicks : > 0: stop after this many kicks in a row without a better tour.
 
     Raises
     ------
@@ -430,32 +696,25 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
     cost = _check_cost(cost)
     n = len(cost)
     tour = _check_tour(tour, n)
-    if max_kicks < 0:
-        raise SolverError(f"local search: expected max_kicks >= 0, got {max_kicks}")
-    if not accept >= 0.0:
-        raise SolverError(f"local search: expected accept >= 0, got {accept}")
-    if neighbours < 1:
-        raise SolverError(f"local search: expected neighbours >= 1, got {neighbours}")
+    _check_options(max_kicks, accept, neighbours, stall_kicks)
     if n <= 3:
         return tour.copy()
-    fa, fb = -1, -1
-    if fixed_edge is not None:
-        fa, fb = int(fixed_edge[0]), int(fixed_edge[1])
-        i = int(np.flatnonzero(tour == fa)[0]) if 0 <= fa < n else -1
-        if i < 0 or not (0 <= fb < n) or fb not in (tour[(i + 1) % n], tour[i - 1]):
-            raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not an edge of the tour")
+    fa, fb = _fixed(tour, fixed_edge)
     neigh = neighbour_lists(cost, neighbours)
-    state = np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF)], dtype=np.uint64)
-    return _ils(cost, neigh, tour, fa, fb, bool(or_opt), int(max_kicks), state, float(accept))
+    return _search(cost, _NO_POINTS, neigh, tour, fa, fb, or_opt=bool(or_opt), or3=bool(or3opt),
+                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
+                   accept=float(accept))
 
 
 def improve_path(cost: np.ndarray, path: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
-                 neighbours: int = 10, or_opt: bool = True, accept: float = 0.0) -> np.ndarray:
+                 neighbours: int = 10, or_opt: bool = True, accept: float = 0.0, or3opt: bool = False,
+                 stall_kicks: int = 0) -> np.ndarray:
     """Improve an open path over all n nodes with fixed endpoints ``path[0]`` and ``path[-1]``.
 
     ``improve_path(cost: float64[n, n], path: int64[n], *, max_kicks=0, seed=0, neighbours=10,
-    or_opt=True, accept=0.0) -> int64[n]``: same search as :func:`improve_tour` on the closed tour
-    with the edge (path[-1], path[0]) fixed; the result starts at path[0] and ends at path[-1].
+    or_opt=True, accept=0.0, or3opt=False, stall_kicks=0) -> int64[n]``: same search as
+    :func:`improve_tour` on the closed tour with the edge (path[-1], path[0]) fixed; the result starts
+    at path[0] and ends at path[-1].
     """
     cost = _check_cost(cost)
     n = len(cost)
@@ -464,8 +723,50 @@ def improve_path(cost: np.ndarray, path: np.ndarray, *, max_kicks: int = 0, seed
         return path.copy()
     s, t = int(path[0]), int(path[-1])
     tour = improve_tour(cost, path, max_kicks=max_kicks, seed=seed, fixed_edge=(t, s),
-                        neighbours=neighbours, or_opt=or_opt, accept=accept)
+                        neighbours=neighbours, or_opt=or_opt, accept=accept, or3opt=or3opt,
+                        stall_kicks=stall_kicks)
+    return _open(tour, s, t)
+
+
+def _open(tour: np.ndarray, s: int, t: int) -> np.ndarray:
+    """The closed tour holding the edge (t, s) as the path s -> ... -> t."""
     tour = np.roll(tour, -int(np.flatnonzero(tour == s)[0]))
     if tour[-1] != t:
         tour[1:] = tour[1:][::-1]
     return tour
+
+
+def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int = 0,
+                    seed: int = 0, fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
+                    or_opt: bool = True, accept: float = 0.0, or3opt: bool = False, stall_kicks: int = 0,
+                    time_limit_s: float | None = None) -> np.ndarray:
+    """:func:`improve_tour` on points: Euclidean costs computed in the kernel, no n x n matrix.
+
+    ``optimise_points(xy: float64[n, 2], tour: int64[n] | None = None, *, ..., time_limit_s=None)
+    -> int64[n]``. Candidate lists: the ``neighbours`` nearest points from a k-d tree. ``tour=None``:
+    a greedy-edge start (holding ``fixed_edge`` when given, an edge of the result either way).
+    ``time_limit_s`` stops the kicks at the first chunk boundary after it (the local search from the
+    start tour always runs to its end); then the tour depends on the machine's speed.
+    """
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
+        raise SolverError("local search: expected finite points of shape (n, 2)")
+    _check_options(max_kicks, accept, neighbours, stall_kicks)
+    if time_limit_s is not None and not time_limit_s > 0:
+        raise SolverError(f"local search: expected time_limit_s > 0, got {time_limit_s}")
+    deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
+    n = len(xy)
+    neigh = neighbour_lists_xy(xy, neighbours)
+    if tour is None:
+        fa, fb = (-1, -1) if fixed_edge is None else (int(fixed_edge[0]), int(fixed_edge[1]))
+        if fixed_edge is not None and not (0 <= fa < n and 0 <= fb < n and fa != fb):
+            raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not a pair of nodes")
+        tour = _greedy(_NO_COST, xy, neigh, fa, fb) if n > 1 else np.arange(n, dtype=np.int64)
+    else:
+        tour = _check_tour(tour, n)
+    if n <= 3:
+        return tour.copy()
+    fa, fb = _fixed(tour, fixed_edge)
+    return _search(_NO_COST, xy, neigh, tour, fa, fb, or_opt=bool(or_opt), or3=bool(or3opt),
+                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
+                   accept=float(accept), deadline=deadline)

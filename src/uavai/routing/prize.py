@@ -39,19 +39,32 @@ def extended_dist_m(problem: Problem) -> np.ndarray:
     return d
 
 
+def extended_points(problem: Problem) -> np.ndarray:
+    """(N + 2, 2) points of the nodes of :func:`extended_dist_m`: depot, hotspots, origin."""
+    origin = problem.depot if problem.start is None else problem.start
+    return np.vstack([problem.depot[None, :], problem.centres, origin[None, :]])
+
+
+def _dist(pts: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Euclidean distances between the nodes i and j (broadcast), as in :attr:`Problem.dist_m`."""
+    diff = pts[i] - pts[j]
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
 def _path(route: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([[n + 1], route + 1, [0]])
 
 
-def _detours(d: np.ndarray, path: np.ndarray) -> np.ndarray:
+def _detours(pts: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Detour (m) of every inner node of ``path``."""
     prev, cur, nxt = path[:-2], path[1:-1], path[2:]
-    return d[prev, cur] + d[cur, nxt] - d[prev, nxt]
+    return _dist(pts, prev, cur) + _dist(pts, cur, nxt) - _dist(pts, prev, nxt)
 
 
-def _time_s(problem: Problem, d: np.ndarray, route: np.ndarray) -> float:
+def _time_s(problem: Problem, pts: np.ndarray, route: np.ndarray) -> float:
     path = _path(route, problem.n)
-    return float(d[path[:-1], path[1:]].sum()) / problem.speed_mps + float(problem.service_s[route].sum())
+    return (float(_dist(pts, path[:-1], path[1:]).sum()) / problem.speed_mps
+            + float(problem.service_s[route].sum()))
 
 
 def _required_mask(problem: Problem) -> np.ndarray:
@@ -61,25 +74,26 @@ def _required_mask(problem: Problem) -> np.ndarray:
     return mask
 
 
-def _fit_budget(problem: Problem, d: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
     budget = problem.weights.budget_s
     if budget is None:
         return route
-    while _time_s(problem, d, route) > budget + 1e-9:
+    while _time_s(problem, pts, route) > budget + 1e-9:
         free = ~required[route]
         if not free.any():
             raise SolverError("no route visits every required hotspot within the budget "
                               f"({budget:g} s)")
-        saved_s = _detours(d, _path(route, problem.n)) / problem.speed_mps + problem.service_s[route]
+        saved_s = _detours(pts, _path(route, problem.n)) / problem.speed_mps + problem.service_s[route]
         ratio = np.where(free, problem.prize_mbps[route] / np.maximum(saved_s, _EPS), np.inf)
         route = np.delete(route, int(np.argmin(ratio)))
     return route
 
 
-def _drop(problem: Problem, d: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
     w = problem.weights
     while len(route):
-        gain = w.alpha * _detours(d, _path(route, problem.n)) / 1000.0 - w.beta * problem.prize_mbps[route]
+        gain = (w.alpha * _detours(pts, _path(route, problem.n)) / 1000.0
+                - w.beta * problem.prize_mbps[route])
         gain[required[route]] = -np.inf
         k = int(np.argmax(gain))
         if gain[k] <= _EPS:
@@ -88,7 +102,11 @@ def _drop(problem: Problem, d: np.ndarray, route: np.ndarray, required: np.ndarr
     return route
 
 
-def _add(problem: Problem, d: np.ndarray, route: np.ndarray) -> np.ndarray:
+_BLOCK = 1 << 22
+"""Entries of one block of the (skipped x edges) insertion table in :func:`_add` (bounds its memory)."""
+
+
+def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
     w = problem.weights
     budget = problem.weights.budget_s
     n = problem.n
@@ -98,14 +116,20 @@ def _add(problem: Problem, d: np.ndarray, route: np.ndarray) -> np.ndarray:
             return route
         path = _path(route, n)
         a, b = path[:-1], path[1:]
-        v = skipped + 1
-        ins = d[v][:, a] + d[v][:, b] - d[a, b][None, :]                  # (skipped, edges) metres
-        if budget is not None:
-            slack = budget - _time_s(problem, d, route)
-            extra = ins / problem.speed_mps + problem.service_s[skipped][:, None]
-            ins = np.where(extra <= slack + 1e-9, ins, np.inf)
-        edge = np.argmin(ins, axis=1)
-        best = ins[np.arange(len(skipped)), edge]
+        ab = _dist(pts, a, b)
+        slack = None if budget is None else budget - _time_s(problem, pts, route)
+        edge = np.empty(len(skipped), dtype=np.int64)
+        best = np.empty(len(skipped))
+        rows = max(1, _BLOCK // len(a))
+        for lo in range(0, len(skipped), rows):
+            part = skipped[lo:lo + rows]
+            v = part[:, None] + 1
+            ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - ab[None, :]   # metres
+            if slack is not None:
+                extra = ins / problem.speed_mps + problem.service_s[part][:, None]
+                ins = np.where(extra <= slack + 1e-9, ins, np.inf)
+            edge[lo:lo + rows] = np.argmin(ins, axis=1)
+            best[lo:lo + rows] = ins[np.arange(len(part)), edge[lo:lo + rows]]
         profit = w.beta * problem.prize_mbps[skipped] - w.alpha * best / 1000.0
         k = int(np.argmax(profit))
         if not profit[k] > _EPS:
@@ -121,11 +145,11 @@ def prize_collect(problem: Problem, route: np.ndarray,
     ``reoptimise(route) -> route`` reorders a route over the same hotspots (never longer).
     Raises SolverError when the required hotspots alone do not fit the budget.
     """
-    d = extended_dist_m(problem)
+    pts = extended_points(problem)
     required = _required_mask(problem)
     route = np.asarray(route, dtype=np.int64)
     for _ in range(max_rounds):
-        new = _add(problem, d, _drop(problem, d, _fit_budget(problem, d, route, required), required))
+        new = _add(problem, pts, _drop(problem, pts, _fit_budget(problem, pts, route, required), required))
         changed = not np.array_equal(new, route)
         route = new
         if not changed:

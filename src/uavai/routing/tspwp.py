@@ -86,8 +86,24 @@ class Problem:
         return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
     def length_m(self, route: np.ndarray) -> float:
-        """Flight distance of ``route``: closed depot tour, or the open path from ``start``."""
-        return route_length_m(self.dist_m, route, self.start_dist_m)
+        """Flight distance of ``route``: closed depot tour, or the open path from ``start``.
+
+        Computed from the points (the same values as :func:`route_length_m` on :attr:`dist_m`),
+        so that scoring a route never builds the (N + 1)^2 matrix.
+        """
+        route = np.asarray(route, dtype=np.int64)
+        if len(route) == 0:
+            return 0.0 if self.start is None else _legs(np.vstack([self.start, self.depot]))[0]
+        if self.start is None:
+            return float(_legs(np.vstack([self.depot, self.centres[route], self.depot])).sum())
+        first = _legs(np.vstack([self.start, self.centres[route[0]]]))[0]
+        return float(first + _legs(np.vstack([self.centres[route], self.depot])).sum())
+
+
+def _legs(pts: np.ndarray) -> np.ndarray:
+    """Lengths of the legs of the polyline ``pts`` (as the entries of :attr:`Problem.dist_m`)."""
+    diff = pts[:-1] - pts[1:]
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
 
 def validate_route(route: Sequence[int] | np.ndarray, n: int,
