@@ -37,6 +37,9 @@ def default_stall(n: int) -> int:
 KICKS_PER_NODE = 30
 STALL_BASE = 50
 STALL_PER_NODE = 2
+OR3OPT_FROM = 500
+"""Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
+not at N = 100)."""
 """Kick cap (:func:`default_kicks`) and stall rule (:func:`default_stall`) constants, tuned with
 benchmarks/optimizer.py (docs/optimizer.md)."""
 
@@ -87,14 +90,16 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
         nodes = np.concatenate([[n + 1], route + 1, [0]])
         m = len(nodes)
         out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
-                              fixed_edge=(m - 1, 0), accept=accept, or3opt=True, time_limit_s=time_limit)
+                              fixed_edge=(m - 1, 0), accept=accept, or3opt=m >= OR3OPT_FROM,
+                              time_limit_s=time_limit)
         out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
         if out[-1] != m - 1:
             out[1:] = out[1:][::-1]
         return nodes[out[1:-1]] - 1
     nodes = np.concatenate([[0], route + 1])
     out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
-                          seed=seed, accept=accept, or3opt=True, time_limit_s=time_limit)
+                          seed=seed, accept=accept, or3opt=len(nodes) >= OR3OPT_FROM,
+                          time_limit_s=time_limit)
     out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
     return nodes[out[1:]] - 1
 
@@ -111,7 +116,7 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
     m = n + 2 if has_start else n + 1
     tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
                            fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
-                           accept=accept, or3opt=True, time_limit_s=time_limit_s)
+                           accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s)
     tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
     if has_start:
         if tour[1] != n + 1:

@@ -1,0 +1,114 @@
+"""TSP at scale: ils from coordinates beside LKH-3 (elkai) and fast-tsp, CPU time and peak memory.
+
+Run: ``python benchmarks/large.py --sizes 1000,10000 --seeds 1`` (each measurement in a fresh Python
+process, so the peak resident memory is that of one solve). Never part of the test suite.
+
+Instances as in benchmarks/optimizer.py: depot at the centre of the 2000 m square, N hotspots uniform,
+prizes large enough that every hotspot is visited (a TSP). Reported per solver: tour length gap to
+the best tour of the run, CPU seconds of the solve (``time.process_time``, the setup of the inputs
+included: a reference's distance matrix counts) and the process's peak resident memory (MB).
+
+- ``ils``: ``uavai.routing.solvers.solve(problem, "ils", seed=s)`` with its defaults;
+- ``before``: the same call on another source tree (``--before DIR``, e.g. a checkout of the previous
+  version's ``src``), for before/after figures;
+- ``elkai``: LKH-3 on the coordinates (``elkai.Coordinates2D``, ``runs=1``, one trial per node);
+- ``fast-tsp``: 16-bit integer distances (scaled), ``time_limit_s`` = the CPU time of ``ils`` on the
+  same instance (``--fast-tsp-s`` to fix it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+CHILD = r'''
+import json, resource, sys, time
+import numpy as np
+n, seed, solver, extra = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
+rng = np.random.default_rng(np.random.SeedSequence([n, seed]))
+depot = np.array([1000.0, 1000.0])
+xy = rng.uniform(0, 2000, (n, 2))
+pts = np.vstack([depot, xy])
+def length(order):
+    p = pts[np.r_[order, order[:1]]]
+    return float(np.hypot(*np.diff(p, axis=0).T).sum())
+if solver in ("ils", "before"):
+    from uavai.routing.solvers import solve
+    from uavai.routing.tspwp import Problem
+    warm = Problem(depot, xy[:30], np.full(30, 1e4), np.zeros(30))
+    solve(warm, "ils")
+    t = time.process_time()
+    sol = solve(Problem(depot, xy, np.full(n, 1e4), np.zeros(n)), "ils", seed=seed)
+    cpu = time.process_time() - t
+    order = np.r_[0, sol.route + 1]
+elif solver == "elkai":
+    import elkai
+    t = time.process_time()
+    tour = elkai.Coordinates2D({i: (float(x), float(y)) for i, (x, y) in enumerate(pts)}).solve_tsp(runs=1)
+    cpu = time.process_time() - t
+    order = np.array(tour[:-1])
+else:
+    import fast_tsp
+    t = time.process_time()
+    d = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1))
+    m = np.floor(d * (65535.0 / d.max())).astype(np.int64)
+    del d
+    order = np.array(fast_tsp.find_tour(m, extra))
+    cpu = time.process_time() - t
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+print(json.dumps({"length": length(order), "cpu_s": cpu, "peak_mb": peak}))
+'''
+
+
+def run(n: int, seed: int, solver: str, src: Path, extra: float = 0.0) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    out = subprocess.run([sys.executable, "-c", CHILD, str(n), str(seed), solver, str(extra)], env=env,
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="1000,10000")
+    parser.add_argument("--seeds", type=int, default=1)
+    parser.add_argument("--solvers", default="ils,elkai,fast-tsp")
+    parser.add_argument("--before", type=Path, default=None, help="source tree of the previous version")
+    parser.add_argument("--fast-tsp-s", type=float, default=None)
+    args = parser.parse_args()
+    src = Path(__file__).resolve().parents[1] / "src"
+    names = args.solvers.split(",") + (["before"] if args.before else [])
+    print(f"# large TSP benchmark, {platform.machine()}, {os.cpu_count()} cores (shared), "
+          f"python {platform.python_version()}, load {os.getloadavg()[0]:.2f}", flush=True)
+    rows = []
+    for n in (int(s) for s in args.sizes.split(",")):
+        for seed in range(args.seeds):
+            res = {}
+            for name in names:
+                extra = 0.0
+                if name == "fast-tsp":
+                    extra = args.fast_tsp_s or (res["ils"]["cpu_s"] if "ils" in res else 2.0)
+                res[name] = run(n, seed, name, args.before if name == "before" else src, extra)
+                print(f"  N={n} seed={seed} {name}: {res[name]}", flush=True)
+            best = min(r["length"] for r in res.values())
+            for name, r in res.items():
+                rows.append({"n": n, "seed": seed, "solver": name, **r,
+                             "gap_pct": 100.0 * (r["length"] / best - 1.0)})
+    print(f"\n(load at the end {os.getloadavg()[0]:.2f})\n")
+    print("| N | solver | median gap to the best (%) | median CPU (s) | peak memory (MB) |")
+    print("|---|---|---|---|---|")
+    for n in sorted({r["n"] for r in rows}):
+        for name in names:
+            sel = [r for r in rows if r["n"] == n and r["solver"] == name]
+            gap = statistics.median(r["gap_pct"] for r in sel)
+            cpu = statistics.median(r["cpu_s"] for r in sel)
+            print(f"| {n} | {name} | {gap:.3f} | {cpu:.2f} | {max(r['peak_mb'] for r in sel):.0f} |")
+
+
+if __name__ == "__main__":
+    main()
