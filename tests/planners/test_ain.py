@@ -13,6 +13,8 @@ from uavai.learning.world_model import learn_world_model
 from uavai.network.scenario import random_scenario
 from uavai.planners import make_planner
 from uavai.planners.active_inference import (
+    _global_insertion,
+    _global_insertion_cached,
     expected_free_energy,
     insert_least_surprise,
     insertion_surprise,
@@ -46,6 +48,48 @@ def test_global_insertion_takes_the_least_surprise_pair(world, mode):
         cur = np.insert(cur, t + 1, k)
         todo.remove(k)
     assert got.tolist() == cur.tolist()
+
+
+def _pooled_tables(n: int, rng: np.random.Generator, positive_corr: bool):
+    """Random tables with the pooled structure: entry [a, b] = [R_a, tau_a + c_ab], covariance of a."""
+    pts = rng.uniform(0, 1, (n, 2))
+    flight = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
+    lm = np.c_[rng.uniform(0.1, 1, n), rng.uniform(0.01, 0.1, n)]
+    half = rng.normal(size=(n, 2, 2)) * 0.05
+    lc = half @ half.transpose(0, 2, 1) + 1e-4 * np.eye(2)
+    if positive_corr:                        # the quadratic's minimum can lie beyond the least detour
+        lc[:, 0, 1] = lc[:, 1, 0] = np.abs(lc[:, 0, 1])
+    mean = np.empty((n, n, 2))
+    mean[:, :, 0] = lm[:, 0][:, None]
+    mean[:, :, 1] = lm[:, 1][:, None] + flight
+    return mean, np.broadcast_to(lc[:, None], (n, n, 2, 2)).copy()
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_cached_insertion_kernel_equals_the_plain_one(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 90))
+    mean, cov = _pooled_tables(n, rng, seed % 2 == 1)
+    if seed % 5 == 0:                        # ties: duplicate places
+        mean[:, 3 % n, 1] = mean[:, 1, 1]
+        mean[3 % n, :, 1] = mean[1, :, 1]
+    perm = rng.permutation(np.arange(1, n))
+    m = int(rng.integers(0, n - 1))
+    seq = np.r_[0, perm[:m], 0].astype(np.int64)
+    pending = perm[m:].astype(np.int64)
+    obs_var = float(rng.choice([1e-4, 1e-2, 1.0]))
+    plain = _global_insertion(mean, cov, seq, pending, obs_var)
+    assert np.array_equal(_global_insertion_cached(mean, cov, seq, pending, obs_var), plain)
+    assert np.array_equal(insert_least_surprise(mean, cov, seq, pending, obs_var), plain)
+
+
+def test_cached_insertion_on_a_learned_model_equals_the_plain_one(world):
+    sc = random_scenario(60, 3)
+    mean, cov = world.node_tables(sc.ids, sc.centres, sc.depot, mode="pooled")
+    seq = np.array([0, 5, 17, 30, 0])
+    pending = np.array([v for v in range(1, 61) if v not in (5, 17, 30)])
+    assert np.array_equal(_global_insertion_cached(mean, cov, seq, pending, world.obs_var),
+                          _global_insertion(mean, cov, seq, pending, world.obs_var))
 
 
 def test_predicted_time_cost_differs_from_completion_time_by_a_constant(world):

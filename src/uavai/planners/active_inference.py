@@ -234,10 +234,167 @@ def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pendi
     return seq
 
 
+@njit(cache=True)
+def _edge_delta(mean, cov, a, v, b):
+    """Increment change (dm0, dm1, dP) of inserting ``v`` on the edge (a, b), as in eq. 7's candidate."""
+    dm0 = mean[a, v, 0] + mean[v, b, 0] - mean[a, b, 0]
+    dm1 = mean[a, v, 1] + mean[v, b, 1] - mean[a, b, 1]
+    d00 = cov[a, v, 0, 0] + cov[v, b, 0, 0] - cov[a, b, 0, 0]
+    d01 = cov[a, v, 0, 1] + cov[v, b, 0, 1] - cov[a, b, 0, 1]
+    d10 = cov[a, v, 1, 0] + cov[v, b, 1, 0] - cov[a, b, 1, 0]
+    d11 = cov[a, v, 1, 1] + cov[v, b, 1, 1] - cov[a, b, 1, 1]
+    return dm0, dm1, d00, d01, d10, d11
+
+
+@njit(cache=True)
+def _ups(mean, cov, p0, a, v, b, r) -> float:
+    dm0, dm1, d00, d01, d10, d11 = _edge_delta(mean, cov, a, v, b)
+    return _bhattacharyya_delta(p0, dm0, dm1, d00, d01, d10, d11, r)
+
+
+@njit(cache=True)
+def _two_least_detours(mean, seq, length, v, out_t, out_m, i) -> None:
+    """The two edges of ``seq`` where inserting ``v`` adds the least predicted time (dm1), into row i."""
+    m1 = np.inf
+    m2 = np.inf
+    t1 = -1
+    t2 = -1
+    for t in range(length - 1):
+        a = seq[t]
+        b = seq[t + 1]
+        dm1 = mean[a, v, 1] + mean[v, b, 1] - mean[a, b, 1]
+        if dm1 < m1:
+            m2, t2 = m1, t1
+            m1, t1 = dm1, t
+        elif dm1 < m2:
+            m2, t2 = dm1, t
+    out_t[i, 0] = t1
+    out_t[i, 1] = t2
+    out_m[i, 0] = m1
+    out_m[i, 1] = m2
+
+
+@njit(cache=True)
+def _global_insertion_cached(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pending: np.ndarray,
+                             obs_var: float) -> np.ndarray:
+    """:func:`_global_insertion` (same pairs chosen, same tie-breaking) in about O(N^2) for tables where
+    the change of the R increment and of the covariance by an insertion depends on the inserted node
+    only (pooled mode): then a letter's surprise depends on the edge through dm1, the added predicted
+    time, alone, as a convex quadratic (eq. 7's Mahalanobis term; the log-determinant term is the same
+    for every edge).
+
+    Each pending letter caches its two edges of least dm1. At each step its surprise is evaluated
+    exactly on the first; the second gives a lower bound for every other edge (the quadratic is
+    increasing beyond its minimum). A letter whose bound does not clear the best surprise found (with
+    a margin for rounding), or whose quadratic is not increasing there, is scanned over every edge
+    exactly as in :func:`_global_insertion`. After an insertion only the letters whose cached edges
+    were the replaced one are rescanned; the two new edges are offered to the others.
+    """
+    m = len(seq0)
+    k = len(pending)
+    seq = np.empty(m + k, dtype=np.int64)
+    seq[:m] = seq0
+    length = m
+    p0 = np.zeros((2, 2))
+    for t in range(m - 1):
+        p0 += cov[seq[t], seq[t + 1]]
+    done = np.zeros(k, dtype=np.bool_)
+    ct = np.empty((k, 2), dtype=np.int64)
+    cm = np.empty((k, 2))
+    for i in range(k):
+        _two_least_detours(mean, seq, length, pending[i], ct, cm, i)
+    u = np.empty(k)
+    lb = np.empty(k)
+    r = obs_var
+    for _ in range(k):
+        best = np.inf
+        for i in range(k):
+            if done[i]:
+                continue
+            v = pending[i]
+            t1 = ct[i, 0]
+            a = seq[t1]
+            b = seq[t1 + 1]
+            dm0, dm1, d00, d01, d10, d11 = _edge_delta(mean, cov, a, v, b)
+            u[i] = _bhattacharyya_delta(p0, dm0, dm1, d00, d01, d10, d11, r)
+            lb[i] = -np.inf
+            if ct[i, 1] < 0:
+                lb[i] = np.inf                                # a single edge: nothing else to bound
+            else:
+                qa = p0[0, 0] + r + 0.5 * d00
+                qb = p0[0, 1] + 0.5 * d01
+                qc = p0[1, 0] + 0.5 * d10
+                qe = p0[1, 1] + r + 0.5 * d11
+                if qa > 0.0 and qa * qe - qb * qc > 0.0 and 0.5 * (qb + qc) * dm0 / qa <= cm[i, 1]:
+                    lb[i] = _bhattacharyya_delta(p0, dm0, cm[i, 1], d00, d01, d10, d11, r)
+            if u[i] < best:
+                best = u[i]
+        tol = 1e-9 * (1.0 + abs(best))
+        best0 = best
+        best = np.inf
+        best_i = -1
+        best_t = -1
+        for i in range(k):
+            if done[i]:
+                continue
+            if (u[i] == u[i]) and (lb[i] == lb[i]) and lb[i] - 1e-9 * (1.0 + abs(lb[i])) > best0 + tol:
+                cand = u[i]                                    # no other edge of i can win
+                cand_t = ct[i, 0]
+            else:
+                v = pending[i]                                 # exact scan, as the plain kernel
+                cand = np.inf
+                cand_t = -1
+                for t in range(length - 1):
+                    ups = _ups(mean, cov, p0, seq[t], v, seq[t + 1], r)
+                    if ups < cand:
+                        cand = ups
+                        cand_t = t
+            if cand < best:
+                best = cand
+                best_i = i
+                best_t = cand_t
+        if best_i < 0:
+            raise ValueError("no finite expected surprise")
+        v = pending[best_i]
+        a = seq[best_t]
+        b = seq[best_t + 1]
+        p0 += cov[a, v] + cov[v, b] - cov[a, b]
+        for j in range(length, best_t + 1, -1):
+            seq[j] = seq[j - 1]
+        seq[best_t + 1] = v
+        length += 1
+        done[best_i] = True
+        for i in range(k):                                     # the edge best_t became best_t, best_t + 1
+            if done[i]:
+                continue
+            if ct[i, 0] == best_t or ct[i, 1] == best_t:
+                _two_least_detours(mean, seq, length, pending[i], ct, cm, i)
+                continue
+            for s in range(2):
+                if ct[i, s] > best_t:
+                    ct[i, s] += 1
+            w = pending[i]
+            for t in (best_t, best_t + 1):
+                dm1 = mean[seq[t], w, 1] + mean[w, seq[t + 1], 1] - mean[seq[t], seq[t + 1], 1]
+                if dm1 < cm[i, 0]:
+                    cm[i, 1] = cm[i, 0]
+                    ct[i, 1] = ct[i, 0]
+                    cm[i, 0] = dm1
+                    ct[i, 0] = t
+                elif dm1 < cm[i, 1]:
+                    cm[i, 1] = dm1
+                    ct[i, 1] = t
+    return seq
+
+
 def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new_nodes: np.ndarray,
                           obs_var: float) -> np.ndarray:
     """Insert ``new_nodes`` into the node sequence ``seq``, each step taking the (letter, edge) pair of
     least expected surprise over all pending letters and all edges (eqs. 7-8).
+
+    Tables whose entry [a, b] has an R part and a covariance that depend on a only (the pooled mode of
+    :meth:`~uavai.learning.world_model.WorldModel.node_tables`) take the cached kernel, about O(N^2)
+    instead of O(N^3), which picks the same pairs with the same tie-breaking; others the plain one.
 
     Raises ParameterError for tables that are not finite, nodes outside them or ``obs_var <= 0`` (the
     compiled kernel checks no bounds).
@@ -259,8 +416,10 @@ def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, ne
         raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
     if not obs_var > 0:
         raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
+    pooled = bool((mean[:, :, 0] == mean[:, :1, 0]).all() and (cov == cov[:, :1]).all())
+    kernel = _global_insertion_cached if pooled else _global_insertion
     try:
-        return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
+        return kernel(mean, cov, seq, new_nodes, float(obs_var))
     except ValueError as exc:   # every candidate's surprise is NaN: covariances that are not covariances
         raise ParameterError(f"insertion: {exc} (are the covariances positive semi-definite?)") from None
 
