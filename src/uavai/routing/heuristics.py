@@ -30,13 +30,17 @@ def default_kicks(n: int) -> int:
 
 
 def default_stall(n: int) -> int:
-    """ILS stall rule: stop after this many kicks in a row without a shorter tour (docs/optimizer.md)."""
-    return STALL_BASE + STALL_PER_NODE * n
+    """ILS stall rule: stop after this many kicks in a row without a shorter tour, 50 + n^2 / 40
+    (300 at n = 100, 1050 at n = 200, 25 050 at n = 1000, where the cap of 30 n stops first).
+
+    Quadratic because a kick is local: covering the whole tour once takes about n kicks, and the
+    chance that one of them improves the best tour also falls about like 1 / n (docs/optimizer.md)."""
+    return STALL_BASE + n * n // STALL_DIV
 
 
 KICKS_PER_NODE = 30
 STALL_BASE = 50
-STALL_PER_NODE = 2
+STALL_DIV = 40
 OR3OPT_FROM = 500
 """Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
 not at N = 100)."""
