@@ -170,3 +170,19 @@ def test_ils_builds_no_distance_matrix() -> None:
     tracemalloc.stop()
     assert sol.metrics.served == n
     assert peak < 0.25 * 8 * n * n                           # a dense matrix alone is 72 MB
+
+
+@pytest.mark.parametrize("solver", ["ils", "two-opt"])
+def test_never_worse_than_the_empty_route_or_serving_everything(solver: str) -> None:
+    # a far cluster of low prizes: each member's detour is tiny, so no single drop pays, but the trip
+    # there (10 km, 9 units of eq. 2) costs more than the 15 prizes (0.1 * 15 * 5 = 7.5 units)
+    rng = np.random.default_rng(1)
+    centres = np.array([5000.0, 0.0]) + rng.uniform(-5, 5, (15, 2))
+    far = Problem([0.0, 0.0], centres, np.full(15, 5.0), np.zeros(15))
+    sol = solve(far, solver)
+    assert sol.metrics.served == 0 and sol.metrics.objective == 0.0
+    # prizes worth the trip: never worse than the tour over every hotspot
+    rich = Problem([0.0, 0.0], centres, np.full(15, 40.0), np.zeros(15))
+    sol = solve(rich, solver)
+    assert sol.metrics.served == 15
+    assert sol.metrics.objective < objective(rich, np.zeros(0, dtype=np.int64))

@@ -9,7 +9,10 @@ A TSP tour over every hotspot is the starting point; then, in turn:
 3. add: while some skipped hotspot has beta * R_j > alpha * (cheapest insertion detour, km) and fits
    the budget, insert the most profitable one at its cheapest edge;
 4. when anything changed, the route is re-optimised by the caller's ``reoptimise`` and the step
-   repeats (at most ``max_rounds`` times).
+   repeats (at most ``max_rounds`` times);
+5. the result is never worse on eq. 2 than the empty route (when no hotspot is required) or than the
+   starting tour over every hotspot (when that fits the budget): one-at-a-time drops cannot give up a
+   far-away cluster of low prizes whose members each cost little detour.
 
 Every accepted change lowers the eq. 2 objective, so the step terminates; ``detour_j`` is
 c(prev, j) + c(j, next) - c(prev, next) on the route's open path origin -> route -> depot.
@@ -22,7 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing.tspwp import Problem
+from uavai.routing.tspwp import Problem, objective, within_budget
 
 _EPS = 1e-12
 
@@ -148,6 +151,7 @@ def prize_collect(problem: Problem, route: np.ndarray,
     pts = extended_points(problem)
     required = _required_mask(problem)
     route = np.asarray(route, dtype=np.int64)
+    start_route = route
     for _ in range(max_rounds):
         new = _add(problem, pts, _drop(problem, pts, _fit_budget(problem, pts, route, required), required))
         changed = not np.array_equal(new, route)
@@ -156,4 +160,20 @@ def prize_collect(problem: Problem, route: np.ndarray,
             break
         if reoptimise is not None and len(route) > 2:
             route = reoptimise(route)
-    return route
+    return _no_worse_than_the_extremes(problem, route, start_route, required)
+
+
+def _no_worse_than_the_extremes(problem: Problem, route: np.ndarray, start_route: np.ndarray,
+                                required: np.ndarray) -> np.ndarray:
+    """The route, unless the empty route (no required hotspot) or the starting tour over every hotspot
+    (when it fits the budget) scores better on eq. 2: one-at-a-time drops cannot give up a far-away
+    cluster of low prizes whose members each cost little detour."""
+    best, best_obj = route, objective(problem, route)
+    if not required.any():
+        empty = np.zeros(0, dtype=np.int64)
+        if objective(problem, empty) < best_obj - _EPS:
+            best, best_obj = empty, objective(problem, empty)
+    if len(start_route) == problem.n and within_budget(problem, start_route):
+        if objective(problem, start_route) < best_obj - _EPS:
+            best = start_route
+    return best
