@@ -7,7 +7,9 @@ A TSP tour over every hotspot is the starting point; then, in turn:
 2. drop: while some non-required hotspot has alpha * detour_km > beta * R_j, drop the one where the
    difference (the gain in eq. 2) is largest;
 3. add: while some skipped hotspot has beta * R_j > alpha * (cheapest insertion detour, km) and fits
-   the budget, insert the most profitable one at its cheapest edge;
+   the budget, insert the most profitable one at its cheapest edge; then swap: while exchanging a
+   visited non-required hotspot for a skipped one (at its cheapest edge) lowers eq. 2 within the
+   budget, take the best exchange, and add again;
 4. when anything changed, the route is re-optimised by the caller's ``reoptimise`` and the step
    repeats (at most ``max_rounds`` times);
 5. the result is never worse on eq. 2 than the empty route (when no hotspot is required) or than the
@@ -140,6 +142,59 @@ def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
         route = np.insert(route, int(edge[k]), skipped[k])
 
 
+def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    """Best improving exchanges: a visited non-required hotspot v out, a skipped one u in at its
+    cheapest edge of the route without v, while one lowers eq. 2 and fits the budget (the R part and
+    the detours exact for the current order)."""
+    w = problem.weights
+    budget = w.budget_s
+    n = problem.n
+    speed = problem.speed_mps
+    while len(route):
+        skipped = np.setdiff1d(np.arange(n), route)
+        out = np.flatnonzero(~required[route])
+        if skipped.size == 0 or out.size == 0 or len(skipped) * len(route) > _BLOCK:
+            return route
+        path = _path(route, n)
+        a, b = path[:-1], path[1:]
+        v = skipped[:, None] + 1
+        ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - _dist(pts, a, b)[None, :]  # (S, E)
+        # cheapest edge of the route without hotspot k: every edge but k's two (k, k + 1), or the
+        # merged edge (path[k], path[k + 2]); the three cheapest edges per u cover the exclusions
+        order = np.argsort(ins, axis=1, kind="stable")[:, :3]
+        cheap = np.take_along_axis(ins, order, axis=1)
+        det = _detours(pts, path)                                                 # (R,)
+        k = out
+        prev, nxt = path[k], path[k + 2]
+        merged = (_dist(pts, v, prev[None, :]) + _dist(pts, v, nxt[None, :])
+                  - _dist(pts, prev, nxt)[None, :])                                  # (S, K)
+        best_other = np.full((len(skipped), len(k)), np.inf)
+        for c in range(order.shape[1]):
+            e = order[:, c][:, None]
+            ok = (e != k[None, :]) & (e != k[None, :] + 1) & np.isinf(best_other)
+            best_other = np.where(ok, cheap[:, c][:, None], best_other)
+        add_m = np.minimum(best_other, merged)
+        d_len = add_m - det[k][None, :]
+        d_obj = w.alpha * d_len / 1000.0 - w.beta * (problem.prize_mbps[skipped][:, None]
+                                                     - problem.prize_mbps[route[k]][None, :])
+        if budget is not None:
+            slack = budget - _time_s(problem, pts, route)
+            extra = d_len / speed + problem.service_s[skipped][:, None] - problem.service_s[route[k]][None, :]
+            d_obj = np.where(extra <= slack + 1e-9, d_obj, np.inf)
+        i, j = np.unravel_index(int(np.argmin(d_obj)), d_obj.shape)
+        if not d_obj[i, j] < -_EPS:
+            return route
+        kk = int(k[j])
+        rest = np.delete(route, kk)
+        rpath = _path(rest, n)
+        ra, rb = rpath[:-1], rpath[1:]
+        u = int(skipped[i])
+        cost_u = _dist(pts, np.full(len(ra), u + 1), ra) + _dist(pts, np.full(len(ra), u + 1), rb) \
+            - _dist(pts, ra, rb)
+        route = np.insert(rest, int(np.argmin(cost_u)), u)
+    return route
+
+
 def prize_collect(problem: Problem, route: np.ndarray,
                   reoptimise: Callable[[np.ndarray], np.ndarray] | None = None,
                   max_rounds: int = 10) -> np.ndarray:
@@ -154,6 +209,7 @@ def prize_collect(problem: Problem, route: np.ndarray,
     start_route = route
     for _ in range(max_rounds):
         new = _add(problem, pts, _drop(problem, pts, _fit_budget(problem, pts, route, required), required))
+        new = _add(problem, pts, _swap(problem, pts, new, required))
         changed = not np.array_equal(new, route)
         route = new
         if not changed:
