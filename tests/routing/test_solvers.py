@@ -186,3 +186,23 @@ def test_never_worse_than_the_empty_route_or_serving_everything(solver: str) -> 
     sol = solve(rich, solver)
     assert sol.metrics.served == 15
     assert sol.metrics.objective < objective(rich, np.zeros(0, dtype=np.int64))
+
+
+def test_budgeted_prize_collecting_is_near_the_exact_optimum() -> None:
+    # budgets bind: a good share of the hotspots must be skipped (benchmarks/prize.py, docs/optimizer.md)
+    def pc_cost(p: Problem, route: np.ndarray) -> float:
+        return objective(p, route) + p.weights.beta * float(p.prize_mbps.sum())
+
+    gaps = []
+    for seed in range(6):
+        for fraction in (0.3, 0.5, 0.8):
+            rng = np.random.default_rng(np.random.SeedSequence([10, seed]))
+            args = ([1000.0, 1000.0], rng.uniform(0, 2000, (10, 2)), rng.uniform(10, 90, 10),
+                    np.full(10, 60.0))
+            full = solve(Problem(*args), "exact").metrics.completion_time_s
+            p = Problem(*args, weights=TSPWPParams(budget_s=fraction * full))
+            sol = solve(p, "ils", seed=seed)
+            assert sol.metrics.completion_time_s <= fraction * full + 1e-6
+            gaps.append(pc_cost(p, sol.route) / pc_cost(p, solve(p, "exact").route) - 1.0)
+    assert max(gaps) < 0.05                      # the greedy drops alone were up to 28 % worse
+    assert sum(g > 1e-9 for g in gaps) <= 3

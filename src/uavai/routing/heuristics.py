@@ -41,6 +41,9 @@ def default_stall(n: int) -> int:
 KICKS_PER_NODE = 30
 STALL_BASE = 50
 STALL_DIV = 40
+PERTURBATIONS = 60
+"""Rounds of the iterated search over the visited set under a budget (prize.prize_collect): at most
+this many, and 2 per kick per hotspot of the kick cap (60 with the default cap of 30 N)."""
 OR3OPT_FROM = 500
 """Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
 not at N = 100)."""
@@ -133,7 +136,13 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
         return reorder_points(pts, r, n, kicks=kicks // 4, stall=stall, seed=seed, has_start=has_start,
                               accept=accept, deadline=deadline)
 
-    return prize_collect(problem, route, reoptimise)
+    def polish(r: np.ndarray) -> np.ndarray:
+        return reorder_points(pts, r, n, kicks=0, stall=0, seed=seed, has_start=has_start,
+                              accept=accept, deadline=deadline)
+
+    rounds = min(PERTURBATIONS, 2 * (kicks // max(n, 1)))
+    return prize_collect(problem, route, reoptimise, polish=polish, perturbations=rounds,
+                         deadline=deadline)
 
 
 def _solve(problem: Problem, *, kicks: int, seed: int, neighbours: int, or_opt: bool,

@@ -22,6 +22,7 @@ c(prev, j) + c(j, next) - c(prev, next) on the route's open path origin -> route
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -136,7 +137,13 @@ def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
             edge[lo:lo + rows] = np.argmin(ins, axis=1)
             best[lo:lo + rows] = ins[np.arange(len(part)), edge[lo:lo + rows]]
         profit = w.beta * problem.prize_mbps[skipped] - w.alpha * best / 1000.0
-        k = int(np.argmax(profit))
+        if slack is None:
+            k = int(np.argmax(profit))
+        else:                       # under a budget: the most profit per second of the budget used
+            used = best / problem.speed_mps + problem.service_s[skipped]
+            ratio = np.full(len(profit), -np.inf)
+            np.divide(profit, np.maximum(used, _EPS), out=ratio, where=profit > _EPS)
+            k = int(np.argmax(ratio))
         if not profit[k] > _EPS:
             return route
         route = np.insert(route, int(edge[k]), skipped[k])
@@ -195,9 +202,37 @@ def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.nda
     return route
 
 
+def _perturb(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray,
+             polish: Callable[[np.ndarray], np.ndarray] | None, rounds: int,
+             deadline: float | None) -> np.ndarray:
+    """Iterated search over the visited set under a budget: drop a random run of 1-5 visited
+    non-required hotspots, refill (add, swap, add), re-order with ``polish``; keep it when eq. 2 is
+    lower (a fixed seed: the same result every time)."""
+    rng = np.random.default_rng(0)
+    best, best_obj = route, objective(problem, route)
+    for _ in range(rounds):
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
+        free = np.flatnonzero(~required[best])
+        if free.size == 0:
+            break
+        start = int(rng.integers(len(free)))
+        cut = free[start:start + int(rng.integers(1, 6))]
+        cand = np.delete(best, cut)
+        cand = _add(problem, pts, _swap(problem, pts, _add(problem, pts, cand), required))
+        obj = objective(problem, cand)
+        if obj < best_obj - _EPS and within_budget(problem, cand):
+            best, best_obj = cand, obj
+            if polish is not None and len(best) > 2:        # re-order the new best, then refill
+                best = _add(problem, pts, polish(best))
+                best_obj = objective(problem, best)
+    return best
+
+
 def prize_collect(problem: Problem, route: np.ndarray,
                   reoptimise: Callable[[np.ndarray], np.ndarray] | None = None,
-                  max_rounds: int = 10) -> np.ndarray:
+                  max_rounds: int = 10, polish: Callable[[np.ndarray], np.ndarray] | None = None,
+                  perturbations: int = 0, deadline: float | None = None) -> np.ndarray:
     """Budget, drop and add steps on a route (hotspot indices), re-optimising after each change.
 
     ``reoptimise(route) -> route`` reorders a route over the same hotspots (never longer).
@@ -216,6 +251,8 @@ def prize_collect(problem: Problem, route: np.ndarray,
             break
         if reoptimise is not None and len(route) > 2:
             route = reoptimise(route)
+    if perturbations > 0 and problem.weights.budget_s is not None:
+        route = _perturb(problem, pts, route, required, polish or reoptimise, perturbations, deadline)
     return _no_worse_than_the_extremes(problem, route, start_route, required)
 
 
