@@ -255,9 +255,11 @@ def main() -> None:
             kills(folder, args.kills, rng)
     load = os.getloadavg()
     print(f"adversarial run, seed {args.seed}, {time.monotonic() - start:.0f} s, load {load[0]:.1f}")
+    classes = ("traceback", "hang", "warning", "exit", "non-finite", "silent-wrong")
     for key in sorted(COUNTS):
-        print(f"  {key:45s} {COUNTS[key]}")
-    for kind in ("traceback", "hang", "warning", "exit", "non-finite", "silent-wrong"):
+        if key not in classes:
+            print(f"  {key:45s} {COUNTS[key]}")
+    for kind in classes:
         print(f"  {kind:45s} {COUNTS.get(kind, 0)}")
     for kind, cases in EXAMPLES.items():
         print(f"examples of {kind}:")

@@ -65,7 +65,7 @@ class Outcome:
 def _without(text: str, argv: list[str]) -> str:
     """``text`` with the command's own arguments (echoed file names, say "nan") taken out."""
     for arg in sorted(argv, key=len, reverse=True):
-        if len(arg) > 1 and not arg.startswith("-"):
+        if len(arg) > 1 and not arg.startswith("--"):
             text = text.replace(arg, " ")
     return text
 

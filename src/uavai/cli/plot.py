@@ -28,6 +28,11 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
 
     if Path(out).suffix.lower().lstrip(".") not in FORMATS:
         raise ParameterError(f"--out: expected a .png or .svg file, got {out!r}")
+    if title is not None:
+        try:
+            title.encode("utf-8")
+        except UnicodeEncodeError:       # a lone surrogate (undecodable argv bytes): no font draws it
+            raise ParameterError(f"--title: {ascii(title)[:40]} is not valid Unicode text") from None
     from uavai.fileio import check_target
 
     check_target(out)          # a folder or a device is refused before anything is computed
