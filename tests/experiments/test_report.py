@@ -75,7 +75,7 @@ def test_report_text_is_computed_from_rows(rows) -> None:
     assert "visits every hotspot on at least 50 % of the instances at every N" in text
     assert "every hotspot of the test map is active" in text
     assert ("AIn + local search's word is the optimizer's on 0 of 2 instances; on the other 2 its tour is "
-            "0.00 % longer (median; at most 0.00 %) while its mean similarity is only 80.0 %") in text
+            "as long (median; at most 0.00 % longer) while its mean similarity is only 80.0 %") in text
     assert '"seed": 1' in text
 
 
@@ -92,3 +92,10 @@ def test_a_range_of_one_value_is_said_once(rows) -> None:
     text = build_report(rows, methods=["optimizer", "ain", "ql"], parameters={"seed": 1}, test_map_size=100)
     assert " % to 100.0 %" not in text and "at least 100 %" not in text
     assert "AIn + local search collects" in text and "visits every hotspot on every instance" in text
+
+
+def test_report_words_for_shorter_tours_and_rare_ties() -> None:
+    from uavai.experiments.report import _longer
+
+    assert _longer(0.0012) == "0.12 % longer" and _longer(-0.0003) == "0.03 % shorter"
+    assert _longer(1e-7) == "as long"

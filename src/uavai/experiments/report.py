@@ -102,6 +102,13 @@ def _range(values: Sequence[float]) -> str:
     return _pct(lo) if abs(hi - lo) < 5e-4 else f"{_pct(lo)} to {_pct(hi)}"
 
 
+def _longer(x: float) -> str:
+    """A relative length difference in words: '0.12 % longer', '0.03 % shorter', 'as long'."""
+    if round(100 * x, 2) == 0:
+        return "as long"
+    return f"{100 * abs(x):.2f} % {'longer' if x > 0 else 'shorter'}"
+
+
 def _ns(ns: Sequence[int]) -> str:
     return ", ".join(str(n) for n in ns)
 
@@ -118,7 +125,8 @@ def describe(c: Comparison, what: str, better_word: str, *, points: bool = False
     where = ("at every N" if k == total else "at no N" if k == 0
              else f"at {k} of {total} N ({_ns(c.better_n)}; not at {_ns(worse)})")
     by = _points(c.diff) if points else f"{_range(c.rel)} of {label(c.b)}'s mean"
-    tied = f", tied on {100 * c.ties:.0f} %" if c.ties else ""
+    tied = "" if not c.ties else (", tied on fewer than 1 %" if 100 * c.ties < 0.5
+                                  else f", tied on {100 * c.ties:.0f} %")
     return (f"{label(c.a)} has a {better_word} {what} than {label(c.b)} {where}; mean difference per N "
             f"{by}; strictly better on {100 * c.share:.0f} % of instances{tied}.")
 
@@ -236,8 +244,10 @@ def _claims(rows: Sequence[Row], methods: Sequence[str]) -> list[str]:
         keys = sorted(n for (mm, n) in ratio if mm == "ain")
         if keys:
             med = [ratio[("ain", n)].median for n in keys]
+            span = (f"{min(med):.3f} at every N ({_ns(keys)})" if f"{min(med):.3f}" == f"{max(med):.3f}"
+                    else f"{min(med):.3f} to {max(med):.3f} over N = {_ns(keys)}")
             lines.append("- *AIn's paths are comparable to the optimizer's* (Fig. 4): median flight-distance "
-                         f"ratio to the optimizer {min(med):.3f} to {max(med):.3f} over N = {_ns(keys)}.")
+                         f"ratio to the optimizer {span}.")
     if "ain" in methods:
         line = _equal_but_different(rows, "ain")
         if line:
@@ -267,7 +277,7 @@ def _equal_but_different(rows: Sequence[Row], method: str) -> str | None:
     sim = float(np.mean([r["similarity_pct"] for r, _ in other]))
     return (f"- *Similarity is not quality*: at N = {n}, {label(method)}'s word is the optimizer's on "
             f"{len(pairs) - len(other)} of {len(pairs)} instances; on the other {len(other)} its tour is "
-            f"{100 * median:.2f} % longer (median; at most {100 * worst:.2f} %) while its mean similarity is "
+            f"{_longer(median)} (median; at most {100 * worst:.2f} % longer) while its mean similarity is "
             f"only {sim:.1f} %: nearly equal tours can be very different words, so the similarity measures "
             "imitation more than quality.")
 
