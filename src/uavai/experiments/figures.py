@@ -192,5 +192,5 @@ def learning_curve_figure(episodes: np.ndarray, values: np.ndarray, *, ylabel: s
 
 
 def save_png(fig: Figure, path: str | os.PathLike, *, dpi: int = 120) -> None:
-    """Write ``fig`` as a PNG, atomically."""
-    write_with(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
+    """Write ``fig`` as a PNG, atomically, cropped to what is drawn (titles and legends are never cut)."""
+    write_with(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.08))

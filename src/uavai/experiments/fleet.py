@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from uavai.experiments.runner import instance_seeds
-from uavai.fileio import atomic_write, write_with
+from uavai.fileio import atomic_write
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.params import ScenarioParams
@@ -105,31 +105,26 @@ def fleet_table(rows: list[dict], config: FleetConfig) -> str:
 
 def save_fleet_figure(rows: list[dict], config: FleetConfig, path: str | os.PathLike) -> None:
     """fleet.png: makespan (left) and total distance (right) against K, one line per method and N."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from uavai.experiments.figures import label, method_style, save_png
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=100)
+    fig = Figure(figsize=(9, 3.6), layout="constrained")
+    axes = fig.subplots(1, 2)
     styles = ["-", "--", ":", "-."]
-    colours = {"optimizer": "k", "ain": "tab:blue", "ql": "tab:orange"}
-    try:
-        for ax, col, label in ((axes[0], "makespan_s", "makespan (s)"), (axes[1], "distance_m",
-                                                                          "total distance (m)")):
-            for j, n in enumerate(config.hotspots):
-                for m in config.methods:
-                    ys = [_mean(rows, n, k, m, col) for k in config.uavs]
-                    ax.plot(config.uavs, ys, styles[j % 4], marker="o", ms=3, color=colours.get(m, None),
-                            label=f"{m}, N = {n}")
-            ax.set_xlabel("UAVs K")
-            ax.set_ylabel(label)
-            ax.set_xticks(config.uavs)
-            ax.grid(alpha=0.3)
-        axes[0].legend(fontsize=6)
-        fig.tight_layout()
-        write_with(path, lambda fh: fig.savefig(fh, format="png"))
-    finally:
-        plt.close(fig)
+    for ax, col, ylabel in ((axes[0], "makespan_s", "makespan (s)"),
+                            (axes[1], "distance_m", "total distance (m)")):
+        for j, n in enumerate(config.hotspots):
+            for m in config.methods:     # one colour per method, as in every other figure
+                ys = [_mean(rows, n, k, m, col) for k in config.uavs]
+                ax.plot(config.uavs, ys, styles[j % 4], ms=3, label=f"{label(m)}, N = {n}",
+                        **method_style(m))
+        ax.set_xlabel("UAVs K")
+        ax.set_ylabel(ylabel)
+        ax.set_xticks(config.uavs)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=6)
+    save_png(fig, path, dpi=100)
 
 
 def fleet_paragraph(rows: list[dict], config: FleetConfig) -> str:
