@@ -130,7 +130,7 @@ def test_the_trained_agent_beats_slot_order_and_runs_in_plan_mission_and_reprodu
     assert out["method"] == AGENT and len(out["route"]) == 10
     assert main(["mission", str(path), "--method", AGENT, "--json"]) == 0
     mission = json.loads(capsys.readouterr().out)
-    assert mission["method"] == "cem-agent" and len(mission["served"]) + len(mission["missed"]) == 12
+    assert mission["method"] == AGENT and len(mission["served"]) + len(mission["missed"]) == 12
     out_dir = tmp_path / "rep"
     assert main(["reproduce", "--quick", "--out", str(out_dir), "--cache", str(tmp_path / "cache"),
                  "--hotspots", "4,7", "--instances", "2", "--workers", "1", "--no-progress",

@@ -239,3 +239,16 @@ def test_importing_planners_stays_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"})
     assert out.stdout.strip() == "[]"
+
+
+def test_mission_json_names_the_method_as_typed(tmp_path, capsys) -> None:
+    import json
+
+    from uavai.cli import main
+    from uavai.network.scenario import random_scenario
+    from uavai.network.scenario_io import save_scenario
+
+    path = tmp_path / "s.json"
+    save_scenario(path, random_scenario(6, seed=3))
+    assert main(["mission", str(path), "--method", EXAMPLE, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == EXAMPLE

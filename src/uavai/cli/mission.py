@@ -185,7 +185,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
 
     warm_up()      # the local search's numba kernels: loaded once, never inside plan_ms
     result = simulate_mission(scenario, planner, schedule, params, inflight=inflight)
-    summary = result.to_dict()
+    summary = {**result.to_dict(), "method": method}   # the method as typed, as `uavai plan` reports it
     check_finite(summary, "mission")
     if trajectory_path is not None:
         write_trajectory_csv(trajectory_path, result)
