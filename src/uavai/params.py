@@ -72,6 +72,15 @@ def check_int(what: str, value: Any, lo: int = 0, *, error: type[Exception] = Pa
     return int(value)
 
 
+def check_counts(what: str, values: Any) -> tuple[int, ...]:
+    """``values`` as a non-empty tuple of integers >= 1 (e.g. hotspot counts N), or ParameterError
+    ``"<what>: expected positive integers, got <values>"``. Booleans are refused."""
+    out = tuple(values)
+    if not out or any(not isinstance(n, int) or isinstance(n, bool) or n < 1 for n in out):
+        raise ParameterError(f"{what}: expected positive integers, got {values!r}")
+    return out
+
+
 def check_range(
     owner: str, name: str, value: Any, lo: float | None = None, hi: float | None = None,
     *, lo_open: bool = False, hi_open: bool = False,

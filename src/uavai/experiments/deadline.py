@@ -38,7 +38,7 @@ from uavai.experiments.runner import instance_seeds
 from uavai.mission.belief import DeadlineOptimizer, InFlight, data_before_s
 from uavai.mission.simulator import MissionParams, simulate_mission
 from uavai.network.scenario import Scenario, Users, random_scenario
-from uavai.params import ScenarioParams, check_int, check_range
+from uavai.params import ScenarioParams, check_counts, check_int, check_range
 
 Row = dict[str, Any]
 
@@ -91,10 +91,7 @@ class DeadlineConfig:
 
     def __post_init__(self) -> None:
         own = "DeadlineConfig"
-        hs = tuple(self.hotspots)
-        if not hs or any(not isinstance(n, int) or isinstance(n, bool) or n < 1 for n in hs):
-            raise ParameterError(f"{own}.hotspots: expected positive integers, got {self.hotspots!r}")
-        object.__setattr__(self, "hotspots", hs)
+        object.__setattr__(self, "hotspots", check_counts(f"{own}.hotspots", self.hotspots))
         check_int(f"{own}.instances:", self.instances, 1)
         check_int(f"{own}.seed:", self.seed)
         object.__setattr__(self, "factors", tuple(float(f) for f in self.factors))

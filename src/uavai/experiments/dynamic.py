@@ -39,7 +39,7 @@ from uavai.mission.simulator import (
 )
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule, events_rng, generate_events
 from uavai.network.scenario import Scenario, make_maps, random_scenario
-from uavai.params import ChannelParams, ScenarioParams, UAVParams, check_int, check_range
+from uavai.params import ChannelParams, ScenarioParams, UAVParams, check_counts, check_int, check_range
 from uavai.planners import make_planner
 
 Row = dict[str, Any]
@@ -71,10 +71,7 @@ class DynamicConfig:
 
     def __post_init__(self) -> None:
         own = "DynamicConfig"
-        hs = tuple(self.hotspots)
-        if not hs or any(not isinstance(n, int) or isinstance(n, bool) or n < 1 for n in hs):
-            raise ParameterError(f"{own}.hotspots: expected positive integers, got {self.hotspots!r}")
-        object.__setattr__(self, "hotspots", hs)
+        object.__setattr__(self, "hotspots", check_counts(f"{own}.hotspots", self.hotspots))
         check_int(f"{own}.instances:", self.instances, 1)
         check_int(f"{own}.seed:", self.seed)
         methods = tuple(self.methods)
