@@ -13,6 +13,8 @@ included: a reference's distance matrix counts) and the process's peak resident 
   and the figure is that of ils' tour stage, ``optimise_points`` with the options ``ils`` passes
   (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, Or-3opt): with prizes this
   large the prize step after it keeps every hotspot;
+- ``ils-alpha`` / ``ils-nearest``: ``ils`` with ``candidates="alpha"`` / ``"nearest"`` (the
+  alpha-nearness lists of :mod:`uavai.routing.candidates`, or the k-d tree's nearest points);
 - ``before``: the same call on another source tree (``--before DIR``, e.g. a checkout of the previous
   version's ``src``), for before/after figures;
 - ``elkai``: LKH-3 through elkai's core on the coordinates in millimetres (TSPLIB's EUC_2D rounds
@@ -47,7 +49,8 @@ pts = np.vstack([depot, xy])
 def length(order):
     p = pts[np.r_[order, order[:1]]]
     return float(np.hypot(*np.diff(p, axis=0).T).sum())
-if solver in ("ils", "before"):
+if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
+    opts = {"candidates": solver[4:]} if solver.startswith("ils-") else {}
     from uavai.params import MAX_ROUTED_HOTSPOTS
     from uavai.routing.solvers import solve
     from uavai.routing.tspwp import Problem
@@ -55,7 +58,7 @@ if solver in ("ils", "before"):
     solve(warm, "ils")
     if n <= MAX_ROUTED_HOTSPOTS:
         t = time.process_time()
-        sol = solve(Problem(depot, xy, np.full(n, 1e4), np.zeros(n)), "ils", seed=seed)
+        sol = solve(Problem(depot, xy, np.full(n, 1e4), np.zeros(n)), "ils", seed=seed, **opts)
         cpu = time.process_time() - t
         order = np.r_[0, sol.route + 1]
     else:                                   # beyond the routing limit: ils' tour stage on the points
@@ -63,7 +66,7 @@ if solver in ("ils", "before"):
         from uavai.routing.local_search import optimise_points
         t = time.process_time()
         order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n),
-                                seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM)
+                                seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **opts)
         cpu = time.process_time() - t
 elif solver == "elkai":
     from elkai import _elkai
@@ -118,7 +121,8 @@ def main() -> None:
             for name in names:
                 extra = 0.0
                 if name == "fast-tsp":
-                    extra = args.fast_tsp_s or (res["ils"]["cpu_s"] if "ils" in res else 2.0)
+                    ils = next((res[k] for k in ("ils", "ils-alpha", "ils-nearest") if k in res), None)
+                    extra = args.fast_tsp_s or (ils["cpu_s"] if ils else 2.0)
                 res[name] = run(n, seed, name, args.before if name == "before" else src, extra, lkh)
                 print(f"  N={n} seed={seed} {name}: {res[name]}", flush=True)
             best = min(r["length"] for r in res.values())

@@ -41,7 +41,7 @@ SIZES = (10, 20, 50, 100, 200, 500, 1000)
 TSPLIB_DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "tsplib"
 
 
-ILS_OPTIONS: dict = {}       # --ils-kicks-per-n / --ils-accept (tuning runs); empty = the defaults
+ILS_OPTIONS: dict = {}       # --ils-kicks-per-n / --ils-accept / --ils-candidates; empty = the defaults
 
 
 def solver_options(name: str, n: int) -> dict:
@@ -191,11 +191,15 @@ def main() -> None:
     parser.add_argument("--csv", type=Path, default=None, help="also write every measurement here")
     parser.add_argument("--ils-kicks-per-n", type=int, default=None, help="tuning: ils kicks = this * N")
     parser.add_argument("--ils-accept", type=float, default=None, help="tuning: ils acceptance threshold")
+    parser.add_argument("--ils-candidates", choices=("nearest", "alpha"), default=None,
+                        help="ils candidate lists (default: the solver's choice by size)")
     args = parser.parse_args()
     if args.ils_kicks_per_n is not None:
         ILS_OPTIONS["kicks_per_n"] = args.ils_kicks_per_n
     if args.ils_accept is not None:
         ILS_OPTIONS["accept"] = args.ils_accept
+    if args.ils_candidates is not None:
+        ILS_OPTIONS["candidates"] = args.ils_candidates
     sizes = [int(s) for s in args.sizes.split(",")]
     seeds = args.seeds
     large = tuple(int(s) for s in args.seeds_large.split(","))

@@ -46,9 +46,12 @@ K0_RANGE = (1e-200, 1e200)
 #: Sizes a user can ask for (docs/limits.md): hotspots of a scenario, users of a scenario, events of a
 #: schedule, training examples, worker processes, test instances per N.
 MAX_HOTSPOTS = 100_000
-#: Hotspots a route is planned over (solve, plan, mission): the dense (N + 1)^2 distance matrix, and the
-#: default optimizer's run time (measured: 21 s at N = 3000, 237 s at N = 6000 under load 10; docs/limits.md).
-MAX_ROUTED_HOTSPOTS = 5_000
+#: Hotspots a route is planned over (solve, plan, mission): the optimizers that work from the coordinates
+#: (``ils``, ``default``) hold no N x N array (docs/limits.md).
+MAX_ROUTED_HOTSPOTS = 100_000
+#: Hotspots of a route planned on the dense (N + 1)^2 distance matrix (``two-opt``, ``exact``'s and the
+#: references' inputs, the fleet, planners that need it): 200 MB at 5,000 (docs/limits.md).
+MAX_DENSE_HOTSPOTS = 5_000
 MAX_USERS = 5_000_000
 MAX_EVENTS = 10_000
 MAX_EXAMPLES = 100_000

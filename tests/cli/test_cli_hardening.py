@@ -142,3 +142,17 @@ def test_undecodable_names_and_text_are_escaped_not_a_traceback(tmp_path):
         r = subprocess.run([sys.executable, "-m", "uavai", *command], cwd=tmp_path, capture_output=True,
                            text=True, env=env, timeout=120)
         assert one_error(r.returncode, r.stderr) and "surrogate" in r.stderr, r.stderr
+
+
+def test_dense_solvers_past_their_limit_are_one_error_line(capsys, monkeypatch, scenario_file):
+    import dataclasses
+
+    from uavai.routing import solvers
+
+    spec = dataclasses.replace(solvers.solvers()["two-opt"], max_n=3)
+    monkeypatch.setitem(solvers._REGISTRY, "two-opt", spec)
+    monkeypatch.setattr(solvers, "MAX_DENSE_HOTSPOTS", 3)
+    code, _, err = run(capsys, "solve", scenario_file, "--solver", "two-opt")
+    assert one_error(code, err) and "at most 3 hotspots, got 5" in err and "ils" in err
+    code, _, err = run(capsys, "solve", scenario_file, "--solver", "ils")
+    assert code == 0

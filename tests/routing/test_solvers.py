@@ -206,3 +206,27 @@ def test_budgeted_prize_collecting_is_near_the_exact_optimum() -> None:
             gaps.append(pc_cost(p, sol.route) / pc_cost(p, solve(p, "exact").route) - 1.0)
     assert max(gaps) < 0.05                      # the greedy drops alone were up to 28 % worse
     assert sum(g > 1e-9 for g in gaps) <= 3
+
+
+def test_routing_limit_per_solver(monkeypatch) -> None:
+    from uavai.errors import RouteError
+    from uavai.params import MAX_DENSE_HOTSPOTS
+    from uavai.routing import tspwp
+
+    rng = np.random.default_rng(1)
+    n = MAX_DENSE_HOTSPOTS + 1
+    p = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (n, 2)), np.full(n, 1e4), np.zeros(n))
+    for name in ("two-opt", "ortools", "elkai", "pyvrp", "fast-tsp"):
+        assert solvers()[name].dense and solvers()[name].max_n == MAX_DENSE_HOTSPOTS
+    with pytest.raises(SolverError, match=r"at most 5,000 hotspots, got 5,001 .*ils works from the"):
+        solve(p, "two-opt")
+    assert solve(p, "ils", kicks=0).metrics.served == n       # from the coordinates, past the dense limit
+    # nothing on the ils path builds the dense matrix: with the limit at 3, ils still solves 40 hotspots
+    monkeypatch.setattr(tspwp, "MAX_DENSE_HOTSPOTS", 3)
+    q = uniform_problem(40, 2)
+    with pytest.raises(RouteError, match="dense"):
+        _ = q.dist_m
+    assert solve(q, "ils", seed=0).metrics.served == 40
+    assert solve(q, "ils", candidates="alpha").metrics.served == 40
+    with pytest.raises(SolverError, match="candidates"):
+        solve(q, "ils", candidates="delaunay")

@@ -15,7 +15,13 @@ import time
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing.local_search import improve_path, improve_tour, nearest_neighbour_tour, optimise_points
+from uavai.routing.local_search import (
+    CANDIDATES,
+    improve_path,
+    improve_tour,
+    nearest_neighbour_tour,
+    optimise_points,
+)
 from uavai.routing.prize import extended_dist_m, extended_points, prize_collect, prize_rounds
 from uavai.routing.tspwp import Problem
 
@@ -44,6 +50,15 @@ STALL_DIV = 40
 OR3OPT_FROM = 500
 """Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
 not at N = 100)."""
+ALPHA_FROM: int | None = None
+"""``candidates=None`` takes the alpha-nearness lists from this many nodes on (None: never; measured
+not to pay in the present ILS, docs/optimizer.md)."""
+
+
+def default_candidates(m: int) -> str:
+    """The candidate lists of the ILS on ``m`` nodes: ``"alpha"`` from :data:`ALPHA_FROM`, else
+    ``"nearest"``."""
+    return "alpha" if ALPHA_FROM is not None and m >= ALPHA_FROM else "nearest"
 """Kick cap (:func:`default_kicks`) and stall rule (:func:`default_stall`) constants, tuned with
 benchmarks/optimizer.py (docs/optimizer.md)."""
 
@@ -83,7 +98,8 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
 
 
 def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, stall: int, seed: int,
-                   has_start: bool, accept: float, deadline: float | None = None) -> np.ndarray:
+                   has_start: bool, accept: float, deadline: float | None = None,
+                   candidates: str | None = None) -> np.ndarray:
     """:func:`reorder` on the extended points ``pts`` (:func:`uavai.routing.prize.extended_points`):
     ILS from the route's order with distances from coordinates (no matrix)."""
     route = np.asarray(route, dtype=np.int64)
@@ -95,7 +111,7 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
         m = len(nodes)
         out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
                               fixed_edge=(m - 1, 0), accept=accept, or3opt=m >= OR3OPT_FROM,
-                              time_limit_s=time_limit)
+                              time_limit_s=time_limit, candidates=candidates or default_candidates(m))
         out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
         if out[-1] != m - 1:
             out[1:] = out[1:][::-1]
@@ -103,13 +119,13 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
     nodes = np.concatenate([[0], route + 1])
     out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
                           seed=seed, accept=accept, or3opt=len(nodes) >= OR3OPT_FROM,
-                          time_limit_s=time_limit)
+                          time_limit_s=time_limit, candidates=candidates or default_candidates(len(nodes)))
     out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
     return nodes[out[1:]] - 1
 
 
 def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighbours: int,
-                  time_limit_s: float | None, accept: float) -> np.ndarray:
+                  time_limit_s: float | None, accept: float, candidates: str | None) -> np.ndarray:
     """``ils``: greedy-edge tour, ILS with the stall rule, prize collecting (all from coordinates)."""
     n = problem.n
     if n == 0:
@@ -120,7 +136,8 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
     m = n + 2 if has_start else n + 1
     tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
                            fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
-                           accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s)
+                           accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
+                           candidates=candidates or default_candidates(m))
     tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
     if has_start:
         if tour[1] != n + 1:
@@ -131,11 +148,11 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
         return reorder_points(pts, r, n, kicks=kicks // 4, stall=stall, seed=seed, has_start=has_start,
-                              accept=accept, deadline=deadline)
+                              accept=accept, deadline=deadline, candidates=candidates)
 
     def polish(r: np.ndarray) -> np.ndarray:
         return reorder_points(pts, r, n, kicks=0, stall=0, seed=seed, has_start=has_start,
-                              accept=accept, deadline=deadline)
+                              accept=accept, deadline=deadline, candidates=candidates)
 
     # rounds of the prize search under a budget: prize.prize_rounds(n), fewer with fewer kicks
     rounds = prize_rounds(n) * min(kicks, default_kicks(n)) // max(default_kicks(n), 1)
@@ -172,7 +189,7 @@ def solve_two_opt(problem: Problem, seed: int = 0) -> np.ndarray:
 
 def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neighbours: int = 10,
               time_limit_s: float | None = None, accept: float = ACCEPT,
-              stall: int | None = None) -> np.ndarray:
+              stall: int | None = None, candidates: str | None = None) -> np.ndarray:
     """Iterated local search from the coordinates: greedy-edge start, 2-opt + Or-opt + Or-3opt with
     the K = ``neighbours`` nearest points (k-d tree), double-bridge kicks, then prize collecting.
 
@@ -180,7 +197,9 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     after ``kicks`` kicks (default :func:`default_kicks`): same seed, same route. ``time_limit_s``
     may stop it earlier (checked between chunks of kicks), and then the route depends on the
     machine's speed. ``accept``: a kicked tour longer by at most this many mean edge lengths still
-    becomes the current tour (default 0.3).
+    becomes the current tour (default 0.3). ``candidates``: the search's candidate lists, ``"nearest"``
+    (the K nearest points) or ``"alpha"`` (the 5 alpha-nearest, :mod:`uavai.routing.candidates`);
+    default :func:`default_candidates` of the tour's size.
     """
     kicks = default_kicks(problem.n) if kicks is None else int(kicks)
     stall = default_stall(problem.n) if stall is None else int(stall)
@@ -194,5 +213,7 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
         raise SolverError(f"ils: expected accept >= 0, got {accept}")
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"ils: expected time_limit_s > 0, got {time_limit_s}")
+    if candidates is not None and candidates not in CANDIDATES:
+        raise SolverError(f"ils: expected candidates in {', '.join(CANDIDATES)}, got {candidates!r}")
     return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
-                         time_limit_s=time_limit_s, accept=float(accept))
+                         time_limit_s=time_limit_s, accept=float(accept), candidates=candidates)

@@ -38,9 +38,14 @@ import numpy as np
 
 from uavai.errors import SolverError
 from uavai.jit import njit
+from uavai.routing.candidates import ALPHA_K, POOL, alpha_candidates
 
-__all__ = ["improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
-           "neighbour_lists_xy", "optimise_points", "tour_length", "tour_length_xy"]
+__all__ = ["CANDIDATES", "improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
+           "neighbour_lists_xy", "optimise_points", "search_candidates", "tour_length", "tour_length_xy"]
+
+CANDIDATES = ("nearest", "alpha")
+"""Candidate lists of :func:`optimise_points`: the K nearest points, or the 5 alpha-nearest
+(:mod:`uavai.routing.candidates`)."""
 
 _EPS = 1e-10
 
@@ -736,10 +741,20 @@ def _open(tour: np.ndarray, s: int, t: int) -> np.ndarray:
     return tour
 
 
+def search_candidates(xy: np.ndarray, pool: np.ndarray, k: int = ALPHA_K) -> np.ndarray:
+    """int64[n, k]: the ``k`` alpha-nearest nodes of every point
+    (:func:`uavai.routing.candidates.alpha_candidates` on the nearest-point lists ``pool``), each row
+    ordered nearest first: the kernels stop scanning a list at the first candidate farther than the
+    edge a move would remove."""
+    cand = alpha_candidates(xy, pool, k).cand
+    d = np.hypot(*(xy[cand] - xy[:, None, :]).transpose(2, 0, 1))
+    return np.ascontiguousarray(np.take_along_axis(cand, np.argsort(d, axis=1, kind="stable"), axis=1))
+
+
 def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int = 0,
                     seed: int = 0, fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                     or_opt: bool = True, accept: float = 0.0, or3opt: bool = False, stall_kicks: int = 0,
-                    time_limit_s: float | None = None) -> np.ndarray:
+                    time_limit_s: float | None = None, candidates: str = "nearest") -> np.ndarray:
     """:func:`improve_tour` on points: Euclidean costs computed in the kernel, no n x n matrix.
 
     ``optimise_points(xy: float64[n, 2], tour: int64[n] | None = None, *, ..., time_limit_s=None)
@@ -747,6 +762,9 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     a greedy-edge start (holding ``fixed_edge`` when given, an edge of the result either way).
     ``time_limit_s`` stops the kicks at the first chunk boundary after it (the local search from the
     start tour always runs to its end); then the tour depends on the machine's speed.
+    ``candidates="alpha"``: the search's lists are the 5 alpha-nearest nodes
+    (:func:`search_candidates`) instead of the ``neighbours`` nearest (the greedy start still uses the
+    nearest).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
@@ -754,9 +772,13 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     _check_options(max_kicks, accept, neighbours, stall_kicks)
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"local search: expected time_limit_s > 0, got {time_limit_s}")
+    if candidates not in CANDIDATES:
+        raise SolverError(f"local search: expected candidates in {', '.join(CANDIDATES)}, got {candidates!r}")
     deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
     n = len(xy)
-    neigh = neighbour_lists_xy(xy, neighbours)
+    alpha = candidates == "alpha" and n > 3
+    neigh = neighbour_lists_xy(xy, max(neighbours, POOL) if alpha else neighbours)
+    pool, neigh = neigh, np.ascontiguousarray(neigh[:, :neighbours])
     if tour is None:
         fa, fb = (-1, -1) if fixed_edge is None else (int(fixed_edge[0]), int(fixed_edge[1]))
         if fixed_edge is not None and not (0 <= fa < n and 0 <= fb < n and fa != fb):
@@ -767,6 +789,8 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     if n <= 3:
         return tour.copy()
     fa, fb = _fixed(tour, fixed_edge)
+    if alpha:
+        neigh = search_candidates(xy, pool)
     # Renumber the nodes in the order of the start tour: nodes close in the tour (and so mostly in
     # the plane) get close ids, so the kernel reads its arrays from nearby memory. The search depends
     # on distances and tour positions only, so it makes the same moves: the same tour, sooner.

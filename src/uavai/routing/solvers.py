@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.params import TSPWPParams
+from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
 from uavai.routing import references as _refs
 from uavai.routing.exact import MAX_EXACT, solve_exact
 from uavai.routing.heuristics import solve_ils, solve_two_opt
@@ -36,6 +36,7 @@ class SolverSpec:
     max_n: int | None = None
     requires: str | None = None
     jit: bool = False
+    dense: bool = False
 
     @property
     def time_limit(self) -> bool:
@@ -48,10 +49,14 @@ _REGISTRY: dict[str, SolverSpec] = {}
 
 def register(name: str, fn: SolverFn, description: str, *,
              available: Callable[[], bool] | None = None, max_n: int | None = None,
-             requires: str | None = None, jit: bool = False) -> None:
+             requires: str | None = None, jit: bool = False, dense: bool = False) -> None:
     """Add a solver to the registry under ``name``; ``requires`` names the package it needs, ``jit``
-    says that it runs uavai's numba kernels (loaded by :func:`warm_up` before it is timed)."""
-    _REGISTRY[name] = SolverSpec(name, fn, description, available or (lambda: True), max_n, requires, jit)
+    says that it runs uavai's numba kernels (loaded by :func:`warm_up` before it is timed), ``dense``
+    that it needs the (N + 1)^2 distance matrix (then at most ``params.MAX_DENSE_HOTSPOTS`` hotspots)."""
+    if dense:
+        max_n = MAX_DENSE_HOTSPOTS if max_n is None else min(max_n, MAX_DENSE_HOTSPOTS)
+    _REGISTRY[name] = SolverSpec(name, fn, description, available or (lambda: True), max_n, requires, jit,
+                                 dense)
 
 
 _warm: set[str] = set()
@@ -160,7 +165,9 @@ def solve(problem: Problem, solver: str = "default", *, seed: int = 0, **options
     """Solve ``problem`` with the named solver; the route is validated and checked for the budget."""
     spec = checked_spec(_REGISTRY, "solver", solver, problem, seed, options)
     if spec.max_n is not None and problem.n > spec.max_n:
-        raise SolverError(f"solver {solver!r}: at most {spec.max_n} hotspots, got {problem.n}")
+        why = (f" (it needs the dense (N + 1)^2 distance matrix; ils works from the coordinates up to"
+               f" {MAX_ROUTED_HOTSPOTS:,})" if spec.dense and spec.max_n == MAX_DENSE_HOTSPOTS else "")
+        raise SolverError(f"solver {solver!r}: at most {spec.max_n:,} hotspots, got {problem.n:,}{why}")
     if spec.jit:
         # one-off kernel loading is never part of the solver's time
         warm_up(solver, problem.n, problem.weights.budget_s is not None)
@@ -185,14 +192,15 @@ register("exact", solve_exact, "Held-Karp dynamic programming, prize collecting 
          max_n=MAX_EXACT, jit=True)
 register("default", _solve_default, "exact up to 12 hotspots, else iterated local search (ils)", jit=True)
 register("two-opt", solve_two_opt, "the paper's optimizer: nearest neighbour + 2-opt, prize collecting",
-         jit=True)
+         jit=True, dense=True)
 register("ils", solve_ils, "2-opt + Or-opt with neighbour lists, double-bridge kicks, prize collecting",
          jit=True)
 register("ortools", _refs.solve_ortools, "OR-Tools routing, disjunction penalties, guided local search "
-         "(time limit)", available=lambda: _refs.has_module("ortools"), requires="ortools")
+         "(time limit)", available=lambda: _refs.has_module("ortools"), requires="ortools", dense=True)
 register("elkai", _refs.solve_elkai, "LKH-3 via elkai (non-commercial licence), then prize collecting",
-         available=lambda: _refs.has_module("elkai"), requires="elkai")
+         available=lambda: _refs.has_module("elkai"), requires="elkai", dense=True)
 register("pyvrp", _refs.solve_pyvrp, "PyVRP native prize collecting, iteration stop",
-         available=lambda: _refs.has_module("pyvrp"), requires="pyvrp")
+         available=lambda: _refs.has_module("pyvrp"), requires="pyvrp", dense=True)
 register("fast-tsp", _refs.solve_fast_tsp, "fast-tsp (16-bit distances, time budget, not deterministic), "
-         "then prize collecting", available=lambda: _refs.has_module("fast_tsp"), requires="fast-tsp")
+         "then prize collecting", available=lambda: _refs.has_module("fast_tsp"), requires="fast-tsp",
+         dense=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from uavai.errors import RouteError
 from uavai.network.scenario import Scenario
-from uavai.params import MAX_ROUTED_HOTSPOTS, TSPWPParams
+from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,7 +48,7 @@ class Problem:
         n = len(self.centres)
         if self.prize_mbps.shape != (n,) or self.service_s.shape != (n,):
             raise RouteError(f"problem: prize and service arrays must have shape ({n},)")
-        if n > MAX_ROUTED_HOTSPOTS:        # the (N + 1)^2 distance matrix would not fit (docs/limits.md)
+        if n > MAX_ROUTED_HOTSPOTS:        # run time of the search from the coordinates (docs/limits.md)
             raise RouteError(f"problem: {n:,} hotspots; routes are planned over at most"
                              f" {MAX_ROUTED_HOTSPOTS:,} (docs/limits.md)")
         if self.start is not None:
@@ -73,7 +73,9 @@ class Problem:
 
     @cached_property
     def dist_m(self) -> np.ndarray:
-        """(N + 1, N + 1) Euclidean distances c_ij in metres; node 0 is the depot."""
+        """(N + 1, N + 1) Euclidean distances c_ij in metres; node 0 is the depot. Refused (RouteError)
+        above ``params.MAX_DENSE_HOTSPOTS`` hotspots: 800 MB at N = 10,000 (docs/limits.md)."""
+        check_dense(self.n)
         diff = self.points[:, None, :] - self.points[None, :, :]
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 
@@ -98,6 +100,15 @@ class Problem:
             return float(_legs(np.vstack([self.depot, self.centres[route], self.depot])).sum())
         first = _legs(np.vstack([self.start, self.centres[route[0]]]))[0]
         return float(first + _legs(np.vstack([self.centres[route], self.depot])).sum())
+
+
+def check_dense(n: int, what: str = "the distance matrix") -> None:
+    """RouteError when ``n`` hotspots exceed :data:`uavai.params.MAX_DENSE_HOTSPOTS` for a dense
+    (N + 1)^2 table (``what`` names who needs it)."""
+    if n > MAX_DENSE_HOTSPOTS:
+        raise RouteError(f"{what}: {n:,} hotspots; a dense (N + 1)^2 distance matrix is built for at most"
+                         f" {MAX_DENSE_HOTSPOTS:,} (docs/limits.md; the ils solver works from the"
+                         f" coordinates up to {MAX_ROUTED_HOTSPOTS:,})")
 
 
 def _legs(pts: np.ndarray) -> np.ndarray:
