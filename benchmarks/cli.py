@@ -1,5 +1,6 @@
 """Fixed costs of a CLI call: `uavai solve` of 20 hotspots warm (<= 0.3 s wall) and on a fresh install,
-i.e. with an empty numba cache (<= 3 s wall); also other commands, for comparison.
+i.e. with an empty numba cache (<= 3 s wall); also other sizes and commands, and the compiled kernels
+forced (``UAVAI_KERNELS=compile``) where the command would interpret them, for comparison.
 
     python benchmarks/cli.py [--repeat 5] [--hotspots 20]
 
@@ -65,26 +66,34 @@ def main() -> None:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
         uavai = [sys.executable, "-m", "uavai"]
         s20 = str(Path(tmp) / "s.json")
-        s10 = str(Path(tmp) / "s10.json")
-        subprocess.run([*uavai, "scenario", "--hotspots", str(args.hotspots), "--seed", "1", "--out", s20],
-                       check=True, env=env, stdout=subprocess.DEVNULL)
-        subprocess.run([*uavai, "scenario", "--hotspots", "10", "--seed", "1", "--out", s10],
-                       check=True, env=env, stdout=subprocess.DEVNULL)
+        files = {n: str(Path(tmp) / f"s{n}.json") for n in (10, 50, 100)}
+        files[args.hotspots] = s20
+        for n, path in files.items():
+            subprocess.run([*uavai, "scenario", "--hotspots", str(n), "--seed", "1", "--out", path],
+                           check=True, env=env, stdout=subprocess.DEVNULL)
+        compiled = {"UAVAI_KERNELS": "compile"}
+        n20 = f"solve, {args.hotspots} hotspots (ils)"
         commands = [
-            (f"solve, {args.hotspots} hotspots (ils)", [*uavai, "solve", s20, "--quiet"]),
-            ("solve, 10 hotspots (exact)", [*uavai, "solve", s10, "--quiet"]),
+            (n20, [*uavai, "solve", s20, "--quiet"], {}),
+            (f"{n20}, UAVAI_KERNELS=compile", [*uavai, "solve", s20, "--quiet"], compiled),
+            (f"{n20}, --budget 3000", [*uavai, "solve", s20, "--quiet", "--budget", "3000"], {}),
+            ("solve, 50 hotspots (ils)", [*uavai, "solve", files[50], "--quiet"], {}),
+            ("solve, 100 hotspots (ils)", [*uavai, "solve", files[100], "--quiet"], {}),
+            ("solve, 10 hotspots (exact)", [*uavai, "solve", files[10], "--quiet"], {}),
+            ("solve, 10 hotspots (exact), UAVAI_KERNELS=compile", [*uavai, "solve", files[10], "--quiet"],
+             compiled),
             ("scenario, 20 hotspots", [*uavai, "scenario", "--hotspots", "20", "--out",
-                                       str(Path(tmp) / "t.json")]),
-            ("--help", [*uavai, "--help"]),
+                                       str(Path(tmp) / "t.json")], {}),
+            ("--help", [*uavai, "--help"], {}),
         ]
         print(f"<!-- {stamp}, {platform.node()} ({os.cpu_count()} cores, shared), Python "
               f"{platform.python_version()} -->")
         print("| command | cold numba cache: wall / CPU s | warm: wall / CPU s (median) "
               "| load before -> after |")
         print("|---|---:|---:|---|")
-        for k, (name, cmd) in enumerate(commands):
+        for k, (name, cmd, extra) in enumerate(commands):
             before = load()
-            own = {**env, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{k}")}   # empty: a fresh install
+            own = {**env, **extra, "NUMBA_CACHE_DIR": str(Path(tmp) / f"numba-{k}")}   # empty: fresh install
             cold = run(cmd, own)                 # the first run in the empty cache compiles
             warm = [run(cmd, own) for _ in range(args.repeat)]
             wall = statistics.median(w for w, _ in warm)

@@ -40,7 +40,7 @@ def _run(n: int, cache: Path | None = None) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.skipif(not uavai.jit.FAST_LOADING, reason="numba release not tested with the fast loading")
+@pytest.mark.skipif(not uavai.jit.fast_loading(), reason="numba release not tested with the fast loading")
 def test_a_cached_kernel_loads_without_numba_initialising_everything(tmp_path) -> None:
     compiled = _run(9, tmp_path)               # empty cache: numba compiles (and initialises everything)
     assert compiled["hits"] == 0 and compiled["refreshed"]
@@ -49,7 +49,7 @@ def test_a_cached_kernel_loads_without_numba_initialising_everything(tmp_path) -
     assert loaded["route"] == compiled["route"]
 
 
-@pytest.mark.skipif(not uavai.jit.FAST_LOADING, reason="numba release not tested with the fast loading")
+@pytest.mark.skipif(not uavai.jit.fast_loading(), reason="numba release not tested with the fast loading")
 def test_the_local_search_loads_from_the_cache_the_same_way() -> None:
     first = _run(30)                           # numba's usual cache (compiled here if not yet there)
     again = _run(30)

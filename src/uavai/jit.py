@@ -1,29 +1,58 @@
 """``njit`` for uavai's numba kernels: numba's own, whose on-disk cache loads a kernel without
-initialising all of numba first (docs/optimizer.md, "Fixed costs").
+initialising all of numba first, or, in a short command, the kernel's Python code run as it is
+(docs/optimizer.md, "Fixed costs").
 
-Before it reads a cached kernel (``cache=True``), numba initialises its whole CPU target
-(``BaseContext.refresh``): it imports and registers every implementation it has (NumPy, linear algebra
-through SciPy, typed containers, ...), about 0.4-0.6 s of CPU in every process, although object code
-read from the cache needs none of it, only numba's runtime (NRT) and the symbols that the code links to.
-The kernels made by :func:`njit` load with just those. A kernel that is not in the cache is compiled as
-numba always does (the compiler initialises the target itself), and a numba release this was not
-tested with (:data:`TESTED_NUMBA`) loads every kernel numba's way. Results are the same either way:
-the same object code runs.
+Cache loading. Before it reads a cached kernel (``cache=True``), numba initialises its whole CPU
+target (``BaseContext.refresh``): it imports and registers every implementation it has (NumPy, linear
+algebra through SciPy, typed containers, ...), about 0.4-0.6 s of CPU in every process, although object
+code read from the cache needs none of it, only numba's runtime (NRT) and the symbols that the code
+links to. The kernels made by :func:`njit` load with just those. A kernel that is not in the cache is
+compiled as numba always does (the compiler initialises the target itself), and a numba release this
+was not tested with (:data:`TESTED_NUMBA`) loads every kernel numba's way. Results are the same either
+way: the same object code runs.
+
+Interpreted kernels. Importing numba and loading kernels costs about 0.4 s per process, compiling them
+on a fresh install 10-15 s; a one-off solve of a few dozen hotspots needs tens of milliseconds of the
+kernels' work. :func:`interpret` (called by the command line for such a command, before any kernel
+module is imported) makes :func:`njit` return the Python function itself: the same code, run by the
+interpreter, numba never imported. The environment variable ``UAVAI_KERNELS`` overrides the choice:
+``compile`` never interprets, ``interpret`` always does.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
-
-import numba
-from numba.core.caching import FunctionCache
 
 #: numba releases (major, minor) whose cache loading this module was tested with.
 TESTED_NUMBA = ((0, 68),)
 
+#: ``UAVAI_KERNELS``: ``compile``, ``interpret`` or unset (the command line chooses).
+MODE_VARIABLE = "UAVAI_KERNELS"
+
+_interpreting = os.environ.get(MODE_VARIABLE) == "interpret"
+_compiled = 0                   # kernels made by numba so far in this process
+
+
+def interpreting() -> bool:
+    """Whether kernels defined from now on run in the interpreter."""
+    return _interpreting
+
+
+def interpret() -> bool:
+    """Run the kernels of every kernel module imported from now on in the Python interpreter, unless
+    ``UAVAI_KERNELS=compile`` or a kernel was already compiled (a process never mixes the two).
+    Returns whether the kernels are interpreted."""
+    global _interpreting
+    if not _interpreting and _compiled == 0 and os.environ.get(MODE_VARIABLE) != "compile":
+        _interpreting = True
+    return _interpreting
+
 
 def _numba_release() -> tuple[int, ...]:
+    import numba
+
     parts = []
     for part in numba.__version__.split(".")[:2]:
         digits = "".join(c for c in part if c.isdigit())
@@ -32,32 +61,52 @@ def _numba_release() -> tuple[int, ...]:
 
 
 def _fast_loading_works() -> bool:
+    from numba.core.caching import FunctionCache
+
     return (_numba_release() in TESTED_NUMBA and hasattr(FunctionCache, "_load_overload")
             and hasattr(FunctionCache, "_guard_against_spurious_io_errors"))
 
 
-FAST_LOADING = _fast_loading_works()
+_fast_loading: bool | None = None
 
 
-class _FastLoadCache(FunctionCache):
+def fast_loading() -> bool:
+    """Whether cached kernels load without numba's full initialisation (imports numba)."""
+    global _fast_loading
+    if _fast_loading is None:
+        _fast_loading = _fast_loading_works()
+    return _fast_loading
+
+
+def _fast_load_cache(py_func: Callable) -> Any:
     """numba's cache of one kernel, loading without the target's full initialisation."""
+    from numba.core.caching import FunctionCache
 
-    def load_overload(self, sig: Any, target_context: Any) -> Any:
-        import numba.cpython.hashing  # noqa: F401 - registers the hash-secret symbols code may link to
-        from numba.core.runtime import rtsys
+    class FastLoadCache(FunctionCache):
+        def load_overload(self, sig: Any, target_context: Any) -> Any:
+            import numba.cpython.hashing  # noqa: F401 - registers the hash-secret symbols code may link to
+            from numba.core.runtime import rtsys
 
-        rtsys.initialize(target_context)            # the runtime: allocation, reference counts
-        with self._guard_against_spurious_io_errors():
-            return self._load_overload(sig, target_context)
+            rtsys.initialize(target_context)            # the runtime: allocation, reference counts
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+    return FastLoadCache(py_func)
 
 
 def njit(*args: Any, **options: Any) -> Any:
     """``numba.njit`` (same arguments); with ``cache=True`` the kernel loads from the cache as the
-    module docstring says."""
+    module docstring says; while :func:`interpreting`, the function itself."""
     def decorate(fn: Callable) -> Any:
+        global _compiled
+        if _interpreting:
+            return fn
+        import numba
+
         kernel = numba.njit(**options)(fn)
-        if options.get("cache") and FAST_LOADING:
-            kernel._cache = _FastLoadCache(kernel.py_func)
+        _compiled += 1
+        if options.get("cache") and fast_loading() and hasattr(kernel, "py_func"):
+            kernel._cache = _fast_load_cache(kernel.py_func)
         return kernel
 
     if args and callable(args[0]) and len(args) == 1 and not options:
@@ -67,4 +116,16 @@ def njit(*args: Any, **options: Any) -> Any:
     return decorate
 
 
-__all__ = ["FAST_LOADING", "TESTED_NUMBA", "njit"]
+def overload(target: Callable, **options: Any) -> Callable[[Callable], Callable]:
+    """``numba.extending.overload(target, ...)`` when kernels are compiled; nothing while
+    :func:`interpreting` (``target``'s own Python body then runs)."""
+    def decorate(impl: Callable) -> Callable:
+        if not _interpreting:
+            from numba.extending import overload as numba_overload
+
+            numba_overload(target, **options)(impl)
+        return impl
+    return decorate
+
+
+__all__ = ["MODE_VARIABLE", "TESTED_NUMBA", "fast_loading", "interpret", "interpreting", "njit", "overload"]

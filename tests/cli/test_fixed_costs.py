@@ -121,3 +121,69 @@ print(json.dumps({"modules": len(names), "kernels": len(kernels),
     got = probe(code=code)
     assert got["modules"] > 50 and got["kernels"] > 20
     assert got["loaded"] == []
+
+
+ONE_SHOT = """
+import io, json, sys, contextlib
+sys.argv = ["uavai", *sys.argv[1:]]          # as the shell runs it: main() reads sys.argv
+from uavai.cli import main
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    rc = main()
+print(json.dumps({"rc": rc, "modules": sorted(sys.modules), "out": out.getvalue()}))
+"""
+CALLED = ONE_SHOT.replace("rc = main()", "rc = main(sys.argv[1:])")   # a program calling main(argv)
+
+
+def _route(got: dict) -> list:
+    assert got["rc"] == 0
+    return json.loads(got["out"])["route"]
+
+
+def test_a_small_one_off_solve_runs_the_kernels_interpreted_with_the_same_route(scenarios) -> None:
+    for n in (10, 20):                                        # exact (Held-Karp), then ils
+        shell = probe("solve", scenarios[n], "--json", code=ONE_SHOT)
+        assert not _has(shell["modules"], "numba") and not _has(shell["modules"], "scipy")
+        compiled = probe("solve", scenarios[n], "--json", code=CALLED)    # kernels compiled
+        assert "numba" in compiled["modules"]
+        assert _route(shell) == _route(compiled)
+
+
+def test_a_budgeted_or_forced_solve_compiles(scenarios, monkeypatch) -> None:
+    got = probe("solve", scenarios[20], "--budget", "3000", "--json", code=ONE_SHOT)
+    assert _route(got) and "numba" in got["modules"]          # 20 hotspots under a budget: compiled
+    monkeypatch.setenv("UAVAI_KERNELS", "compile")
+    got = probe("solve", scenarios[20], "--json", code=ONE_SHOT)
+    assert _route(got) and "numba" in got["modules"]
+
+
+INTERPRETED = """
+import json, sys
+import numpy as np
+from uavai.params import TSPWPParams
+from uavai.routing.fleet import FleetProblem
+from uavai.routing.fleet_solvers import solve_fleet
+from uavai.routing.solvers import solve
+from uavai.routing.tspwp import Problem
+rows = []
+for k, (n, budget, start) in enumerate([(13, None, False), (30, None, True), (45, None, False),
+                                        (16, 2500.0, False), (11, 1500.0, True)]):
+    rng = np.random.default_rng(k)
+    p = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (n, 2)), rng.uniform(1, 60, n),
+                rng.uniform(20, 80, n), weights=TSPWPParams(budget_s=budget),
+                start=np.array([300.0, 200.0]) if start else None)
+    rows.append(solve(p, "default", seed=k).route.tolist())
+rng = np.random.default_rng(9)
+p = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (14, 2)), rng.uniform(1, 60, 14), rng.uniform(20, 80, 14))
+fp = FleetProblem(p, np.array([[1000.0, 1000.0]] * 3))
+rows.append([r.tolist() for r in solve_fleet(fp, "default", seed=1).routes])
+print(json.dumps({"rows": rows, "numba": "numba" in sys.modules}))
+"""
+
+
+def test_interpreted_kernels_give_the_compiled_routes(monkeypatch) -> None:
+    compiled = probe(code=INTERPRETED)
+    monkeypatch.setenv("UAVAI_KERNELS", "interpret")
+    interpreted = probe(code=INTERPRETED)
+    assert compiled["numba"] and not interpreted["numba"]
+    assert interpreted["rows"] == compiled["rows"]

@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     try:
-        cli.main(args=argv, prog_name="uavai", standalone_mode=False)
+        cli.main(args=argv, prog_name="uavai", standalone_mode=False, obj={"one_shot": argv is None})
     except UavaiError as exc:
         click.echo(f"error: {exc}", err=True)
         return 2

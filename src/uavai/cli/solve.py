@@ -6,6 +6,7 @@ import click
 
 from uavai.cli import cli
 from uavai.cli._fleet import UAVS_HELP, is_fleet
+from uavai.cli._kernels import interpret_if_small, one_shot
 
 
 @cli.command("solve")
@@ -30,24 +31,27 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
     the budget bounds every UAV's completion time (docs/fleet.md)."""
     import math
 
-    from uavai.cli._output import print_result, route_result
     from uavai.errors import ParameterError
     from uavai.network.scenario_io import load_fleet_scenario
     from uavai.params import MAX_TIME_S, TSPWPParams
+
+    if time_limit_s is not None and not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_S):
+        raise ParameterError(f"--time-limit: expected a finite number of seconds > 0, got {time_limit_s}")
+    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
+    if one_shot(click.get_current_context()) and not is_fleet(scenario, fleet):
+        interpret_if_small(scenario.n, budget_s is not None)
+    from uavai.cli._output import print_result, route_result
     from uavai.routing.solvers import solve, solvers
     from uavai.routing.tspwp import Problem
 
     options = {}
     if time_limit_s is not None:
-        if not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_S):
-            raise ParameterError(f"--time-limit: expected a finite number of seconds > 0, got {time_limit_s}")
         spec = solvers().get(solver)
         if spec is not None and not spec.time_limit:
             with_limit = ", ".join(n for n, s in solvers().items() if s.time_limit)
             raise ParameterError(f"--time-limit: solver {solver!r} takes no time limit"
                                  f" (these do: {with_limit})")
         options["time_limit_s"] = float(time_limit_s)
-    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
     if is_fleet(scenario, fleet):
         from uavai.cli._fleet import fleet_result, print_fleet_result
         from uavai.routing.fleet import FleetProblem

@@ -19,12 +19,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numba.extending import overload
 from rapidfuzz import process
 from rapidfuzz.distance import Levenshtein
 
 from uavai.errors import ParameterError
-from uavai.jit import njit
+from uavai.jit import njit, overload
 from uavai.learning.dictionary import letters_to_string
 from uavai.learning.surprise import bhattacharyya_2d, least_surprise
 from uavai.learning.world_model import WorldModel
@@ -221,8 +220,9 @@ def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pendi
     return seq
 
 
-def _m1(tm, lm, unit, a, b):  # pragma: no cover - compiled by the overload below
-    raise NotImplementedError
+def _m1(tm, lm, unit, a, b):
+    """Interpreted kernels' version (compiled ones inline the overload below)."""
+    return _m1_impl(tm, lm, unit, a, b)(tm, lm, unit, a, b)
 
 
 @overload(_m1, inline="always")
@@ -241,8 +241,9 @@ def _m1_impl(tm, lm, unit, a, b):
     return parts
 
 
-def _m0(tm, lm, a, b):  # pragma: no cover - compiled by the overload below
-    raise NotImplementedError
+def _m0(tm, lm, a, b):
+    """Interpreted kernels' version (compiled ones inline the overload below)."""
+    return _m0_impl(tm, lm, a, b)(tm, lm, a, b)
 
 
 @overload(_m0, inline="always")
@@ -253,8 +254,9 @@ def _m0_impl(tm, lm, a, b):
     return lambda tm, lm, a, b: lm[a, 0]
 
 
-def _cv(tc, a, b, i, j):  # pragma: no cover - compiled by the overload below
-    raise NotImplementedError
+def _cv(tc, a, b, i, j):
+    """Interpreted kernels' version (compiled ones inline the overload below)."""
+    return _cv_impl(tc, a, b, i, j)(tc, a, b, i, j)
 
 
 @overload(_cv, inline="always")

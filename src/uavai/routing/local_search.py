@@ -562,15 +562,26 @@ def neighbour_lists(cost: np.ndarray, k: int) -> np.ndarray:
     return np.ascontiguousarray(np.take_along_axis(part, order, axis=1), dtype=np.int64)
 
 
-def neighbour_lists_xy(xy: np.ndarray, k: int) -> np.ndarray:
-    """int64[n, k']: the k' = min(k, n - 1) nearest other points of every point (k-d tree), nearest first."""
-    from scipy.spatial import cKDTree
+#: Up to this many points the candidate lists come from the full distance table (numpy), beyond it
+#: from a k-d tree (scipy, whose import alone costs 0.2-0.3 s).
+KD_TREE_FROM = 400
 
+
+def neighbour_lists_xy(xy: np.ndarray, k: int) -> np.ndarray:
+    """int64[n, k']: the k' = min(k, n - 1) nearest other points of every point, nearest first (ties
+    to the lower index up to :data:`KD_TREE_FROM` points, where the full table is sorted; a k-d tree
+    beyond)."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     n = len(xy)
     k = min(k, n - 1)
     if k <= 0:
         return np.zeros((n, 0), dtype=np.int64)
+    if n <= KD_TREE_FROM:
+        d2 = (xy[:, None, 0] - xy[None, :, 0]) ** 2 + (xy[:, None, 1] - xy[None, :, 1]) ** 2
+        np.fill_diagonal(d2, np.inf)
+        return np.ascontiguousarray(np.argsort(d2, axis=1, kind="stable")[:, :k], dtype=np.int64)
+    from scipy.spatial import cKDTree
+
     _, idx = cKDTree(xy).query(xy, k=k + 1)
     idx = np.asarray(idx, dtype=np.int64).reshape(n, k + 1)
     own = idx == np.arange(n)[:, None]

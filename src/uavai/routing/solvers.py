@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import SolverError
+from uavai.jit import interpreting
 from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
 from uavai.routing import references as _refs
 from uavai.routing.exact import MAX_EXACT, solve_exact
@@ -110,7 +111,10 @@ def warm_up(solver: str | None = None, n: int | None = None, budget: bool = Fals
     process (from numba's on-disk cache, or by compiling them), on a tiny instance, so that no
     solver's timed run includes this one-off cost (a first solve took about 930 ms for a 9 ms plan).
     Only those kernels: an exact solve never loads the local search's, a solve without a budget not
-    the prize search's. ``solver=None``: the ``ils`` and ``two-opt`` kernels."""
+    the prize search's. ``solver=None``: the ``ils`` and ``two-opt`` kernels. Nothing to load when the
+    kernels run in the interpreter (:func:`uavai.jit.interpreting`)."""
+    if interpreting():
+        return
     for name in (("ils", "two-opt") if solver is None else kernels_of(solver, n, budget)):
         if name not in _warm:
             _WARMERS[name]()

@@ -1,0 +1,30 @@
+"""Whether a command's numba kernels are compiled or run in the interpreter (:mod:`uavai.jit`)."""
+
+from __future__ import annotations
+
+import click
+
+#: A one-off ``uavai solve`` of at most this many hotspots runs the numba kernels' Python code in the
+#: interpreter (:func:`uavai.jit.interpret`): tens of milliseconds of work at 20-50 hotspots, against
+#: about 0.4 s of numba's import and kernel loading (10-15 s of compiling on a fresh install).
+INTERPRET_MAX_HOTSPOTS = 50
+#: ... and at most this many under a completion-time budget (the exact solver's range; beyond it the
+#: budgeted search takes 0.4-2 s interpreted).
+INTERPRET_MAX_BUDGETED = 12
+
+
+def one_shot(ctx: click.Context) -> bool:
+    """Whether the command runs alone in its process (``uavai ...`` or ``python -m uavai ...`` from a
+    shell, i.e. :func:`main` reading ``sys.argv``), not called by a program that runs more."""
+    return isinstance(ctx.find_root().obj, dict) and bool(ctx.find_root().obj.get("one_shot"))
+
+
+def interpret_if_small(n_hotspots: int, budget: bool) -> bool:
+    """Interpret the kernels (:func:`uavai.jit.interpret`) for a solve of ``n_hotspots`` hotspots
+    (under a budget or not) small enough that compiling or loading them costs more than running them
+    in the interpreter. Returns whether they are interpreted."""
+    from uavai import jit
+
+    if n_hotspots <= (INTERPRET_MAX_BUDGETED if budget else INTERPRET_MAX_HOTSPOTS):
+        return jit.interpret()
+    return jit.interpreting()
