@@ -31,8 +31,22 @@ TESTED_NUMBA = ((0, 68),)
 #: ``UAVAI_KERNELS``: ``compile``, ``interpret`` or unset (the command line chooses).
 MODE_VARIABLE = "UAVAI_KERNELS"
 
-_interpreting = os.environ.get(MODE_VARIABLE) == "interpret"
 _compiled = 0                   # kernels made by numba so far in this process
+
+
+def _wrap_quietly() -> None:
+    """Interpreted kernels compute on numpy's unsigned 64-bit scalars, whose wrap-around (the random
+    numbers, splitmix64, are defined modulo 2^64, as compiled code computes them) numpy reports as
+    an overflow warning: not an error here, so not reported for uavai's modules."""
+    import warnings
+
+    warnings.filterwarnings("ignore", message="overflow encountered in scalar", category=RuntimeWarning,
+                            module=r"uavai\.")
+
+
+_interpreting = os.environ.get(MODE_VARIABLE) == "interpret"
+if _interpreting:
+    _wrap_quietly()
 
 
 def interpreting() -> bool:
@@ -47,6 +61,7 @@ def interpret() -> bool:
     global _interpreting
     if not _interpreting and _compiled == 0 and os.environ.get(MODE_VARIABLE) != "compile":
         _interpreting = True
+        _wrap_quietly()
     return _interpreting
 
 

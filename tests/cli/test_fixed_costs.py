@@ -34,10 +34,11 @@ print(json.dumps({"rc": rc, "modules": sorted(sys.modules), "kernels": loaded}))
 """
 
 
-def probe(*args: str, code: str = PROBE) -> dict:
+def probe(*args: str, code: str = PROBE, strict: bool = False) -> dict:
+    """Run ``code`` in a fresh interpreter (``strict``: every warning an error) and read its JSON."""
     env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
-                         timeout=300, check=True)
+    out = subprocess.run([sys.executable, *(["-W", "error"] if strict else []), "-c", code, *args],
+                         capture_output=True, text=True, env=env, timeout=300, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -184,6 +185,6 @@ print(json.dumps({"rows": rows, "numba": "numba" in sys.modules}))
 def test_interpreted_kernels_give_the_compiled_routes(monkeypatch) -> None:
     compiled = probe(code=INTERPRETED)
     monkeypatch.setenv("UAVAI_KERNELS", "interpret")
-    interpreted = probe(code=INTERPRETED)
+    interpreted = probe(code=INTERPRETED, strict=True)   # no warning either (the 64-bit wrap-around)
     assert compiled["numba"] and not interpreted["numba"]
     assert interpreted["rows"] == compiled["rows"]

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.jit import njit
+from uavai.jit import interpreting, njit
 from uavai.routing.candidates import ALPHA_K, POOL, alpha_candidates
 
 __all__ = ["CANDIDATES", "improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
@@ -681,6 +681,18 @@ _NO_POINTS = np.zeros((0, 2))
 _NO_COST = np.zeros((0, 0))
 
 
+def _points_or_table(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cost, points) for the kernels: the points (costs computed in the kernel), or, when the kernels
+    run in the interpreter (:func:`uavai.jit.interpreting`, small instances), the table of the same
+    distances computed the same way (one lookup per edge instead of the arithmetic: the same numbers,
+    bit for bit, so the same tour)."""
+    if not interpreting() or len(xy) > KD_TREE_FROM:
+        return _NO_COST, xy
+    dx = xy[:, None, 0] - xy[None, :, 0]
+    dy = xy[:, None, 1] - xy[None, :, 1]
+    return np.sqrt(dx * dx + dy * dy), _NO_POINTS
+
+
 def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
                  fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                  or_opt: bool = True, accept: float = 0.0, or3opt: bool = False,
@@ -794,7 +806,8 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
         fa, fb = (-1, -1) if fixed_edge is None else (int(fixed_edge[0]), int(fixed_edge[1]))
         if fixed_edge is not None and not (0 <= fa < n and 0 <= fb < n and fa != fb):
             raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not a pair of nodes")
-        tour = _greedy(_NO_COST, xy, neigh, fa, fb) if n > 1 else np.arange(n, dtype=np.int64)
+        cost, pts = _points_or_table(xy)
+        tour = _greedy(cost, pts, neigh, fa, fb) if n > 1 else np.arange(n, dtype=np.int64)
     else:
         tour = _check_tour(tour, n)
     if n <= 3:
@@ -807,7 +820,8 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     # on distances and tour positions only, so it makes the same moves: the same tour, sooner.
     inv = np.empty(n, dtype=np.int64)
     inv[tour] = np.arange(n)
-    out = _search(_NO_COST, np.ascontiguousarray(xy[tour]), np.ascontiguousarray(inv[neigh[tour]]),
+    cost, pts = _points_or_table(np.ascontiguousarray(xy[tour]))
+    out = _search(cost, pts, np.ascontiguousarray(inv[neigh[tour]]),
                   np.arange(n, dtype=np.int64), int(inv[fa]) if fa >= 0 else -1,
                   int(inv[fb]) if fb >= 0 else -1, or_opt=bool(or_opt), or3=bool(or3opt),
                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
