@@ -5,9 +5,10 @@ from __future__ import annotations
 import click
 
 #: A one-off ``uavai solve`` of at most this many hotspots runs the numba kernels' Python code in the
-#: interpreter (:func:`uavai.jit.interpret`): tens of milliseconds of work at 20-50 hotspots, against
-#: about 0.4 s of numba's import and kernel loading (10-15 s of compiling on a fresh install).
-INTERPRET_MAX_HOTSPOTS = 50
+#: interpreter (:func:`uavai.jit.interpret`): 35 ms of work at 20 hotspots, 0.1 s at 50, 0.35 s at 100,
+#: against about 0.4 s of numba's import and kernel loading (10-15 s of compiling on a fresh install);
+#: 2 s at 150 (docs/optimizer.md, "Fixed costs of a call").
+INTERPRET_MAX_HOTSPOTS = 100
 #: ... and at most this many under a completion-time budget (the exact solver's range; beyond it the
 #: budgeted search takes 0.4-2 s interpreted).
 INTERPRET_MAX_BUDGETED = 12
