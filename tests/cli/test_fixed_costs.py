@@ -167,8 +167,9 @@ from uavai.routing.fleet_solvers import solve_fleet
 from uavai.routing.solvers import solve
 from uavai.routing.tspwp import Problem
 rows = []
-for k, (n, budget, start) in enumerate([(13, None, False), (30, None, True), (45, None, False), (100, None, False),
-                                        (16, 2500.0, False), (11, 1500.0, True)]):
+cases = [(13, None, False), (30, None, True), (45, None, False), (100, None, False), (16, 2500.0, False),
+         (11, 1500.0, True)]
+for k, (n, budget, start) in enumerate(cases):
     rng = np.random.default_rng(k)
     p = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (n, 2)), rng.uniform(1, 60, n),
                 rng.uniform(20, 80, n), weights=TSPWPParams(budget_s=budget),
