@@ -189,3 +189,33 @@ def test_interpreted_kernels_give_the_compiled_routes(monkeypatch) -> None:
     interpreted = probe(code=INTERPRETED, strict=True)   # no warning either (the 64-bit wrap-around)
     assert compiled["numba"] and not interpreted["numba"]
     assert interpreted["rows"] == compiled["rows"]
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory) -> str:
+    """A world model from 200 demonstrations."""
+    from uavai.learning.demonstrations import make_demonstrations
+    from uavai.learning.model_io import save_model
+    from uavai.learning.world_model import learn_world_model
+
+    path = tmp_path_factory.mktemp("model") / "model.npz"
+    save_model(path, learn_world_model(make_demonstrations(200, 2, workers=1, progress=False)))
+    return str(path)
+
+
+@pytest.mark.parametrize("method", ["ain", "ain-paper"])
+def test_a_small_one_off_plan_is_interpreted_with_the_same_route(scenarios, model, method: str) -> None:
+    args = ("plan", scenarios[20], "--model", model, "--method", method, "--json")
+    shell = probe(*args, code=ONE_SHOT)
+    compiled = probe(*args, code=CALLED)
+    assert not _has(shell["modules"], "numba") and "numba" in compiled["modules"]
+    assert _route(shell) == _route(compiled)
+    assert json.loads(shell["out"])["kernels"] == "interpreted"
+    assert json.loads(compiled["out"])["kernels"] == "compiled"
+
+
+def test_the_text_output_says_when_the_kernels_ran_interpreted(scenarios) -> None:
+    shell = probe("solve", scenarios[20], code=ONE_SHOT)
+    assert "planned in" in shell["out"] and "(kernels interpreted;" in shell["out"]
+    called = probe("solve", scenarios[20], code=CALLED)
+    assert "planned in" in called["out"] and "interpreted" not in called["out"]

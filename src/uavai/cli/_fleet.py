@@ -30,7 +30,7 @@ def fleet_result(scenario: Scenario, fp: FleetProblem, routes: list[np.ndarray],
     """Per UAV: depot, route (ids), distance, completion time, sum-rate, eq. 2 objective; for the fleet:
     ``completion_time_s`` = ``makespan_s`` (the last UAV's return), total distance and sum-rate, the sum
     of the objectives, skipped ids, planning time; then ``extra``."""
-    from uavai.cli._output import _plain
+    from uavai.cli._output import _plain, kernel_mode
     from uavai.routing.fleet import fleet_metrics
 
     m = fleet_metrics(fp, routes)
@@ -50,6 +50,7 @@ def fleet_result(scenario: Scenario, fp: FleetProblem, routes: list[np.ndarray],
         "sum_rate_mbps": float(m.sum_rate_mbps),
         "objective": float(m.objective),
         "plan_time_ms": float(plan_time_s) * 1e3,
+        "kernels": kernel_mode(),
         "n_hotspots": int(scenario.n),
         "n_uavs": int(fp.k),
     }
@@ -58,6 +59,8 @@ def fleet_result(scenario: Scenario, fp: FleetProblem, routes: list[np.ndarray],
 
 
 def format_fleet_result(result: dict[str, Any]) -> str:
+    from uavai.cli._output import planned_in
+
     who = result.get("method") or result.get("solver")
     served = sum(len(u["route"]) for u in result["uavs"])
     lines = [f"{result['n_hotspots']} hotspots, {result['n_uavs']} UAVs: {served} served, "
@@ -73,7 +76,7 @@ def format_fleet_result(result: dict[str, Any]) -> str:
                                    subsequent_indent="  ", break_on_hyphens=False))
     lines.append(f"makespan {result['makespan_s']:,.1f} s, total distance {result['distance_m']:,.1f} m,"
                  f" sum-rate {result['sum_rate_mbps']:,.2f} Mbit/s")
-    lines.append(f"planned in {result['plan_time_ms']:.1f} ms")
+    lines.append(planned_in(result))
     return "\n".join(lines)
 
 

@@ -12,6 +12,9 @@ INTERPRET_MAX_HOTSPOTS = 100
 #: ... and at most this many under a completion-time budget (the exact solver's range; beyond it the
 #: budgeted search takes 0.4-2 s interpreted).
 INTERPRET_MAX_BUDGETED = 12
+#: ... and a one-off ``uavai plan`` of at most this many (interpreted, ``ain`` plans 20 hotspots in
+#: 0.1 s, 50 in 0.17 s, 100 in 0.8 s; ``ql`` and ``ain-paper`` in under 15 ms at 100).
+INTERPRET_MAX_PLANNED = 50
 
 
 def one_shot(ctx: click.Context) -> bool:
@@ -20,12 +23,13 @@ def one_shot(ctx: click.Context) -> bool:
     return isinstance(ctx.find_root().obj, dict) and bool(ctx.find_root().obj.get("one_shot"))
 
 
-def interpret_if_small(n_hotspots: int, budget: bool) -> bool:
-    """Interpret the kernels (:func:`uavai.jit.interpret`) for a solve of ``n_hotspots`` hotspots
+def interpret_if_small(n_hotspots: int, budget: bool, limit: int = INTERPRET_MAX_HOTSPOTS) -> bool:
+    """Interpret the kernels (:func:`uavai.jit.interpret`) for a command on ``n_hotspots`` hotspots
     (under a budget or not) small enough that compiling or loading them costs more than running them
-    in the interpreter. Returns whether they are interpreted."""
+    in the interpreter (at most ``limit``, :data:`INTERPRET_MAX_BUDGETED` under a budget). Returns
+    whether they are interpreted."""
     from uavai import jit
 
-    if n_hotspots <= (INTERPRET_MAX_BUDGETED if budget else INTERPRET_MAX_HOTSPOTS):
+    if n_hotspots <= (min(limit, INTERPRET_MAX_BUDGETED) if budget else limit):
         return jit.interpret()
     return jit.interpreting()

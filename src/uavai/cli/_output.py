@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: Keys every route result has (docs/model.md §7), in the order they are printed.
 RESULT_KEYS = ("route", "skipped", "distance_m", "completion_time_s", "sum_rate_mbps", "objective",
-               "plan_time_ms", "n_hotspots")
+               "plan_time_ms", "kernels", "n_hotspots")
 
 
 def _plain(value: Any) -> Any:
@@ -55,6 +55,7 @@ def route_result(scenario: Scenario, problem: Problem, route: np.ndarray | list[
         "sum_rate_mbps": float(metrics.sum_rate_mbps),
         "objective": float(metrics.objective),
         "plan_time_ms": float(plan_time_s) * 1e3,
+        "kernels": kernel_mode(),
         "n_hotspots": int(scenario.n),
     }
     result.update({k: _plain(v) for k, v in extra.items()})
@@ -88,8 +89,24 @@ def format_result(result: dict[str, Any], quiet: bool = False) -> str:
     lines.append(f"distance {result['distance_m']:,.1f} m,"
                  f" completion time {result['completion_time_s']:,.1f} s,"
                  f" sum-rate {result['sum_rate_mbps']:,.2f} Mbit/s, objective {result['objective']:.4f}")
-    lines.append(f"planned in {result['plan_time_ms']:.1f} ms")
+    lines.append(planned_in(result))
     return "\n".join(lines)
+
+
+def kernel_mode() -> str:
+    """``"interpreted"`` when this command runs the numba kernels in the interpreter (a small one-off
+    command, docs/optimizer.md "Fixed costs of a call"), else ``"compiled"``."""
+    from uavai.jit import interpreting
+
+    return "interpreted" if interpreting() else "compiled"
+
+
+def planned_in(result: dict[str, Any]) -> str:
+    """The planning-time line; it says when the kernels ran interpreted (times not comparable with
+    compiled ones; ``UAVAI_KERNELS=compile`` times the compiled kernels)."""
+    note = " (kernels interpreted; UAVAI_KERNELS=compile to time compiled ones)" \
+        if result.get("kernels") == "interpreted" else ""
+    return f"planned in {result['plan_time_ms']:.1f} ms{note}"
 
 
 def model_novelty(bundle: Any, scenario: Scenario, ids: list[str] | None = None,

@@ -6,6 +6,7 @@ import click
 
 from uavai.cli import cli
 from uavai.cli._fleet import UAVS_HELP, is_fleet
+from uavai.cli._kernels import INTERPRET_MAX_PLANNED, interpret_if_small, one_shot
 
 
 @cli.command("plan")
@@ -28,13 +29,17 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     (docs/fleet.md)."""
     import time
 
-    from uavai.cli._output import print_result, route_result
-    from uavai.learning.model_io import load_model
     from uavai.network.scenario_io import load_fleet_scenario
+
+    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
+    if one_shot(click.get_current_context()) and not is_fleet(scenario, fleet):
+        interpret_if_small(scenario.n, False, limit=INTERPRET_MAX_PLANNED)
+    from uavai.cli._output import print_result, route_result
+    from uavai.jit import interpreting
+    from uavai.learning.model_io import load_model
     from uavai.planners import check_planner_size, make_planner
     from uavai.routing.tspwp import Problem
 
-    scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
     check_planner_size(method, scenario.n)
     bundle = load_model(model_file) if model_file is not None else None
     if is_fleet(scenario, fleet):
@@ -53,7 +58,7 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
                                         method=method), as_json)
         return
     planner = make_planner(method, bundle, seed=seed)
-    if scenario.n:
+    if scenario.n and not interpreting():
         # one warm-up plan on a few hotspots, so that plan_time_ms excludes one-off JIT loading
         planner.plan(scenario.subset(range(min(scenario.n, 12))))
     start = time.perf_counter()
