@@ -59,6 +59,10 @@ MAX_WORKERS = 64
 MAX_INSTANCES = 10_000
 
 
+#: Frames of a mission GIF (``--frames``; docs/limits.md): each one a rendered figure held in memory.
+GIF_FRAMES = (2, 500)
+
+
 def check_int(what: str, value: Any, lo: int = 0, *, error: type[Exception] = ParameterError,
               numpy: bool = False, hi: int | None = None) -> int:
     """``value`` as an ``int``, or ``error("<what> expected an integer >= <lo>, got <value>")``.

@@ -117,7 +117,7 @@ def test_other_errors_are_one_line(capsys, tmp_path, scenario):
     for args, match in [
         (("mission", tmp_path / "nope.json", "--method", "optimizer"), "no such file"),
         (("mission", path, "--method", "teleport"), "unknown method 'teleport'"),
-        (("mission", path, "--method", "optimizer", "--slot", "0"), r"MissionParams\.slot_s"),
+        (("mission", path, "--method", "optimizer", "--slot", "0"), r"--slot: expected a finite number"),
         (("mission", path, "--method", "optimizer", "--slot", "1e-7", "--trajectory", tmp_path / "q.csv"),
          r"trajectory: slot_s 1e-07 s gives"),
         (("mission", path, "--method", "optimizer", "--model", tmp_path / "none.npz"), "none.npz"),
@@ -267,3 +267,26 @@ def test_old_model_file_without_threshold_is_one_error(capsys, tmp_path, scenari
     assert code == 2
     assert err.strip().startswith("error:") and "retrain it with uavai train" in err and len(
         err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(("option", "value", "message"), [
+    ("--frames", "1", "error: --frames: expected an integer in [2, 500], got 1"),
+    ("--frames", "501", "error: --frames: expected an integer in [2, 500], got 501"),
+    ("--slot", "0", "error: --slot: expected a finite number of seconds in (0, 1e+15], got 0.0"),
+    ("--slot", "nan", "error: --slot: expected a finite number of seconds in (0, 1e+15], got nan"),
+])
+@pytest.mark.parametrize("uavs", ["1", "2"])
+def test_a_bad_slot_or_frame_count_is_refused_before_the_mission_flies(
+        tmp_path, capsys, monkeypatch, dynamic_file, option, value, message, uavs) -> None:
+    import uavai.mission.fleet
+    import uavai.mission.simulator
+
+    def never(*args, **kwargs):
+        raise AssertionError("the mission flew before its options were checked")
+
+    monkeypatch.setattr(uavai.mission.simulator, "simulate_mission", never)
+    monkeypatch.setattr(uavai.mission.fleet, "simulate_fleet", never)
+    code, out, err = run(capsys, "mission", dynamic_file[0], "--method", "optimizer", "--uavs", uavs,
+                         "--animate", tmp_path / "m.gif", option, value)
+    assert code == 2 and out == "" and err.strip() == message
+    assert not (tmp_path / "m.gif").exists()

@@ -133,8 +133,16 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
 
     With K UAVs (--uavs or the file's fleet section) METHOD's fleet planner flies them at once
     (docs/fleet.md)."""
-    from uavai.network.scenario_io import load_fleet_scenario
+    import math
 
+    from uavai.network.scenario_io import load_fleet_scenario
+    from uavai.params import GIF_FRAMES, MAX_TIME_S, check_int
+
+    # the options' own checks first: a bad value is refused before the mission flies, not after
+    if not (math.isfinite(slot_s) and 0 < slot_s <= MAX_TIME_S):
+        raise ParameterError(f"--slot: expected a finite number of seconds in (0, {MAX_TIME_S:g}],"
+                             f" got {slot_s}")
+    check_int("--frames:", frames, GIF_FRAMES[0], hi=GIF_FRAMES[1])
     scenario0, fleet, _ = load_fleet_scenario(scenario_file, uavs)
     if is_fleet(scenario0, fleet):
         check_inflight_options(use_filter, hidden_demand, open_loop, model_path)

@@ -16,6 +16,7 @@ from uavai.fileio import write_with
 from uavai.mission.simulator import MissionResult
 from uavai.network.events import EventSchedule
 from uavai.network.scenario import Scenario
+from uavai.params import GIF_FRAMES, check_int
 from uavai.viewer import draw
 from uavai.viewer.timeline import Lives, mission_lives
 
@@ -41,8 +42,7 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
     title counts served, missed and pending hotspots; at the last frame served and missed are those of
     ``uavai mission --json``.
     """
-    if not isinstance(frames, int) or isinstance(frames, bool) or not 2 <= frames <= 500:
-        raise ParameterError(f"--frames: expected an integer in [2, 500], got {frames!r}")
+    check_int("--frames:", frames, GIF_FRAMES[0], hi=GIF_FRAMES[1])
     if not (isinstance(fps, int | float) and 0 < fps <= 50):
         raise ParameterError(f"animation.fps: expected a number in (0, 50], got {fps!r}")
     plt = draw.pyplot()

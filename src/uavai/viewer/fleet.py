@@ -17,6 +17,7 @@ from uavai.fileio import write_with
 from uavai.mission.fleet import FleetMissionResult
 from uavai.network.events import APPEAR, DISAPPEAR, EventSchedule
 from uavai.network.scenario import Scenario
+from uavai.params import GIF_FRAMES, check_int
 from uavai.viewer.animation import save_gif
 
 #: UAV k is drawn in COLOURS[k % 10] (matplotlib's tab10 without red, kept for nothing else).
@@ -106,8 +107,7 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
     """GIF of the fleet flying: pending hotspots hollow (orange edge: appeared in flight), served ones
     filled in the colour of the UAV that served them, vanished grey crosses; each UAV a triangle with
     its path so far in its colour. Returns the number of frames."""
-    if not isinstance(frames, int) or not 2 <= frames <= 500:
-        raise ParameterError(f"animation.frames: expected an integer in [2, 500], got {frames!r}")
+    check_int("--frames:", frames, GIF_FRAMES[0], hi=GIF_FRAMES[1])
     import matplotlib
 
     matplotlib.use("Agg", force=False)
