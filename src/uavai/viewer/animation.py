@@ -47,7 +47,6 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
         raise ParameterError(f"animation.fps: expected a number in (0, 50], got {fps!r}")
     plt = draw.pyplot()
     from matplotlib.lines import Line2D
-    from PIL import Image
 
     lives = mission_lives(scenario, schedule, result)
     wt, wx, wy = result.waypoints.T
@@ -89,18 +88,28 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
             ax.set_title(f"{result.method}   t = {tau:,.0f} s   served {n['served']}   missed {n['missed']}"
                          f"   pending {n['pending']}", fontsize=8)
             fig.canvas.draw()
-            rgb = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
-            # one palette for every frame (the first frame's, which shows every legend colour), so that
-            # a colour never shifts from frame to frame
-            images.append(rgb.quantize(colors=96) if not images
-                          else rgb.quantize(palette=images[0], dither=Image.Dither.NONE))
+            images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     finally:
         plt.close(fig)
     return save_gif(path, images, fps)
 
 
-def save_gif(path: str | os.PathLike, images: list, fps: float) -> int:
-    """Write the frames ``images`` (PIL images) as a looping GIF at ``fps`` (atomically); their number."""
+#: Colours of a GIF's one palette.
+GIF_COLOURS = 96
+
+
+def save_gif(path: str | os.PathLike, frames: list[np.ndarray], fps: float) -> int:
+    """Write the RGB ``frames`` (uint8 (H, W, 3) arrays of one size) as a looping GIF at ``fps``
+    (atomically); returns their number. Every frame is drawn in one palette of :data:`GIF_COLOURS`
+    colours, made from the frames together (every few of them and the last, so a colour that appears
+    only late is in it too), and mapped to it without dithering: a colour never shifts from frame to
+    frame."""
+    from PIL import Image
+
+    step = max(1, len(frames) // 16)                 # about 16 frames make the palette
+    palette = Image.fromarray(np.concatenate([*frames[::step], frames[-1]], axis=0)).quantize(
+        colors=GIF_COLOURS)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     duration = round(1000.0 / fps)
     write_with(path, lambda fh: images[0].save(fh, format="GIF", save_all=True,
                                                 append_images=images[1:], duration=duration, loop=0))

@@ -112,7 +112,6 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from PIL import Image
 
     tl, served, by = _served_by(scenario, schedule, result)
     times = np.linspace(0.0, max(result.makespan_s, 1e-9), frames)
@@ -144,9 +143,7 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
             ax.set_title(f"{result.method}  t = {tau:7.0f} s  served {int(done.sum())}"
                          f"  pending {int(todo.sum())}", fontsize=7)
             fig.canvas.draw()
-            rgba = np.asarray(fig.canvas.buffer_rgba())
-            images.append(Image.fromarray(rgba[..., :3]).convert("P", palette=Image.Palette.ADAPTIVE,
-                                                                 colors=64))
+            images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     finally:
         plt.close(fig)
     return save_gif(path, images, fps)
