@@ -150,6 +150,16 @@ def test_a_small_one_off_solve_runs_the_kernels_interpreted_with_the_same_route(
         assert _route(shell) == _route(compiled)
 
 
+def test_a_small_one_off_fleet_solve_is_interpreted_with_the_same_routes(scenarios) -> None:
+    args = ("solve", scenarios[20], "--uavs", "3", "--json")
+    shell = probe(*args, code=ONE_SHOT)
+    compiled = probe(*args, code=CALLED)
+    assert not _has(shell["modules"], "numba") and "numba" in compiled["modules"]
+    routes = [json.loads(got["out"])["uavs"] for got in (shell, compiled)]
+    assert [u["route"] for u in routes[0]] == [u["route"] for u in routes[1]]
+    assert json.loads(shell["out"])["kernels"] == "interpreted"
+
+
 def test_a_budgeted_or_forced_solve_compiles(scenarios, monkeypatch) -> None:
     got = probe("solve", scenarios[20], "--budget", "3000", "--json", code=ONE_SHOT)
     assert _route(got) and "numba" in got["modules"]          # 20 hotspots under a budget: compiled

@@ -15,6 +15,10 @@ INTERPRET_MAX_BUDGETED = 12
 #: ... and a one-off ``uavai plan`` of at most this many (interpreted, ``ain`` plans 20 hotspots in
 #: 0.1 s, 50 in 0.17 s, 100 in 0.8 s; ``ql`` and ``ain-paper`` in under 15 ms at 100).
 INTERPRET_MAX_PLANNED = 50
+#: ... and a one-off fleet solve (``--uavs K``) of at most this many (interpreted 0.28 s of work at 20
+#: hotspots and 3 UAVs, 0.55 s at 30, against 0.1 s compiled after about 0.4 s of loading, 7 s of
+#: compiling on a fresh install).
+INTERPRET_MAX_FLEET = 20
 
 
 def one_shot(ctx: click.Context) -> bool:

@@ -6,7 +6,7 @@ import click
 
 from uavai.cli import cli
 from uavai.cli._fleet import UAVS_HELP, is_fleet
-from uavai.cli._kernels import interpret_if_small, one_shot
+from uavai.cli._kernels import INTERPRET_MAX_FLEET, INTERPRET_MAX_HOTSPOTS, interpret_if_small, one_shot
 
 
 @cli.command("solve")
@@ -38,8 +38,9 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
     if time_limit_s is not None and not (math.isfinite(time_limit_s) and 0 < time_limit_s <= MAX_TIME_S):
         raise ParameterError(f"--time-limit: expected a finite number of seconds > 0, got {time_limit_s}")
     scenario, fleet, _ = load_fleet_scenario(scenario_file, uavs)
-    if one_shot(click.get_current_context()) and not is_fleet(scenario, fleet):
-        interpret_if_small(scenario.n, budget_s is not None)
+    if one_shot(click.get_current_context()):
+        interpret_if_small(scenario.n, budget_s is not None,
+                           limit=INTERPRET_MAX_FLEET if is_fleet(scenario, fleet) else INTERPRET_MAX_HOTSPOTS)
     from uavai.cli._output import print_result, route_result
     from uavai.routing.solvers import solve, solvers
     from uavai.routing.tspwp import Problem
