@@ -148,3 +148,18 @@ def test_cli_scenario_events_on_a_uniform_map(tmp_path: Path, capsys: pytest.Cap
     uniform = MapSpec("uniform").build(ScenarioParams(), 60)
     appeared = [e["id"] for e in doc["events"] if e["kind"] == "appear"]
     assert len(appeared) == 5 and set(appeared) <= set(uniform.ids)
+
+
+def test_the_paper_maps_are_made_once_and_read_only() -> None:
+    import numpy as np
+
+    from uavai.network.maps import make_maps
+    from uavai.params import ScenarioParams
+
+    train, test = make_maps()
+    again = make_maps(ScenarioParams())
+    assert again[1] is test and again[0] is train                   # one per parameter set
+    with pytest.raises(ValueError):
+        test.centres[0, 0] = 0.0                                    # shared, so never changed in place
+    other = make_maps(ScenarioParams(map_seed=7))[1]
+    assert not np.array_equal(other.centres, test.centres)

@@ -17,6 +17,7 @@ and parameters, so a training map is a prefix of the test maps drawn from it (as
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -71,8 +72,15 @@ class HotspotMap:
 
 
 def make_maps(params: ScenarioParams | None = None) -> tuple[HotspotMap, HotspotMap]:
-    """The paper's training map and test map (training hotspots first, then the new ones; paper §4)."""
-    p = params or ScenarioParams()
+    """The paper's training map and test map (training hotspots first, then the new ones; paper §4).
+
+    Made once per parameter set and process (their centres read-only): an environment's reset draws a
+    scenario on them thousands of times."""
+    return _paper_maps(params or ScenarioParams())
+
+
+@functools.lru_cache(maxsize=32)
+def _paper_maps(p: ScenarioParams) -> tuple[HotspotMap, HotspotMap]:
     rng = np.random.default_rng(p.map_seed)
     n = p.n_train_hotspots + p.n_new_hotspots
     r = p.user_radius_m
@@ -81,8 +89,10 @@ def make_maps(params: ScenarioParams | None = None) -> tuple[HotspotMap, Hotspot
         rng.uniform(r, p.height_m - r, n),
     ])
     ids = tuple(hotspot_id(i) for i in range(n))
-    train = HotspotMap(ids[: p.n_train_hotspots], xy[: p.n_train_hotspots].copy())
-    return train, HotspotMap(ids, xy)
+    train_xy = xy[: p.n_train_hotspots].copy()
+    for a in (xy, train_xy):
+        a.flags.writeable = False
+    return HotspotMap(ids[: p.n_train_hotspots], train_xy), HotspotMap(ids, xy)
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,8 @@ def draw_users(centres: np.ndarray, rng: np.random.Generator,
     u = len(hotspot)
     radius = p.user_radius_m * np.sqrt(rng.random(u))
     angle = 2.0 * np.pi * rng.random(u)
-    xy = centres[hotspot] + np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+    offsets = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+    xy = np.repeat(centres, counts, axis=0) + offsets
     demand = rng.poisson(p.requests_mean, u) * p.request_mbit
     return Users(xy, hotspot, demand.astype(float))
 
