@@ -65,6 +65,33 @@ def test_levenshtein_selection_on_tiny_dictionary():
     assert levenshtein_to_dictionary(world, [("x", "y")]).tolist() == [2]
 
 
+def test_levenshtein_memory_gives_the_same_distances(world, monkeypatch):
+    """Remembered distances (repeated words, repeated calls, a full memory) equal fresh ones."""
+    import uavai.planners.active_inference as ai
+    rng = np.random.default_rng(3)
+    known = list(world.letters[1:])
+    words = world.dictionary
+
+    def fresh(c):
+        return min(levenshtein(o, w) for w in words for o in (c, c[::-1]))
+
+    calls = []
+    for _ in range(6):
+        k = int(rng.integers(1, 12))
+        batch = probable_words(world, list(rng.choice(known, size=k, replace=False)), 8, rng)
+        batch += [*batch[:3], ("never-seen", *batch[0][1:]), ("x", "y")]
+        calls.append(batch)
+    expect = [[fresh(c) for c in batch] for batch in calls]
+    ai._levenshtein_cache.pop(world, None)
+    with monkeypatch.context() as m:
+        m.setattr(ai, "LEVENSHTEIN_CACHE_SIZE", 10)                 # the memory overflows at every call
+        assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect
+        assert len(ai._levenshtein_cache[world]) <= 2 * max(len(b) for b in calls)
+    ai._levenshtein_cache.pop(world, None)
+    assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect
+    assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect   # all remembered
+
+
 def test_probable_words_follow_pi():
     world = tiny_world([("a", "b", "c", "d")] * 3)
     # Pi is a deterministic chain depot -> a -> b -> c -> d -> depot

@@ -15,6 +15,7 @@ The planners only configure these steps (see docs/planner.md for which one does 
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
@@ -78,29 +79,43 @@ def probable_words(world: WorldModel, known_ids: Sequence[str], n: int,
     return [tuple(known_ids[j] for j in row) for row in out]
 
 
+#: Most distances to the dictionary remembered per world model (then the memory starts afresh).
+LEVENSHTEIN_CACHE_SIZE = 200_000
+
+_levenshtein_cache: weakref.WeakKeyDictionary[WorldModel, dict[str, int]] = weakref.WeakKeyDictionary()
+
+
 def levenshtein_to_dictionary(world: WorldModel, candidates: Sequence[Sequence[str]]) -> np.ndarray:
     """min over the dictionary of D_lev(candidate, word), for each candidate (either orientation).
 
     Words are compared as strings of one character per letter with rapidfuzz's batched ``cdist``
-    (measured faster than comparing tuples of ids). A candidate may hold ids the model never saw.
+    (measured faster than comparing tuples of ids). A candidate may hold ids the model never saw: they
+    are all one character outside the dictionary's, which gives the same distances (a distance only
+    compares a candidate's letters with a word's). Each orientation's least distance is remembered
+    per world model, so a word drawn again (by another planner with the same seed, or in the same
+    batch) is not compared with the dictionary again; the distances are the same either way.
     """
     if not candidates:
         return np.zeros(0, dtype=np.int64)
     index = world.letter_index
-    base = world.n_letters
-    extra: dict[str, int] = {}
-
-    def code(h: str) -> int:
-        if h in index:
-            return index[h]
-        return extra.setdefault(h, base + len(extra))
-
-    fwd = [letters_to_string([code(h) for h in c]) for c in candidates]
+    unseen = world.n_letters
+    fwd = [letters_to_string([index.get(h, unseen) for h in c]) for c in candidates]
     both = fwd + [s[::-1] for s in fwd]
-    dist = process.cdist(both, world.dictionary_strings, scorer=Levenshtein.distance, dtype=np.int32)
-    best = dist.min(axis=1) if dist.shape[1] else np.array([len(s) for s in both])
+    known = _levenshtein_cache.setdefault(world, {})
+    todo = list(dict.fromkeys(s for s in both if s not in known))
+    if todo:
+        if len(known) + len(todo) > LEVENSHTEIN_CACHE_SIZE:
+            known.clear()
+            todo = list(dict.fromkeys(both))
+        words = world.dictionary_strings
+        if words:
+            dist = process.cdist(todo, words, scorer=Levenshtein.distance, dtype=np.int32).min(axis=1)
+        else:
+            dist = [len(s) for s in todo]
+        known.update(zip(todo, map(int, dist), strict=True))
+    best = np.array([known[s] for s in both], dtype=np.int64)
     n = len(fwd)
-    return np.minimum(best[:n], best[n:]).astype(np.int64)
+    return np.minimum(best[:n], best[n:])
 
 
 def reference_word(world: WorldModel, candidates: Sequence[Sequence[str]]) -> tuple[str, ...]:
