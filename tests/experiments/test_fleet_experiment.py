@@ -31,3 +31,27 @@ def test_rows_are_deterministic() -> None:
     config = FleetConfig(hotspots=(15,), uavs=(2,), instances=1, methods=("optimizer",))
     a, b = run_fleet(config), run_fleet(config)
     assert [r["makespan_s"] for r in a] == [r["makespan_s"] for r in b]
+
+
+def test_serial_and_parallel_rows_agree(tmp_path) -> None:
+    """One task per instance on a process pool: the rows (timing apart) equal the serial run's, with
+    the model read in the workers and planners made afresh per instance."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from uavai.learning.model_io import load_model
+    from uavai.learning.training import train_model
+
+    path = tmp_path / "m.npz"
+    train_model(path, 60, 0, workers=1, progress=False)
+    config = FleetConfig(hotspots=(8, 12), uavs=(1, 2), instances=2, methods=("optimizer", "ain", "ql"))
+
+    def untimed(rows):
+        return [{k: v for k, v in r.items() if k != "plan_ms"} for r in rows]
+
+    serial = run_fleet(config, load_model(path))
+    with ProcessPoolExecutor(2) as pool:
+        parallel = run_fleet(config, model_path=path, executor=pool)
+    assert len(serial) == 2 * 2 * 2 * 3
+    assert untimed(serial) == untimed(parallel)
+    assert [(r["n_hotspots"], r["instance"], r["uavs"]) for r in parallel] == sorted(
+        (r["n_hotspots"], r["instance"], r["uavs"]) for r in parallel)

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from uavai.errors import ParameterError
+from uavai.experiments.dynamic import worker_model
 from uavai.experiments.runner import instance_seeds
 from uavai.mission.belief import DeadlineOptimizer, InFlight, data_before_s
 from uavai.mission.simulator import MissionParams, simulate_mission
@@ -148,19 +149,8 @@ class DeadlineTask:
     models: tuple[tuple[str, str], ...] = ()      # (variant, model path): "trained", "1-demo"
 
 
-_MODELS: dict[str, Any] = {}
-
-
-def _load(path: str) -> Any:
-    if path not in _MODELS:
-        from uavai.learning.model_io import load_model
-
-        _MODELS[path] = load_model(path)
-    return _MODELS[path]
-
-
 def _bundles(task: DeadlineTask) -> dict[str, Any]:
-    out = {variant: _load(path) for variant, path in task.models}
+    out = {variant: worker_model(path) for variant, path in task.models}
     if "trained" in out:
         out["shuffled-pi"] = shuffled_pi(out["trained"], task.config.seed)
     return out

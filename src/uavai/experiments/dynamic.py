@@ -157,8 +157,8 @@ class DynamicTask:
 _MODELS: dict[str, Any] = {}
 
 
-def _model(path: str | None) -> Any:
-    """The model bundle at ``path``, loaded once per process."""
+def worker_model(path: str | None) -> Any:
+    """The model bundle at ``path``, loaded once per process (the experiments' tasks in a worker)."""
     if path is None:
         return None
     if path not in _MODELS:
@@ -172,7 +172,7 @@ def run_dynamic_instance(task: DynamicTask, model: Any = None) -> list[Row]:
     """Fly instance ``task`` with every method of its configuration; one row per method."""
     config = task.config
     scenario, schedule, seed, planner_seed = dynamic_instance(config, task.n, task.instance)
-    bundle = model if model is not None else _model(task.model_path)
+    bundle = model if model is not None else worker_model(task.model_path)
     params = MissionParams(deadline_s=config.deadline_s)
     rows = []
     for method in config.methods:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import csv
 import io
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -58,31 +59,57 @@ def fleet_config(hotspots: Sequence[int], instances: int, seed: int, methods: Se
                        scenario)
 
 
-def run_fleet(config: FleetConfig, model: Any = None) -> list[dict[str, Any]]:
-    """One row per (N, instance, K, method)."""
+@dataclass(frozen=True)
+class FleetTask:
+    """Instance (N, i) of a fleet experiment: every K and method on it; the model read from
+    ``model_path`` (once per process)."""
+
+    config: FleetConfig
+    n: int
+    instance: int
+    model_path: str | None = None
+
+
+def run_fleet_instance(task: FleetTask, model: Any = None) -> list[dict[str, Any]]:
+    """One row per (K, method) of instance (N, i) of ``task``. Its planners are made afresh with the
+    experiment's seed, so the rows do not depend on which tasks ran before in the process."""
     import time
 
+    from uavai.experiments.dynamic import worker_model
+
+    config = task.config
+    if model is None and any(FLEET_METHODS[m] != "fleet-optimizer" for m in config.methods):
+        model = worker_model(task.model_path)
+    planners = {m: make_fleet_planner(m, model if FLEET_METHODS[m] != "fleet-optimizer" else None,
+                                      seed=config.seed) for m in config.methods}
+    scen_seed, _ = instance_seeds(config.seed, task.n, task.instance)
+    s = random_scenario(task.n, scen_seed, which="test", params=config.scenario)
     rows = []
-    planners = {}
-    for m in config.methods:
-        planners[m] = make_fleet_planner(m, model if FLEET_METHODS[m] != "fleet-optimizer" else None,
-                                         seed=config.seed)
-    for n in config.hotspots:
-        for i in range(config.instances):
-            scen_seed, _ = instance_seeds(config.seed, n, i)
-            s = random_scenario(n, scen_seed, which="test", params=config.scenario)
-            for k in config.uavs:
-                fleet = Fleet.shared(s.depot, k)
-                fp = FleetProblem.from_scenario(s, fleet)
-                for m, p in planners.items():
-                    t0 = time.perf_counter()
-                    routes = p.plan_fleet(s, fleet.depots)
-                    ms = (time.perf_counter() - t0) * 1e3
-                    met = fleet_metrics(fp, routes)
-                    rows.append({"n_hotspots": n, "instance": i, "uavs": k, "method": m,
-                                 "makespan_s": met.makespan_s, "distance_m": met.distance_m,
-                                 "sum_rate_mbps": met.sum_rate_mbps, "served": met.served, "plan_ms": ms})
+    for k in config.uavs:
+        fleet = Fleet.shared(s.depot, k)
+        fp = FleetProblem.from_scenario(s, fleet)
+        for m, p in planners.items():
+            t0 = time.perf_counter()
+            routes = p.plan_fleet(s, fleet.depots)
+            ms = (time.perf_counter() - t0) * 1e3
+            met = fleet_metrics(fp, routes)
+            rows.append({"n_hotspots": task.n, "instance": task.instance, "uavs": k, "method": m,
+                         "makespan_s": met.makespan_s, "distance_m": met.distance_m,
+                         "sum_rate_mbps": met.sum_rate_mbps, "served": met.served, "plan_ms": ms})
     return rows
+
+
+def run_fleet(config: FleetConfig, model: Any = None, *, model_path: str | os.PathLike | None = None,
+              executor: Executor | None = None) -> list[dict[str, Any]]:
+    """One row per (N, instance, K, method), in that order. With ``executor``, one task per instance
+    (its workers read the model from ``model_path``); the rows are those of a serial run."""
+    path = None if model_path is None else str(model_path)
+    tasks = [FleetTask(config, n, i, path) for n in config.hotspots for i in range(config.instances)]
+    if executor is None:
+        parts: Iterable[list[dict[str, Any]]] = (run_fleet_instance(t, model) for t in tasks)
+    else:
+        parts = executor.map(run_fleet_instance, tasks)
+    return [row for part in parts for row in part]
 
 
 def _mean(rows: list[dict], n: int, k: int, m: str, col: str) -> float:
@@ -159,18 +186,19 @@ def write_fleet_csv(rows: list[dict], path: Path) -> None:
         fh.write(buf.getvalue())
 
 
-def fleet_section(out_dir: Path, config: FleetConfig, model_path: Path | None
-                  ) -> tuple[str, list[tuple[str, str]]] | None:
+def fleet_section(out_dir: Path, config: FleetConfig, model_path: Path | None, *,
+                  executor: Executor | None = None) -> tuple[str, list[tuple[str, str]]] | None:
     """Run the fleet experiment into ``out_dir`` (``fleet.csv``, ``fleet.png``); the report's Markdown
-    and figures, or None when no method of the run has a fleet planner."""
+    and figures, or None when no method of the run has a fleet planner. ``executor``: run the
+    instances as its tasks (not shut down here) instead of serially in this process."""
     if not config.methods:
         return None
     model = None
-    if model_path is not None and any(m != "optimizer" for m in config.methods):
+    if executor is None and model_path is not None and any(m != "optimizer" for m in config.methods):
         from uavai.learning.model_io import load_model
 
         model = load_model(model_path)
-    rows = run_fleet(config, model)
+    rows = run_fleet(config, model, model_path=model_path, executor=executor)
     write_fleet_csv(rows, out_dir / "fleet.csv")
     save_fleet_figure(rows, config, out_dir / "fleet.png")
     body = (f"K = {', '.join(map(str, config.uavs))} UAVs at the depot fly the static instances' scenarios "
@@ -181,5 +209,5 @@ def fleet_section(out_dir: Path, config: FleetConfig, model_path: Path | None
     return body, [("Fleet: makespan and total distance against the number of UAVs", "fleet.png")]
 
 
-__all__ = ["COLUMNS", "FleetConfig", "fleet_config", "fleet_section", "fleet_table", "run_fleet",
-           "save_fleet_figure"]
+__all__ = ["COLUMNS", "FleetConfig", "FleetTask", "fleet_config", "fleet_section", "fleet_table", "run_fleet",
+           "run_fleet_instance", "save_fleet_figure"]

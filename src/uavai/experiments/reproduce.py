@@ -572,7 +572,8 @@ def _reproduce(out: Path, config: ReproduceConfig, workers: int, cache_dir: str 
     from uavai.experiments.fleet import fleet_config, fleet_section
 
     fleet = fleet_section(out, fleet_config(config.hotspots, config.instances, config.seed,
-                                            config.experiment.methods, config.scenario), model_path)
+                                            config.experiment.methods, config.scenario), model_path,
+                          executor=pool)
     timings["fleet experiment"] = time.perf_counter() - t0
     if fleet is not None:
         body, fleet_figs = fleet
