@@ -147,7 +147,16 @@ def _skipped(route: np.ndarray, m: int, n: int) -> np.ndarray:
     seen = np.zeros(n, dtype=np.bool_)
     for t in range(m):
         seen[route[t]] = True
-    return np.flatnonzero(~seen)
+    k = 0
+    for u in range(n):
+        k += not seen[u]
+    out = np.empty(k, dtype=np.int64)           # plain loops: no NumPy implementation to load with it
+    k = 0
+    for u in range(n):
+        if not seen[u]:
+            out[k] = u
+            k += 1
+    return out
 
 
 @njit(cache=True)
