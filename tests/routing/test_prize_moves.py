@@ -1,6 +1,6 @@
 """The compiled greedy moves of the prize-collecting step (uavai.routing.prize_moves) give the same
-routes as the vectorised NumPy moves they replaced (kept here as the reference, verbatim), move by move
-and over whole prize_collect runs, with and without a budget, a start and required hotspots."""
+routes as the vectorised NumPy moves (uavai.routing.prize, run when the kernels are interpreted), move
+by move and over whole prize_collect runs, with and without a budget, a start and required hotspots."""
 
 from __future__ import annotations
 
@@ -13,162 +13,16 @@ from uavai.routing import prize
 from uavai.routing.prize_moves import pairwise_sum
 from uavai.routing.tspwp import Problem
 
-EPS = 1e-12
-BLOCK = 1 << 22
-
-
-# ---- the reference: the vectorised moves as they were --------------------------------------------
-
-def _dist(pts: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Euclidean distances between the nodes i and j (broadcast), as in :attr:`Problem.dist_m`."""
-    diff = pts[i] - pts[j]
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
-
-
-def _path(route: np.ndarray, n: int) -> np.ndarray:
-    return np.concatenate([[n + 1], route + 1, [0]])
-
-
-def _detours(pts: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Detour (m) of every inner node of ``path``."""
-    prev, cur, nxt = path[:-2], path[1:-1], path[2:]
-    return _dist(pts, prev, cur) + _dist(pts, cur, nxt) - _dist(pts, prev, nxt)
-
-
-def _time_s(problem: Problem, pts: np.ndarray, route: np.ndarray) -> float:
-    path = _path(route, problem.n)
-    return (float(_dist(pts, path[:-1], path[1:]).sum()) / problem.speed_mps
-            + float(problem.service_s[route].sum()))
-
-
-def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
-    budget = problem.weights.budget_s
-    if budget is None:
-        return route
-    while _time_s(problem, pts, route) > budget + 1e-9:
-        free = ~required[route]
-        if not free.any():
-            raise SolverError("no route visits every required hotspot within the budget "
-                              f"({budget:g} s)")
-        saved_s = _detours(pts, _path(route, problem.n)) / problem.speed_mps + problem.service_s[route]
-        ratio = np.where(free, problem.prize_mbps[route] / np.maximum(saved_s, EPS), np.inf)
-        route = np.delete(route, int(np.argmin(ratio)))
-    return route
-
-
-def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
-    w = problem.weights
-    while len(route):
-        gain = (w.alpha * _detours(pts, _path(route, problem.n)) / 1000.0
-                - w.beta * problem.prize_mbps[route])
-        gain[required[route]] = -np.inf
-        k = int(np.argmax(gain))
-        if gain[k] <= EPS:
-            break
-        route = np.delete(route, k)
-    return route
-
-
-
-
-def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
-    w = problem.weights
-    budget = problem.weights.budget_s
-    n = problem.n
-    while True:
-        skipped = np.setdiff1d(np.arange(n), route)
-        if skipped.size == 0:
-            return route
-        path = _path(route, n)
-        a, b = path[:-1], path[1:]
-        ab = _dist(pts, a, b)
-        slack = None if budget is None else budget - _time_s(problem, pts, route)
-        edge = np.empty(len(skipped), dtype=np.int64)
-        best = np.empty(len(skipped))
-        rows = max(1, BLOCK // len(a))
-        for lo in range(0, len(skipped), rows):
-            part = skipped[lo:lo + rows]
-            v = part[:, None] + 1
-            ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - ab[None, :]   # metres
-            if slack is not None:
-                extra = ins / problem.speed_mps + problem.service_s[part][:, None]
-                ins = np.where(extra <= slack + 1e-9, ins, np.inf)
-            edge[lo:lo + rows] = np.argmin(ins, axis=1)
-            best[lo:lo + rows] = ins[np.arange(len(part)), edge[lo:lo + rows]]
-        profit = w.beta * problem.prize_mbps[skipped] - w.alpha * best / 1000.0
-        if slack is None:
-            k = int(np.argmax(profit))
-        else:                       # under a budget: the most profit per second of the budget used
-            used = best / problem.speed_mps + problem.service_s[skipped]
-            ratio = np.full(len(profit), -np.inf)
-            np.divide(profit, np.maximum(used, EPS), out=ratio, where=profit > EPS)
-            k = int(np.argmax(ratio))
-        if not profit[k] > EPS:
-            return route
-        route = np.insert(route, int(edge[k]), skipped[k])
-
-
-def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
-    """Best improving exchanges: a visited non-required hotspot v out, a skipped one u in at its
-    cheapest edge of the route without v, while one lowers eq. 2 and fits the budget (the R part and
-    the detours exact for the current order)."""
-    w = problem.weights
-    budget = w.budget_s
-    n = problem.n
-    speed = problem.speed_mps
-    while len(route):
-        skipped = np.setdiff1d(np.arange(n), route)
-        out = np.flatnonzero(~required[route])
-        if skipped.size == 0 or out.size == 0 or len(skipped) * len(route) > BLOCK:
-            return route
-        path = _path(route, n)
-        a, b = path[:-1], path[1:]
-        v = skipped[:, None] + 1
-        ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - _dist(pts, a, b)[None, :]  # (S, E)
-        # cheapest edge of the route without hotspot k: every edge but k's two (k, k + 1), or the
-        # merged edge (path[k], path[k + 2]); the three cheapest edges per u cover the exclusions
-        order = np.argsort(ins, axis=1, kind="stable")[:, :3]
-        cheap = np.take_along_axis(ins, order, axis=1)
-        det = _detours(pts, path)                                                 # (R,)
-        k = out
-        prev, nxt = path[k], path[k + 2]
-        merged = (_dist(pts, v, prev[None, :]) + _dist(pts, v, nxt[None, :])
-                  - _dist(pts, prev, nxt)[None, :])                                  # (S, K)
-        best_other = np.full((len(skipped), len(k)), np.inf)
-        for c in range(order.shape[1]):
-            e = order[:, c][:, None]
-            ok = (e != k[None, :]) & (e != k[None, :] + 1) & np.isinf(best_other)
-            best_other = np.where(ok, cheap[:, c][:, None], best_other)
-        add_m = np.minimum(best_other, merged)
-        d_len = add_m - det[k][None, :]
-        d_obj = w.alpha * d_len / 1000.0 - w.beta * (problem.prize_mbps[skipped][:, None]
-                                                     - problem.prize_mbps[route[k]][None, :])
-        if budget is not None:
-            slack = budget - _time_s(problem, pts, route)
-            extra = d_len / speed + problem.service_s[skipped][:, None] - problem.service_s[route[k]][None, :]
-            d_obj = np.where(extra <= slack + 1e-9, d_obj, np.inf)
-        i, j = np.unravel_index(int(np.argmin(d_obj)), d_obj.shape)
-        if not d_obj[i, j] < -EPS:
-            return route
-        kk = int(k[j])
-        rest = np.delete(route, kk)
-        rpath = _path(rest, n)
-        ra, rb = rpath[:-1], rpath[1:]
-        u = int(skipped[i])
-        cost_u = _dist(pts, np.full(len(ra), u + 1), ra) + _dist(pts, np.full(len(ra), u + 1), rb) \
-            - _dist(pts, ra, rb)
-        route = np.insert(rest, int(np.argmin(cost_u)), u)
-    return route
-
 
 def reference_collect(problem: Problem, route: np.ndarray, max_rounds: int = 10) -> np.ndarray:
-    """prize_collect's rounds (no re-optimiser, no search) on the reference moves."""
+    """prize_collect's rounds (no re-optimiser, no search) on the vectorised moves."""
     pts = prize.extended_points(problem)
     required = prize._required_mask(problem)
     route = np.asarray(route, dtype=np.int64)
     for _ in range(max_rounds):
-        new = _add(problem, pts, _drop(problem, pts, _fit_budget(problem, pts, route, required), required))
-        new = _add(problem, pts, _swap(problem, pts, new, required))
+        new = prize._fit_budget_vectorised(problem, pts, route, required)
+        new = prize._add_vectorised(problem, pts, prize._drop_vectorised(problem, pts, new, required))
+        new = prize._add_vectorised(problem, pts, prize._swap_vectorised(problem, pts, new, required))
         changed = not np.array_equal(new, route)
         route = new
         if not changed:
@@ -216,7 +70,7 @@ def test_moves_and_rounds_equal_the_vectorised_ones(block: int) -> None:
         pts = prize.extended_points(problem)
         req = prize._required_mask(problem)
         try:
-            expect = _fit_budget(problem, pts, route, req)
+            expect = prize._fit_budget_vectorised(problem, pts, route, req)
         except SolverError:
             with pytest.raises(SolverError, match="within the budget"):
                 prize._fit_budget(problem, pts, route, req)
@@ -224,9 +78,10 @@ def test_moves_and_rounds_equal_the_vectorised_ones(block: int) -> None:
             continue
         got = prize._fit_budget(problem, pts, route, req)
         assert np.array_equal(got, expect), seed
-        for ours, ref in [(prize._drop, _drop), (prize._swap, _swap)]:
+        for ours, ref in [(prize._drop, prize._drop_vectorised), (prize._swap, prize._swap_vectorised)]:
             assert np.array_equal(ours(problem, pts, expect, req), ref(problem, pts, expect, req)), seed
-        assert np.array_equal(prize._add(problem, pts, expect), _add(problem, pts, expect)), seed
+        assert np.array_equal(prize._add(problem, pts, expect),
+                              prize._add_vectorised(problem, pts, expect)), seed
         rounds = reference_collect(problem, route)
         ours = prize.prize_collect(problem, route)
         assert np.array_equal(ours, prize._no_worse_than_the_extremes(problem, rounds, route, req)), seed

@@ -19,6 +19,8 @@ A TSP tour over every hotspot is the starting point; then, in turn:
    starting tour over every hotspot (when that fits the budget): one-at-a-time drops cannot give up a
    far-away cluster of low prizes whose members each cost little detour.
 
+The moves run compiled (:mod:`uavai.routing.prize_moves`) or, when the kernels are interpreted
+(:mod:`uavai.jit`, a small one-off command), vectorised with NumPy: the same routes either way.
 Every accepted change lowers the eq. 2 objective, so the step terminates; ``detour_j`` is
 c(prev, j) + c(j, next) - c(prev, next) on the route's open path origin -> route -> depot.
 """
@@ -62,6 +64,157 @@ def _required_mask(problem: Problem) -> np.ndarray:
     return mask
 
 
+# ---- the moves: vectorised (NumPy; run when the kernels are interpreted, uavai.jit) ---------------
+
+def _dist(pts: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Euclidean distances between the nodes i and j (broadcast), as in :attr:`Problem.dist_m`."""
+    diff = pts[i] - pts[j]
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
+def _path(route: np.ndarray, n: int) -> np.ndarray:
+    return np.concatenate([[n + 1], route + 1, [0]])
+
+
+def _detours(pts: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Detour (m) of every inner node of ``path``."""
+    prev, cur, nxt = path[:-2], path[1:-1], path[2:]
+    return _dist(pts, prev, cur) + _dist(pts, cur, nxt) - _dist(pts, prev, nxt)
+
+
+def _time_s(problem: Problem, pts: np.ndarray, route: np.ndarray) -> float:
+    path = _path(route, problem.n)
+    return (float(_dist(pts, path[:-1], path[1:]).sum()) / problem.speed_mps
+            + float(problem.service_s[route].sum()))
+
+
+def _fit_budget_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray,
+                           required: np.ndarray) -> np.ndarray:
+    budget = problem.weights.budget_s
+    if budget is None:
+        return route
+    while _time_s(problem, pts, route) > budget + 1e-9:
+        free = ~required[route]
+        if not free.any():
+            raise SolverError("no route visits every required hotspot within the budget "
+                              f"({budget:g} s)")
+        saved_s = _detours(pts, _path(route, problem.n)) / problem.speed_mps + problem.service_s[route]
+        ratio = np.where(free, problem.prize_mbps[route] / np.maximum(saved_s, _EPS), np.inf)
+        route = np.delete(route, int(np.argmin(ratio)))
+    return route
+
+
+def _drop_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray,
+                     required: np.ndarray) -> np.ndarray:
+    w = problem.weights
+    while len(route):
+        gain = (w.alpha * _detours(pts, _path(route, problem.n)) / 1000.0
+                - w.beta * problem.prize_mbps[route])
+        gain[required[route]] = -np.inf
+        k = int(np.argmax(gain))
+        if gain[k] <= _EPS:
+            break
+        route = np.delete(route, k)
+    return route
+
+
+_BLOCK = 1 << 22
+"""Entries of one block of the (skipped x edges) insertion table in :func:`_add` (bounds its memory)."""
+
+
+def _add_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
+    w = problem.weights
+    budget = problem.weights.budget_s
+    n = problem.n
+    while True:
+        skipped = np.setdiff1d(np.arange(n), route)
+        if skipped.size == 0:
+            return route
+        path = _path(route, n)
+        a, b = path[:-1], path[1:]
+        ab = _dist(pts, a, b)
+        slack = None if budget is None else budget - _time_s(problem, pts, route)
+        edge = np.empty(len(skipped), dtype=np.int64)
+        best = np.empty(len(skipped))
+        rows = max(1, _BLOCK // len(a))
+        for lo in range(0, len(skipped), rows):
+            part = skipped[lo:lo + rows]
+            v = part[:, None] + 1
+            ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - ab[None, :]   # metres
+            if slack is not None:
+                extra = ins / problem.speed_mps + problem.service_s[part][:, None]
+                ins = np.where(extra <= slack + 1e-9, ins, np.inf)
+            edge[lo:lo + rows] = np.argmin(ins, axis=1)
+            best[lo:lo + rows] = ins[np.arange(len(part)), edge[lo:lo + rows]]
+        profit = w.beta * problem.prize_mbps[skipped] - w.alpha * best / 1000.0
+        if slack is None:
+            k = int(np.argmax(profit))
+        else:                       # under a budget: the most profit per second of the budget used
+            used = best / problem.speed_mps + problem.service_s[skipped]
+            ratio = np.full(len(profit), -np.inf)
+            np.divide(profit, np.maximum(used, _EPS), out=ratio, where=profit > _EPS)
+            k = int(np.argmax(ratio))
+        if not profit[k] > _EPS:
+            return route
+        route = np.insert(route, int(edge[k]), skipped[k])
+
+
+def _swap_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray,
+                     required: np.ndarray) -> np.ndarray:
+    """Best improving exchanges: a visited non-required hotspot v out, a skipped one u in at its
+    cheapest edge of the route without v, while one lowers eq. 2 and fits the budget (the R part and
+    the detours exact for the current order)."""
+    w = problem.weights
+    budget = w.budget_s
+    n = problem.n
+    speed = problem.speed_mps
+    while len(route):
+        skipped = np.setdiff1d(np.arange(n), route)
+        out = np.flatnonzero(~required[route])
+        if skipped.size == 0 or out.size == 0 or len(skipped) * len(route) > _BLOCK:
+            return route
+        path = _path(route, n)
+        a, b = path[:-1], path[1:]
+        v = skipped[:, None] + 1
+        ins = _dist(pts, v, a[None, :]) + _dist(pts, v, b[None, :]) - _dist(pts, a, b)[None, :]  # (S, E)
+        # cheapest edge of the route without hotspot k: every edge but k's two (k, k + 1), or the
+        # merged edge (path[k], path[k + 2]); the three cheapest edges per u cover the exclusions
+        order = np.argsort(ins, axis=1, kind="stable")[:, :3]
+        cheap = np.take_along_axis(ins, order, axis=1)
+        det = _detours(pts, path)                                                 # (R,)
+        k = out
+        prev, nxt = path[k], path[k + 2]
+        merged = (_dist(pts, v, prev[None, :]) + _dist(pts, v, nxt[None, :])
+                  - _dist(pts, prev, nxt)[None, :])                                  # (S, K)
+        best_other = np.full((len(skipped), len(k)), np.inf)
+        for c in range(order.shape[1]):
+            e = order[:, c][:, None]
+            ok = (e != k[None, :]) & (e != k[None, :] + 1) & np.isinf(best_other)
+            best_other = np.where(ok, cheap[:, c][:, None], best_other)
+        add_m = np.minimum(best_other, merged)
+        d_len = add_m - det[k][None, :]
+        d_obj = w.alpha * d_len / 1000.0 - w.beta * (problem.prize_mbps[skipped][:, None]
+                                                     - problem.prize_mbps[route[k]][None, :])
+        if budget is not None:
+            slack = budget - _time_s(problem, pts, route)
+            extra = d_len / speed + problem.service_s[skipped][:, None] - problem.service_s[route[k]][None, :]
+            d_obj = np.where(extra <= slack + 1e-9, d_obj, np.inf)
+        i, j = np.unravel_index(int(np.argmin(d_obj)), d_obj.shape)
+        if not d_obj[i, j] < -_EPS:
+            return route
+        kk = int(k[j])
+        rest = np.delete(route, kk)
+        rpath = _path(rest, n)
+        ra, rb = rpath[:-1], rpath[1:]
+        u = int(skipped[i])
+        cost_u = _dist(pts, np.full(len(ra), u + 1), ra) + _dist(pts, np.full(len(ra), u + 1), rb) \
+            - _dist(pts, ra, rb)
+        route = np.insert(rest, int(np.argmin(cost_u)), u)
+    return route
+
+
+# ---- the moves: compiled (uavai.routing.prize_moves, the same routes) ---------------------------
+
 def _ints(route: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(route, dtype=np.int64)
 
@@ -75,6 +228,8 @@ def _arrays(problem: Problem) -> tuple[np.ndarray, np.ndarray, float, bool]:
 
 
 def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    if not prize_moves.COMPILED:
+        return _fit_budget_vectorised(problem, pts, route, required)
     """Step 1 (compiled: :func:`uavai.routing.prize_moves.fit_budget`)."""
     prize, service, budget, has_budget = _arrays(problem)
     if not has_budget:
@@ -88,6 +243,8 @@ def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: 
 
 
 def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    if not prize_moves.COMPILED:
+        return _drop_vectorised(problem, pts, route, required)
     """Step 2 (compiled: :func:`uavai.routing.prize_moves.drop`)."""
     w = problem.weights
     return prize_moves.drop(pts, _ints(route), required, _arrays(problem)[0], float(w.alpha), float(w.beta),
@@ -95,6 +252,8 @@ def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.nda
 
 
 def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
+    if not prize_moves.COMPILED:
+        return _add_vectorised(problem, pts, route)
     """Step 3, add (compiled: :func:`uavai.routing.prize_moves.add`)."""
     w = problem.weights
     prize, service, budget, has_budget = _arrays(problem)
@@ -103,6 +262,8 @@ def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
 
 
 def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
+    if not prize_moves.COMPILED:
+        return _swap_vectorised(problem, pts, route, required)
     """Step 3, swap (compiled: :func:`uavai.routing.prize_moves.swap`): the R part and the detours
     exact for the current order."""
     w = problem.weights

@@ -15,8 +15,11 @@ import math
 
 import numpy as np
 
-from uavai.jit import njit
+from uavai.jit import interpreting, njit
 
+#: Whether these kernels are compiled (else :mod:`uavai.routing.prize` runs its vectorised moves: the
+#: interpreter is much faster on whole arrays than on these loops).
+COMPILED = not interpreting()
 EPS = 1e-12
 #: Slack of every budget comparison (s), as in :func:`uavai.routing.tspwp.within_budget`.
 BUDGET_TOL = 1e-9
@@ -284,16 +287,25 @@ def swap(pts: np.ndarray, route: np.ndarray, required: np.ndarray, prize: np.nda
         for s in range(len(skipped)):
             u = skipped[s]
             v = u + 1
+            e1 = e2 = e3 = -1                    # the three cheapest edges (first index on ties)
             for e in range(m + 1):
                 a, b = path[e], path[e + 1]
-                ins[e] = _d(pts, v, a) + _d(pts, v, b) - _d(pts, a, b)
+                c = _d(pts, v, a) + _d(pts, v, b) - _d(pts, a, b)
+                ins[e] = c
+                if e1 < 0 or c < ins[e1]:
+                    e1, e2, e3 = e, e1, e2
+                elif e2 < 0 or c < ins[e2]:
+                    e2, e3 = e, e2
+                elif e3 < 0 or c < ins[e3]:
+                    e3 = e
             for k in range(m):
                 if required[r[k]]:
                     continue
-                other = np.inf                   # cheapest edge but k's two
-                for e in range(m + 1):
-                    if e != k and e != k + 1 and ins[e] < other:
+                other = np.inf                   # cheapest edge but k's two: one of the three
+                for e in (e1, e2, e3):
+                    if e >= 0 and e != k and e != k + 1:
                         other = ins[e]
+                        break
                 prev, nxt = path[k], path[k + 2]
                 merged = _d(pts, v, prev) + _d(pts, v, nxt) - _d(pts, prev, nxt)
                 d_len = min(other, merged) - det[k]
