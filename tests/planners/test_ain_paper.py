@@ -92,6 +92,35 @@ def test_levenshtein_memory_gives_the_same_distances(world, monkeypatch):
     assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect   # all remembered
 
 
+def test_compiled_words_and_reference_equal_the_vectorised_ones(world, monkeypatch):
+    """The compiled word drawing gives the vectorised version's words from the same generator (and
+    leaves it in the same state); known_reference is reference_word of probable_words."""
+    import uavai.planners.active_inference as ai
+    rng = np.random.default_rng(8)
+    letters = list(world.letters[1:])
+    for k in [1, 2, 3, 7, 20, len(letters)]:
+        known = list(rng.choice(letters, size=k, replace=False))
+        for n in (1, 5, 50):
+            a, b = np.random.default_rng(k * 100 + n), np.random.default_rng(k * 100 + n)
+            compiled = ai.probable_rows(world, known, n, a)
+            with monkeypatch.context() as m:
+                m.setattr(ai, "COMPILED", False)
+                vectorised = ai.probable_rows(world, known, n, b)
+            assert compiled.dtype == vectorised.dtype and np.array_equal(compiled, vectorised)
+            assert a.random() == b.random()
+    # a row of Pi without mass left falls back to the free letters uniformly: same draws too
+    tiny = tiny_world([("a", "b", "c", "d")] * 3)
+    a, b = np.random.default_rng(1), np.random.default_rng(1)
+    compiled = ai.probable_rows(tiny, ["a", "b", "c", "e"], 20, a)
+    with monkeypatch.context() as m:
+        m.setattr(ai, "COMPILED", False)
+        assert np.array_equal(compiled, ai.probable_rows(tiny, ["a", "b", "c", "e"], 20, b))
+    scen = random_scenario(30, 5, which="test")
+    ref = ai.known_reference(world, scen, 50, np.random.default_rng(2))
+    known_ids = [h for h, k in zip(scen.ids, split_letters(world, scen.ids, scen.centres), strict=True) if k]
+    assert ref == reference_word(world, probable_words(world, known_ids, 50, np.random.default_rng(2)))
+
+
 def test_probable_words_follow_pi():
     world = tiny_world([("a", "b", "c", "d")] * 3)
     # Pi is a deterministic chain depot -> a -> b -> c -> d -> depot

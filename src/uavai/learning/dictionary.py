@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 #: Letters become characters from this code point on, for Levenshtein distances on strings.
-_CHAR_BASE = 0x100
+CHAR_BASE = 0x100
 
 
 def word_letters(row: np.ndarray) -> np.ndarray:
@@ -88,4 +88,4 @@ def distinct_words(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def letters_to_string(letters: Sequence[int] | np.ndarray) -> str:
     """One character per letter index, so that rapidfuzz compares words as strings."""
-    return "".join(chr(_CHAR_BASE + int(i)) for i in letters)
+    return "".join(chr(CHAR_BASE + int(i)) for i in letters)

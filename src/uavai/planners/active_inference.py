@@ -24,8 +24,8 @@ from rapidfuzz import process
 from rapidfuzz.distance import Levenshtein
 
 from uavai.errors import ParameterError
-from uavai.jit import njit, overload
-from uavai.learning.dictionary import letters_to_string
+from uavai.jit import interpreting, njit, overload
+from uavai.learning.dictionary import CHAR_BASE, letters_to_string
 from uavai.learning.surprise import bhattacharyya_2d, least_surprise
 from uavai.learning.world_model import WorldModel
 from uavai.network.scenario import Scenario
@@ -34,6 +34,9 @@ from uavai.routing.local_search import improve_path, improve_tour, optimise_poin
 
 #: Default number n of probable words generated (paper eq. 5 leaves n open).
 N_WORDS = 50
+#: Whether this module's kernels are compiled (else the word drawing runs vectorised: the interpreter
+#: is faster on whole arrays than on the kernel's loops).
+COMPILED = not interpreting()
 
 
 def split_letters(world: WorldModel, ids: Sequence[str], centres: np.ndarray | None = None) -> np.ndarray:
@@ -51,17 +54,30 @@ def probable_words(world: WorldModel, known_ids: Sequence[str], n: int,
 
     A word starts at the depot; the next letter is drawn from the current letter's row of Pi restricted
     to the known letters not yet in the word and renormalised. When that row has no mass left, the
-    next letter is drawn uniformly among the remaining ones. The n words are drawn together
-    (vectorised), each from ``rng``.
+    next letter is drawn uniformly among the remaining ones. The n words are drawn together, each from
+    ``rng`` (:func:`probable_rows`).
+    """
+    known_ids = list(known_ids)
+    return [tuple(known_ids[j] for j in row) for row in probable_rows(world, known_ids, n, rng)]
+
+
+def probable_rows(world: WorldModel, known_ids: Sequence[str], n: int,
+                  rng: np.random.Generator) -> np.ndarray:
+    """:func:`probable_words` as an (n, k) array of positions in ``known_ids``.
+
+    Step t draws n uniforms u from ``rng`` (word i takes u[i]) and gives word i the first letter whose
+    cumulative renormalised mass exceeds u[i] x the total. Compiled (:func:`_draw_words`), or
+    vectorised over the n words when the kernels are interpreted: the same words either way.
     """
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ParameterError(f"probable words: expected n >= 1, got {n!r}")
-    known_ids = list(known_ids)
     k = len(known_ids)
     if k == 0:
-        return [() for _ in range(n)]
+        return np.zeros((n, 0), dtype=np.int64)
     letters = np.array([world.letter_index[h] for h in known_ids], dtype=np.int64)
     sub = world.pi[np.ix_(np.concatenate([[0], letters]), letters)]   # row 0: the depot
+    if COMPILED:
+        return _draw_words(np.ascontiguousarray(sub, dtype=np.float64), rng.random((k, n)))
     cur = np.zeros(n, dtype=np.int64)
     free = np.ones((n, k), dtype=bool)
     out = np.empty((n, k), dtype=np.int64)
@@ -76,7 +92,41 @@ def probable_words(world: WorldModel, known_ids: Sequence[str], n: int,
         out[:, t] = choice
         free[rows, choice] = False
         cur = choice + 1
-    return [tuple(known_ids[j] for j in row) for row in out]
+    return out
+
+
+@njit(cache=True)
+def _draw_words(sub: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The words of :func:`probable_rows` from the uniforms ``u`` (k, n), step t of word i from u[t, i],
+    with the vectorised version's operations (p = Pi row x free, a row without mass -> the free
+    letters uniformly, cumulative sum, first index above u x total, 0 when none)."""
+    k = sub.shape[1]
+    n = u.shape[1]
+    out = np.empty((n, k), dtype=np.int64)
+    p = np.empty(k)
+    for i in range(n):
+        free = np.ones(k, dtype=np.bool_)
+        cur = 0
+        for t in range(k):
+            mass = 0.0
+            for j in range(k):
+                p[j] = sub[cur, j] * (1.0 if free[j] else 0.0)
+                mass += p[j]
+            if not mass > 0:
+                for j in range(k):
+                    p[j] = 1.0 if free[j] else 0.0
+            for j in range(1, k):
+                p[j] = p[j - 1] + p[j]
+            r = u[t, i] * p[k - 1]
+            choice = 0
+            for j in range(k):
+                if p[j] > r:
+                    choice = j
+                    break
+            out[i, t] = choice
+            free[choice] = False
+            cur = choice + 1
+    return out
 
 
 #: Most distances to the dictionary remembered per world model (then the memory starts afresh).
@@ -91,15 +141,21 @@ def levenshtein_to_dictionary(world: WorldModel, candidates: Sequence[Sequence[s
     Words are compared as strings of one character per letter with rapidfuzz's batched ``cdist``
     (measured faster than comparing tuples of ids). A candidate may hold ids the model never saw: they
     are all one character outside the dictionary's, which gives the same distances (a distance only
-    compares a candidate's letters with a word's). Each orientation's least distance is remembered
-    per world model, so a word drawn again (by another planner with the same seed, or in the same
-    batch) is not compared with the dictionary again; the distances are the same either way.
+    compares a candidate's letters with a word's).
     """
     if not candidates:
         return np.zeros(0, dtype=np.int64)
     index = world.letter_index
     unseen = world.n_letters
-    fwd = [letters_to_string([index.get(h, unseen) for h in c]) for c in candidates]
+    return _least_distances(world, [letters_to_string([index.get(h, unseen) for h in c]) for c in candidates])
+
+
+def _least_distances(world: WorldModel, fwd: list[str]) -> np.ndarray:
+    """:func:`levenshtein_to_dictionary` of words given as strings (:func:`letters_to_string`).
+
+    Each orientation's least distance is remembered per world model, so a word drawn again (by another
+    planner with the same seed, or in the same batch) is not compared with the dictionary again; the
+    distances are the same either way."""
     both = fwd + [s[::-1] for s in fwd]
     known = _levenshtein_cache.setdefault(world, {})
     todo = list(dict.fromkeys(s for s in both if s not in known))
@@ -167,7 +223,12 @@ def known_reference(world: WorldModel, scenario: Scenario, n_words: int,
     known_ids = [h for h, k in zip(scenario.ids, known, strict=True) if k]
     if len(known_ids) <= 1:
         return tuple(known_ids)
-    return reference_word(world, probable_words(world, known_ids, n_words, rng))
+    rows = probable_rows(world, known_ids, n_words, rng)     # = reference_word(probable_words(...))
+    letters = np.array([world.letter_index[h] for h in known_ids], dtype=np.int64)
+    codes = np.ascontiguousarray(letters[rows] + CHAR_BASE, dtype="<u4")
+    words = codes.view(f"<U{len(known_ids)}").ravel().tolist()   # letters_to_string of each row
+    best = rows[int(np.argmin(_least_distances(world, words)))]
+    return tuple(known_ids[j] for j in best)
 
 
 @njit(cache=True, inline="always")
