@@ -159,3 +159,26 @@ def test_references_serve_every_hotspot(name):
     sol = solve_fleet(fp, name, **opts)
     assert sorted(np.concatenate(sol.routes).tolist()) == list(range(12))
     assert sol.metrics.makespan_s >= solve_fleet(fp, "ils").metrics.makespan_s * (1 - 0.2)
+
+
+def test_remembered_route_orders_are_the_searched_ones() -> None:
+    """The fleet local search's memory of improved routes gives the orders the search gives."""
+    from uavai.routing import fleet_search
+
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 2000, (40, 2))
+    c = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1)) / 10.0
+    deps = np.array([0, 1, 2], dtype=np.int64)
+    memo: dict = {}
+    for _ in range(3):                      # the same routes again: from the memory the second time
+        rt = np.zeros((3, 37), dtype=np.int64)
+        ln = np.array([12, 13, 12])
+        order = rng.permutation(np.arange(3, 40))
+        rt[0, :12], rt[1, :13], rt[2, :12] = order[:12], order[12:25], order[25:]
+        for _ in range(2):
+            fresh = [rt.copy(), ln.copy(), np.zeros(3)]
+            fleet_search._intra(c, deps, *fresh, np.ones(3, dtype=np.bool_))
+            kept = [rt.copy(), ln.copy(), np.zeros(3)]
+            fleet_search._intra(c, deps, *kept, np.ones(3, dtype=np.bool_), memo)
+            assert np.array_equal(fresh[0], kept[0]) and np.array_equal(fresh[2], kept[2])
+    assert len(memo) == 9

@@ -372,26 +372,36 @@ def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
 
 # ---------------------------------------------------------------------------------------- driver
 def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: np.ndarray,
-           dirty: np.ndarray) -> None:
-    """2-opt + Or-opt on every dirty route (our single-UAV local search), depot fixed at the front."""
+           dirty: np.ndarray, memo: dict[bytes, np.ndarray] | None = None) -> None:
+    """2-opt + Or-opt on every dirty route (our single-UAV local search), depot fixed at the front.
+
+    ``memo`` (for one matrix ``c``): the improved order of every route already improved, by its node
+    sequence. The search is deterministic, so a route met again (the ruin-and-recreate rounds rebuild
+    many) gets the same order without searching again."""
     for k in np.flatnonzero(dirty):
         m = int(ln[k])
         if m >= 3:
             nodes = np.concatenate([[deps[k]], rt[k, :m]])
-            tour = improve_tour(c[np.ix_(nodes, nodes)], np.arange(m + 1))
-            tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
-            rt[k, :m] = nodes[tour[1:]]
+            key = nodes.tobytes()
+            order = None if memo is None else memo.get(key)
+            if order is None:
+                tour = improve_tour(c[np.ix_(nodes, nodes)], np.arange(m + 1))
+                tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+                order = nodes[tour[1:]]
+                if memo is not None:
+                    memo[key] = order
+            rt[k, :m] = order
             tt[k] = _cost(c, deps[k], rt[k], m)
         dirty[k] = False
 
 
-def _local_search(c, deps, rt, ln, tt) -> None:
+def _local_search(c, deps, rt, ln, tt, memo: dict[bytes, np.ndarray] | None = None) -> None:
     dirty = np.ones(len(deps), dtype=np.bool_)
-    _intra(c, deps, rt, ln, tt, dirty)
+    _intra(c, deps, rt, ln, tt, dirty, memo)
     for _ in range(100):
         if not _inter(c, deps, rt, ln, tt, dirty):
             break
-        _intra(c, deps, rt, ln, tt, dirty)
+        _intra(c, deps, rt, ln, tt, dirty, memo)
 
 
 def _key(tt: np.ndarray) -> tuple[float, float]:
@@ -452,7 +462,8 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
         if kk == 1:
             _intra(c, deps, rt, ln, tt, np.ones(1, dtype=np.bool_))
         return [rt[k, : ln[k]].copy() for k in range(kk)]
-    _local_search(c, deps, rt, ln, tt)
+    memo: dict[bytes, np.ndarray] = {}
+    _local_search(c, deps, rt, ln, tt, memo)
     best = (rt.copy(), ln.copy(), tt.copy())
     cur = (rt.copy(), ln.copy(), tt.copy())
     if kicks and n >= 4:
@@ -467,7 +478,7 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
             removed = _ruin(c, deps, rt, ln, tt, v, min(q, n), full_rank)
             rng.shuffle(removed)
             _insert_greedy(c, deps, rt, ln, tt, removed)
-            _local_search(c, deps, rt, ln, tt)
+            _local_search(c, deps, rt, ln, tt, memo)
             key = _key(tt)
             best_key = _key(best[2])
             # record-to-record travel: within a threshold of the best, shrinking linearly to 0
