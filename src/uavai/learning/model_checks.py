@@ -80,6 +80,29 @@ def check_world_values(world: WorldModel) -> None:
             raise ValueError(f"{name}: values must be {expected}")
 
 
+def _check_word_rows(words: np.ndarray) -> None:
+    """Every word row: letters, then only padding (-1); depot (0) at both ends and nowhere between; no
+    letter twice. The first bad word's first broken rule is the error (all rows checked at once)."""
+    n_words, width = words.shape
+    col = np.arange(width)[None, :]
+    pad = words < 0
+    length = np.where(pad.any(axis=1), np.argmax(pad, axis=1), width)
+    bad_pad = ((col >= length[:, None]) & (words >= 0)).any(axis=1)
+    last = words[np.arange(n_words), np.maximum(length - 1, 0)]
+    bad_ends = (length < 2) | (words[:, 0] != 0) | (last != 0) if width else np.ones(n_words, bool)
+    inner = (col >= 1) & (col < length[:, None] - 1)
+    spread = np.sort(np.where(inner, words, -2 - col), axis=1)        # outside the word: all distinct
+    bad_inner = (inner & (words == 0)).any(axis=1) | (spread[:, 1:] == spread[:, :-1]).any(axis=1)
+    bad = np.flatnonzero(bad_pad | bad_ends | bad_inner)
+    if len(bad):
+        k = int(bad[0])
+        if bad_pad[k]:
+            raise ValueError(f"word {k}: padding (-1) inside the word")
+        if bad_ends[k]:
+            raise ValueError(f"word {k}: must start and end at the depot (letter 0)")
+        raise ValueError(f"word {k}: the depot or a letter repeated inside the word")
+
+
 def check_world_consistency(world: WorldModel) -> None:
     """Raise ValueError when the words, the counts and the letters of ``world`` disagree."""
     from uavai.learning.dictionary import adjacency_counts
@@ -88,17 +111,7 @@ def check_world_consistency(world: WorldModel) -> None:
     words, n = world.words, world.n_letters
     if len(words) == 0:
         raise ValueError("the dictionary has no words")
-    for k, row in enumerate(words):
-        pad = np.flatnonzero(row < 0)
-        length = int(pad[0]) if len(pad) else len(row)
-        body = row[:length]
-        if np.any(row[length:] >= 0):
-            raise ValueError(f"word {k}: padding (-1) inside the word")
-        if length < 2 or body[0] != 0 or body[-1] != 0:
-            raise ValueError(f"word {k}: must start and end at the depot (letter 0)")
-        inner = body[1:-1]
-        if np.any(inner == 0) or len(np.unique(inner)) != len(inner):
-            raise ValueError(f"word {k}: the depot or a letter repeated inside the word")
+    _check_word_rows(np.asarray(words))
     if np.any(world.word_counts < 1):
         raise ValueError("word_counts: every dictionary word occurs at least once")
     if len(np.unique(words, axis=0)) != len(words):
