@@ -121,6 +121,33 @@ def test_compiled_words_and_reference_equal_the_vectorised_ones(world, monkeypat
     assert ref == reference_word(world, probable_words(world, known_ids, 50, np.random.default_rng(2)))
 
 
+def test_pruned_dictionary_distances_equal_rapidfuzzs(world):
+    """The compiled least distance (bit-parallel, pruned by letters in common) equals the minimum of
+    rapidfuzz's distances to every dictionary word, for words of 0 to 64 letters, repeated letters
+    and letters the model never saw; longer words take rapidfuzz's way."""
+    from rapidfuzz import process
+    from rapidfuzz.distance import Levenshtein
+
+    import uavai.planners.active_inference as ai
+    from uavai.learning.dictionary import letters_to_string
+
+    rng = np.random.default_rng(21)
+    n = world.n_letters
+    for trial in range(60):
+        k = [0, 1, 5, 20, 64][trial % 5] if trial < 10 else int(rng.integers(0, 65))
+        draw = rng.integers(0, n + 1, k) if trial % 3 == 0 else rng.permutation(n + 1)[:k]
+        words = [letters_to_string(np.resize(draw, k)) for _ in range(3)] + [
+            letters_to_string(rng.permutation(n)[: min(k, n)])]
+        expect = process.cdist(words, world.dictionary_strings, scorer=Levenshtein.distance).min(axis=1)
+        got = ai._least_distances_pruned(ai._dictionary_codes(world), ai._codes(words), n + 1)
+        assert got.tolist() == expect.tolist(), (trial, k)
+    long = [tuple(rng.permutation(world.letters[1:]).tolist()) * 2]        # 2 x the letters > 64
+    assert len(long[0]) > 64
+    ai._levenshtein_cache.pop(world, None)
+    expect = min(levenshtein(o, w) for w in world.dictionary for o in (long[0], long[0][::-1]))
+    assert levenshtein_to_dictionary(world, long).tolist() == [expect]
+
+
 def test_probable_words_follow_pi():
     world = tiny_world([("a", "b", "c", "d")] * 3)
     # Pi is a deterministic chain depot -> a -> b -> c -> d -> depot
