@@ -1,15 +1,17 @@
 """Time `uavai reproduce` end to end (targets in docs/reproduce.md: --quick <= 60 s, full <= 10 min on
 2 cores; the full run <= 30 s CPU in total).
 
-Runs into a temporary folder with a fresh model cache (and, with --cold, a fresh numba cache, as on a
-fresh clone), then prints the wall time, the CPU time of the command and of every process it started
-(user + system, ``resource.getrusage``), the load average, and the report's wall time per stage.
+Runs into a temporary folder with a fresh model cache (``--model-cache DIR``: that cache, so the model
+is trained once and then loaded; and, with --cold, a fresh numba cache, as on a fresh clone), then
+prints the wall time, the CPU time of the command and of every process it started (user + system,
+``resource.getrusage``), the load average, and the report's wall time per stage.
 ``--stages`` runs it once more in this process, serially, and prints the CPU time of each stage.
 
     python benchmarks/reproduce.py                 # --quick
     python benchmarks/reproduce.py --full          # the paper's configuration
     python benchmarks/reproduce.py --full --stages # and the CPU seconds per stage (serial run)
     python benchmarks/reproduce.py --cold          # also recompile every numba function
+    python benchmarks/reproduce.py --full --model-cache /tmp/m   # the model trained once, then cached
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ def _load() -> str:
     return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def stage_cpu(full: bool, tmp: Path) -> list[tuple[str, float]]:
+def stage_cpu(full: bool, tmp: Path, model_cache: Path | None = None) -> list[tuple[str, float]]:
     """CPU seconds of each stage of a serial run in this process (``--workers 1``)."""
     import uavai.experiments.ablation as ablation
     import uavai.experiments.deadline as deadline
@@ -73,8 +75,8 @@ def stage_cpu(full: bool, tmp: Path) -> list[tuple[str, float]]:
         timed(module, name, label)
     config = ReproduceConfig.full() if full else ReproduceConfig.quick()
     start = time.process_time()
-    rep.reproduce(tmp / "serial", config, workers=1, cache_dir=tmp / "serial-cache", progress=False,
-                  log=lambda s: None)
+    rep.reproduce(tmp / "serial", config, workers=1, cache_dir=model_cache or tmp / "serial-cache",
+                  progress=False, log=lambda s: None)
     total = time.process_time() - start
     rows = list(spent.items())
     rows.append(("rest (imports, results files, run.json, ...)", total - sum(spent.values())))
@@ -89,12 +91,14 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--stages", action="store_true", help="also the CPU time per stage (a serial run)")
     ap.add_argument("--stages-only", action="store_true", help="only the serial run with its stages")
+    ap.add_argument("--model-cache", type=Path, default=None,
+                    help="model cache to use (and keep) instead of a fresh one: a cached model is loaded")
     args = ap.parse_args()
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     if args.stages_only:
         with tempfile.TemporaryDirectory() as tmp:
             load_before = _load()
-            rows = stage_cpu(args.full, Path(tmp))
+            rows = stage_cpu(args.full, Path(tmp), args.model_cache)
         print(f"<!-- {stamp} -->\nserial run in this process, CPU s per stage (load {load_before} -> "
               f"{_load()}):\n\n| stage | CPU s |\n|---|---:|")
         for label, sec in rows:
@@ -104,8 +108,9 @@ def main() -> None:
         env = dict(os.environ)
         if args.cold:
             env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
+        cache = args.model_cache or Path(tmp) / "cache"
         cmd = [sys.executable, "-m", "uavai.cli", "reproduce", "--out", str(Path(tmp) / "out"),
-               "--cache", str(Path(tmp) / "cache"), "--no-progress"]
+               "--cache", str(cache), "--no-progress"]
         if not args.full:
             cmd.append("--quick")
         if args.workers:
@@ -118,7 +123,8 @@ def main() -> None:
         cpu = _cpu_children() - cpu0
         head = (Path(tmp) / "out" / "report.md").read_text(encoding="utf-8").splitlines()[2]
         stages = re.search(r"in \d+ s \((.*?)\) with (\d+) worker", head)
-        what = ("(full)" if args.full else "--quick") + (" (cold numba cache)" if args.cold else "")
+        what = (("(full)" if args.full else "--quick") + (" (cold numba cache)" if args.cold else "")
+                + (f" (model cache {cache})" if args.model_cache else " (fresh model cache)"))
         print(f"<!-- {stamp}, {os.cpu_count()} cores (shared) -->")
         print(f"uavai reproduce {what}: {wall:.1f} s wall, {cpu:.1f} s CPU (the command and its workers), "
               f"load {load_before} -> {_load()}")
@@ -128,7 +134,7 @@ def main() -> None:
             if args.cold:
                 os.environ["NUMBA_CACHE_DIR"] = env["NUMBA_CACHE_DIR"]   # warm from the run above
             load_before = _load()
-            rows = stage_cpu(args.full, Path(tmp))
+            rows = stage_cpu(args.full, Path(tmp), args.model_cache)
             print(f"\nserial run in this process, CPU s per stage (load {load_before} -> {_load()}):\n")
             print("| stage | CPU s |\n|---|---:|")
             for label, sec in rows:

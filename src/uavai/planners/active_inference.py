@@ -167,7 +167,10 @@ def _least_distances(world: WorldModel, fwd: list[str]) -> np.ndarray:
         if not words:
             dist: Any = [len(s) for s in todo]
         elif COMPILED and max(map(len, todo)) <= 64:
-            dist = _least_distances_pruned(_dictionary_codes(world), _codes(todo), world.n_letters + 1)
+            codes = _codes(todo)
+            if codes[0].size and not 0 <= codes[0].min() <= codes[0].max() <= world.n_letters:
+                raise PlannerError("reference word: a letter outside the model's")   # not expected
+            dist = _least_distances_pruned(_dictionary_codes(world), codes, world.n_letters + 1)
         else:
             dist = process.cdist(todo, words, scorer=Levenshtein.distance, dtype=np.int32).min(axis=1)
         known.update(zip(todo, map(int, dist), strict=True))
@@ -789,8 +792,9 @@ def warm_up() -> None:
     optimise_points(pts, np.arange(9), fixed_edge=(8, 0), seed=0)
     if COMPILED:                                         # the reference word's kernels (eqs. 5-6)
         _draw_words(np.full((3, 2), 0.5), rng.random((2, 2)))
-        words = _codes(["ab"])
-        _least_distances_pruned((*words, np.ones((1, 1), dtype=np.uint64)), _codes(["ba"]), 3)
+        words = _codes([letters_to_string([1, 2])])
+        _least_distances_pruned((*words, np.full((1, 1), 6, dtype=np.uint64)),
+                                _codes([letters_to_string([2, 1])]), 3)
     _WARM = True
 
 
