@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -94,7 +95,15 @@ scenario.users_mean = 5.0
     ("[sweep]\nmethods = ['ain', 'dijkstra']",
      "sweep.methods[1]: unknown method 'dijkstra'; expected one of optimizer"),
     ("[sweep]\nmetrics = ['speed']", "sweep.metrics[0]: expected one of completion_time_s"),
-    ("[sweep]\nexperiment = 'fleet'", "sweep.experiment: expected one of static, dynamic, got 'fleet'"),
+    ("[sweep]\nexperiment = 'fleets'",
+     "sweep.experiment: expected one of static, dynamic, fleet, got 'fleets'"),
+    ("[grid]\nfleet.uavs = [1, 2]", 'fleet.* needs sweep.experiment = "fleet"'),
+    ("[sweep]\nexperiment = 'fleet'\n[grid]\nfleet.uavs = [2, 0]", "grid.fleet.uavs[1] = 0: expected an "
+                                                                   "integer in [1, 64], got 0"),
+    ("[sweep]\nexperiment = 'fleet'\n[grid]\nfleet.uavs = [2, 1.5]", "grid.fleet.uavs[1]: expected an "
+                                                                     "integer, got float"),
+    ("[sweep]\nexperiment = 'fleet'\nmethods = ['ain-paper']", "sweep.methods[0]: expected one of "
+                                                              "optimizer, ain, ql, got 'ain-paper'"),
     ("[grid]\nuav.altitude_m = 200.0", "grid.uav.altitude_m: expected a non-empty list of values, got"),
     ("[grid]\nuav.altitude_m = []", "grid.uav.altitude_m: expected a non-empty list"),
     ("[grid]\nuav.altitud_m = [1.0]", "grid.uav.altitud_m: unknown parameter; expected one of altitude_m, "
@@ -109,6 +118,8 @@ scenario.users_mean = 5.0
     ("[grid]\nuav.altitude_m = [1.0, 1.0]", "grid.uav.altitude_m: values repeat"),
     ("[grid]\nrotor.rpm = [1.0]", "grid.rotor: unknown section; expected one of scenario, uav, channel"),
     ("[grid]\nmission.deadline_s = [1.0]", 'mission.* needs sweep.experiment = "dynamic"'),
+    ("[sweep]\nexperiment = 'fleet'\n[grid]\nmission.deadline_s = [1.0]",
+     'mission.* needs sweep.experiment = "dynamic"'),
     ("[base]\nchannel.los_model = 'moon'", "base.channel.los_model = 'moon': expected one of mozaffari"),
     ("[grid]\nscenario.width_m = [500.0, 4000.0]\nscenario.depot_x = [100.0, 3000.0]",
      "point (scenario.width_m = 500.0, scenario.depot_x = 3000.0): scenario.depot_x: expected a finite "
@@ -200,6 +211,57 @@ uav.speed_mps = [10.0, 20.0]
     assert any(missed[(1000.0, v, i)] > 0 for v in (10.0, 20.0) for i in (0, 1))
     assert all(missed[(100000.0, v, i)] == 0 for v in (10.0, 20.0) for i in (0, 1))
     assert read_parquet_table(tmp_path / "d" / "results.parquet", run.columns) == run.rows
+
+
+FLEET = """
+[sweep]
+experiment = "fleet"
+hotspots = [8]
+instances = 2
+methods = ["optimizer", "ain", "ql"]
+[model]
+examples = 60
+[grid]
+fleet.uavs = [1, 3]
+uav.speed_mps = [10.0, 20.0]
+"""
+
+
+def test_fleet_experiment_sweep_runs_the_number_of_uavs(tmp_path: Path) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from uavai.experiments.fleet import FleetConfig, FleetTask, run_fleet_instance
+    from uavai.params import UAVParams
+
+    config = config_of(FLEET)
+    assert config.metrics == ("makespan_s", "distance_m")
+    run = run_sweep(config, tmp_path / "f", cache_dir=tmp_path / "cache")
+    names = [c for c, _ in run.columns]
+    assert names[2:4] == ["fleet.uavs", "uav.speed_mps"] and "makespan_s" in names
+    assert len(run.rows) == 4 * 2 * 3                                 # points x instances x methods
+    col = {c: names.index(c) for c in ("fleet.uavs", "uav.speed_mps", "uavs", "method", "instance",
+                                       "makespan_s")}
+    rows = {(r[col["fleet.uavs"]], r[col["uav.speed_mps"]], r[col["method"]], r[col["instance"]]):
+            r[col["makespan_s"]] for r in run.rows}
+    assert all(r[col["uavs"]] == r[col["fleet.uavs"]] for r in run.rows)
+    for m in ("optimizer", "ain", "ql"):
+        for i in (0, 1):
+            # three UAVs finish sooner than one; twice the speed, sooner again
+            assert rows[(3, 10.0, m, i)] < rows[(1, 10.0, m, i)]
+            assert rows[(1, 20.0, m, i)] < rows[(1, 10.0, m, i)]
+    # one UAV is the fleet experiment's K = 1 row of the same instance, with the point's UAV
+    model = json.loads((tmp_path / "f" / "sweep.json").read_text())["models"][0]
+    direct = run_fleet_instance(FleetTask(FleetConfig((8,), (1,), 2, 0, ("optimizer", "ain", "ql"),
+                                                      uav=UAVParams(speed_mps=20.0)), 8, 1, model))
+    assert {d["method"]: d["makespan_s"] for d in direct} == {m: rows[(1, 20.0, m, 1)]
+                                                             for m in ("optimizer", "ain", "ql")}
+    # a process pool gives the serial table; a resumed run runs nothing
+    with ProcessPoolExecutor(2) as pool:
+        par = run_sweep(config, tmp_path / "p", executor=pool, cache_dir=tmp_path / "cache")
+    assert untimed(par.rows, run.columns, "fleet") == untimed(run.rows, run.columns, "fleet")
+    again = run_sweep(config, tmp_path / "f", cache_dir=tmp_path / "cache")
+    assert again.tasks_run == 0 and again.rows == run.rows
+    assert read_parquet_table(tmp_path / "f" / "results.parquet", run.columns) == run.rows
 
 
 def test_local_dask_cluster_gives_the_serial_table(tmp_path: Path) -> None:

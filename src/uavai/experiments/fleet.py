@@ -9,6 +9,7 @@ every UAV at the depot; each method with a fleet planner (``optimizer``, ``ain``
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import os
 from collections.abc import Iterable, Sequence
@@ -23,7 +24,7 @@ from uavai.experiments.runner import instance_seeds
 from uavai.fileio import atomic_write
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
-from uavai.params import ScenarioParams
+from uavai.params import ChannelParams, ScenarioParams, UAVParams
 from uavai.planners.fleet import FLEET_METHODS, make_fleet_planner
 from uavai.routing.fleet import FleetProblem, fleet_metrics
 
@@ -33,6 +34,9 @@ FLEET_UAVS = (1, 2, 3, 4)
 FLEET_INSTANCES = 5
 COLUMNS = ("n_hotspots", "instance", "uavs", "method", "makespan_s", "distance_m", "sum_rate_mbps",
            "served", "plan_ms")
+#: Type of each column ("int", "float", "str"), for tables (sweeps).
+COLUMN_KINDS = {"n_hotspots": "int", "instance": "int", "uavs": "int", "method": "str", "makespan_s": "float",
+                "distance_m": "float", "sum_rate_mbps": "float", "served": "int", "plan_ms": "float"}
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,8 @@ class FleetConfig:
     seed: int = 0
     methods: tuple[str, ...] = ("optimizer", "ain", "ql")
     scenario: ScenarioParams = field(default_factory=ScenarioParams)
+    uav: UAVParams = field(default_factory=UAVParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
 
     def to_dict(self) -> dict[str, Any]:
         return {"hotspots": list(self.hotspots), "uavs": list(self.uavs), "instances": self.instances,
@@ -84,6 +90,8 @@ def run_fleet_instance(task: FleetTask, model: Any = None) -> list[dict[str, Any
                                       seed=config.seed) for m in config.methods}
     scen_seed, _ = instance_seeds(config.seed, task.n, task.instance)
     s = random_scenario(task.n, scen_seed, which="test", params=config.scenario)
+    if config.uav != s.uav or config.channel != s.channel:       # a sweep's UAV and channel
+        s = dataclasses.replace(s, uav=config.uav, channel=config.channel)
     rows = []
     for k in config.uavs:
         fleet = Fleet.shared(s.depot, k)

@@ -69,17 +69,35 @@ def _point_tasks(config: SweepConfig, point: SweepPoint, model_path: str | None,
                                       point.scenario)
         ctx = runner.RunContext(model_path, point.scenario, uav=point.uav, channel=point.channel)
         return [(runner.run_instance, t) for t in runner.plan_tasks(exp, ctx, done)]
+    if config.experiment == "fleet":
+        return _fleet_tasks(config, point, model_path, done)
     from uavai.experiments import dynamic
 
     dcfg = dynamic.DynamicConfig(hotspots=config.hotspots, instances=config.instances, seed=point.root_seed,
                                  methods=config.methods, scenario=point.scenario, uav=point.uav,
                                  channel=point.channel, **dict(point.mission))
+    return [(dynamic.run_dynamic_instance, dynamic.DynamicTask(dcfg, n, i, model_path))
+            for n, i in _missing(config, done)]
+
+
+def _missing(config: SweepConfig, done: Sequence[dict]) -> list[tuple[int, int]]:
+    """(N, instance) of every instance that lacks a row of some method."""
     have: dict[tuple[int, int], set[str]] = {}
     for r in done:
         have.setdefault((r["n_hotspots"], r["instance"]), set()).add(r["method"])
-    return [(dynamic.run_dynamic_instance, dynamic.DynamicTask(dcfg, n, i, model_path))
-            for n in config.hotspots for i in range(config.instances)
+    return [(n, i) for n in config.hotspots for i in range(config.instances)
             if not set(config.methods) <= have.get((n, i), set())]
+
+
+def _fleet_tasks(config: SweepConfig, point: SweepPoint, model_path: str | None,
+                 done: Sequence[dict]) -> list[tuple[Callable, Any]]:
+    """The fleet experiment's instances of ``point``: its K = ``fleet.uavs`` UAVs, every method."""
+    from uavai.experiments import fleet
+
+    fcfg = fleet.FleetConfig(config.hotspots, (point.uavs,), config.instances, point.root_seed,
+                             config.methods, point.scenario, point.uav, point.channel)
+    return [(fleet.run_fleet_instance, fleet.FleetTask(fcfg, n, i, model_path))
+            for n, i in _missing(config, done)]
 
 
 def _lost_workers(exc: BaseException) -> str | None:

@@ -3,7 +3,8 @@
 A sweep is a TOML file (docs/sweep.md) with the tables
 
 - ``[sweep]``: ``experiment`` (``"static"``: the evaluation of paper §4; ``"dynamic"``: missions with
-  hotspots that appear and disappear, :mod:`uavai.experiments.dynamic`), ``hotspots`` (the N values of
+  hotspots that appear and disappear, :mod:`uavai.experiments.dynamic`; ``"fleet"``: K UAVs plan each
+  instance together, :mod:`uavai.experiments.fleet`), ``hotspots`` (the N values of
   every point), ``instances`` (per point and N), ``seeds`` (root seeds: one replicate of every point
   each), ``methods``, ``metrics`` (drawn in the figures);
 - ``[model]``: ``examples`` and ``seed`` of the trained model the learned methods plan with;
@@ -14,7 +15,8 @@ A sweep is a TOML file (docs/sweep.md) with the tables
 A parameter is named ``<section>.<field>``: ``scenario.*`` (:class:`uavai.params.ScenarioParams`),
 ``uav.*`` (:class:`uavai.params.UAVParams`), ``channel.*`` (:class:`uavai.params.ChannelParams`) and,
 for the dynamic experiment, ``mission.*`` (the event rates and the deadline of
-:class:`uavai.experiments.dynamic.DynamicConfig`). Every key and value is checked here, before any work
+:class:`uavai.experiments.dynamic.DynamicConfig`), for the fleet experiment ``fleet.uavs`` (K, the
+number of UAVs, all at the depot; 1 by default). Every key and value is checked here, before any work
 starts; a wrong one is a :class:`~uavai.errors.ParameterError` naming its key path and what is expected.
 """
 
@@ -31,12 +33,15 @@ from pathlib import Path
 from typing import Any
 
 from uavai.errors import ParameterError, UavaiError
-from uavai.params import MAX_INSTANCES, ChannelParams, ScenarioParams, UAVParams
+from uavai.network.fleet import MAX_UAVS
+from uavai.params import MAX_INSTANCES, ChannelParams, ScenarioParams, UAVParams, check_int
 
 #: Experiments a sweep can run.
-EXPERIMENTS = ("static", "dynamic")
+EXPERIMENTS = ("static", "dynamic", "fleet")
 #: Fields of DynamicConfig that a sweep sets through the ``mission`` section.
 MISSION_FIELDS = ("appear_frac", "disappear_frac", "users_frac", "deadline_s")
+#: The section each experiment has beyond scenario, uav and channel.
+OWN_SECTION = {"dynamic": "mission", "fleet": "fleet"}
 #: Metrics (row columns) each experiment can draw, the first two the default.
 METRICS = {
     "static": ("completion_time_s", "sum_rate_mbps", "distance_m", "similarity_pct", "plan_time_ms",
@@ -44,6 +49,7 @@ METRICS = {
     "dynamic": ("completion_time_s", "served", "sum_rate_mbps", "distance_m", "known", "missed_skipped",
                 "missed_vanished", "missed_deadline", "missed_late", "plan_ms", "replan_ms_p50",
                 "replan_ms_max", "replans", "n_events"),
+    "fleet": ("makespan_s", "distance_m", "sum_rate_mbps", "served", "plan_ms"),
 }
 #: Defaults of the ``[sweep]`` and ``[model]`` tables.
 DEFAULTS: dict[str, dict[str, Any]] = {
@@ -59,8 +65,8 @@ TOP_LEVEL = ("sweep", "model", "base", "grid", "points")
 
 def _sections(experiment: str) -> dict[str, type | None]:
     out: dict[str, type | None] = {"scenario": ScenarioParams, "uav": UAVParams, "channel": ChannelParams}
-    if experiment == "dynamic":
-        out["mission"] = None
+    if experiment in OWN_SECTION:
+        out[OWN_SECTION[experiment]] = None
     return out
 
 
@@ -69,6 +75,8 @@ def _field_kinds(section: str) -> dict[str, str]:
     if section == "mission":
         return {"appear_frac": "float", "disappear_frac": "float", "users_frac": "float",
                 "deadline_s": "float?"}
+    if section == "fleet":
+        return {"uavs": "int"}
     cls = {"scenario": ScenarioParams, "uav": UAVParams, "channel": ChannelParams}[section]
     hints = typing.get_type_hints(cls)
     kinds = {}
@@ -139,6 +147,8 @@ def _make_section(sec: str, values: dict[str, Any]) -> Any:
         from uavai.experiments.dynamic import DynamicConfig
 
         return DynamicConfig(hotspots=(1,), methods=("optimizer",), **values)
+    if sec == "fleet":
+        return check_int("fleet.uavs:", values["uavs"], 1, hi=MAX_UAVS)
     return {"scenario": ScenarioParams, "uav": UAVParams, "channel": ChannelParams}[sec](**values)
 
 
@@ -151,8 +161,8 @@ def _flatten(where: str, table: Any, experiment: str, *, lists: bool) -> dict[st
     out: dict[str, Any] = {}
     for sec, body in table.items():
         if sec not in sections:
-            extra = "" if experiment == "dynamic" or sec != "mission" else \
-                " (mission.* needs sweep.experiment = \"dynamic\")"
+            needs = {v: k for k, v in OWN_SECTION.items()}.get(sec)
+            extra = f" ({sec}.* needs sweep.experiment = \"{needs}\")" if needs else ""
             raise ParameterError(f"{where}.{sec}: unknown section; expected one of "
                                  f"{', '.join(sections)}{extra}")
         if not isinstance(body, dict):
@@ -223,6 +233,14 @@ def _methods(value: Any) -> list[str]:
     return list(vals)
 
 
+def _fleet_methods(value: Any) -> list[str]:
+    """``sweep.methods`` of the fleet experiment: methods with a fleet planner (all of them by default)."""
+    from uavai.planners.fleet import FLEET_METHODS
+
+    allowed = tuple(FLEET_METHODS)
+    return _str_list("sweep.methods", value, allowed) if value is not None else list(allowed)
+
+
 def _table(where: str, data: dict, name: str) -> dict[str, Any]:
     body = data.get(name, {})
     if not isinstance(body, dict):
@@ -245,6 +263,7 @@ class SweepPoint:
     uav: UAVParams
     channel: ChannelParams
     mission: tuple[tuple[str, Any], ...] = ()
+    uavs: int = 1
 
 
 @dataclass(frozen=True)
@@ -314,6 +333,8 @@ def _resolved(key: str, params: dict[str, Any], built: tuple) -> Any:
     sec, name = key.split(".")
     if sec == "mission":
         return dict(built[3]).get(name)
+    if sec == "fleet":
+        return built[4]
     obj = {"scenario": built[0], "uav": built[1], "channel": built[2]}[sec]
     return getattr(obj, name)
 
@@ -327,8 +348,8 @@ def _explain(combo: dict[str, Any], exc: ParameterError) -> ParameterError:
 
 
 def _build(params: dict[str, Any], combo: dict[str, Any]
-           ) -> tuple[ScenarioParams, UAVParams, ChannelParams, tuple[tuple[str, Any], ...]]:
-    by: dict[str, dict[str, Any]] = {"scenario": {}, "uav": {}, "channel": {}, "mission": {}}
+           ) -> tuple[ScenarioParams, UAVParams, ChannelParams, tuple[tuple[str, Any], ...], int]:
+    by: dict[str, dict[str, Any]] = {"scenario": {}, "uav": {}, "channel": {}, "mission": {}, "fleet": {}}
     for key, value in params.items():
         sec, name = key.split(".")
         by[sec][name] = value
@@ -339,9 +360,10 @@ def _build(params: dict[str, Any], combo: dict[str, Any]
         mission = tuple(sorted(by["mission"].items()))
         if mission:
             _make_section("mission", by["mission"])
+        uavs = _make_section("fleet", by["fleet"]) if by["fleet"] else 1
     except ParameterError as exc:
         raise _explain(combo, exc) from None
-    return scenario, uav, channel, mission
+    return scenario, uav, channel, mission, uavs
 
 
 def parse_sweep_config(data: Any) -> SweepConfig:
@@ -364,7 +386,10 @@ def parse_sweep_config(data: Any) -> SweepConfig:
     if instances[0] > MAX_INSTANCES:
         raise ParameterError(f"sweep.instances: expected at most {MAX_INSTANCES}, got {instances[0]}")
     seeds = _int_list("sweep.seeds", sweep["seeds"], 0)
-    methods = _methods(sweep["methods"])
+    if experiment == "fleet":
+        methods = _fleet_methods(data.get("sweep", {}).get("methods"))
+    else:
+        methods = _methods(sweep["methods"])
     if "optimizer" not in methods:
         methods.insert(0, "optimizer")   # the reference of the similarity
     metrics = _str_list("sweep.metrics", sweep["metrics"], METRICS[experiment]) \

@@ -23,8 +23,9 @@ from uavai.experiments.sweep_config import SweepConfig, SweepPoint
 from uavai.experiments.tables import Table
 
 #: Units of the metrics in figures and tables.
-UNITS = {"completion_time_s": "s", "sum_rate_mbps": "Mbit/s", "distance_m": "m", "similarity_pct": "%",
-         "plan_time_ms": "ms", "plan_ms": "ms", "replan_ms_p50": "ms", "replan_ms_max": "ms"}
+UNITS = {"completion_time_s": "s", "makespan_s": "s", "sum_rate_mbps": "Mbit/s", "distance_m": "m",
+         "similarity_pct": "%", "plan_time_ms": "ms", "plan_ms": "ms", "replan_ms_p50": "ms",
+         "replan_ms_max": "ms"}
 
 
 def figure_name(param: str) -> str:
@@ -143,8 +144,10 @@ def build_report(config: SweepConfig, points: Sequence[SweepPoint], columns: Seq
                  elapsed_s: float, tasks_run: int, models: Sequence[str]) -> str:
     """``report.md`` of a sweep: every number computed from ``rows``."""
     out = ["# Parameter sweep", ""]
-    what = ("paper §4: every method plans each instance once" if config.experiment == "static" else
-            "missions with hotspots that appear and disappear, replanned online")
+    what = {"static": "paper §4: every method plans each instance once",
+            "dynamic": "missions with hotspots that appear and disappear, replanned online",
+            "fleet": "K UAVs (fleet.uavs) at the depot, every method's fleet planner plans each instance "
+                     "once"}[config.experiment]
     out.append(f"Command: `{command}`. Experiment: **{config.experiment}** ({what}). "
                f"{len(points)} points x {len(config.hotspots)} N x {config.instances} instances = "
                f"{config.n_tasks} tasks"

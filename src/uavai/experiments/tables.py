@@ -29,6 +29,10 @@ def experiment_columns(experiment: str) -> list[tuple[str, str]]:
     if experiment == "static":
         return [(c, "int" if c in runner._INT_COLUMNS else "float" if c in runner._FLOAT_COLUMNS else "str")
                 for c in runner.COLUMNS]
+    if experiment == "fleet":
+        from uavai.experiments import fleet
+
+        return [(c, fleet.COLUMN_KINDS[c]) for c in fleet.COLUMNS]
     from uavai.experiments import dynamic
 
     return [(c, "str" if c in _DYNAMIC_STR else "float" if c in _DYNAMIC_FLOAT else "int")
@@ -39,6 +43,8 @@ def timing_columns(experiment: str) -> tuple[str, ...]:
     """Columns that measure time: the only ones that differ between two runs of one configuration."""
     if experiment == "static":
         return runner.TIMING_COLUMNS
+    if experiment == "fleet":
+        return ("plan_ms",)
     from uavai.experiments import dynamic
 
     return dynamic.TIMING
