@@ -76,6 +76,21 @@ class FleetTask:
     model_path: str | None = None
 
 
+#: (method, K) whose kernels this process has run once (:func:`_warm_up`).
+_WARM: set[tuple[str, int]] = set()
+
+
+def _warm_up(config: FleetConfig, model: Any, scenario: Any, depots: np.ndarray) -> None:
+    """Plan a few hotspots once per process, method and K with a planner of its own, so that
+    ``plan_ms`` never includes loading the kernels (the timed planners' randomness is untouched)."""
+    for m in config.methods:
+        if (m, len(depots)) not in _WARM:
+            planner = make_fleet_planner(m, model if FLEET_METHODS[m] != "fleet-optimizer" else None,
+                                         seed=config.seed)
+            planner.plan_fleet(scenario.subset(range(min(scenario.n, 8))), depots)
+            _WARM.add((m, len(depots)))
+
+
 def run_fleet_instance(task: FleetTask, model: Any = None) -> list[dict[str, Any]]:
     """One row per (K, method) of instance (N, i) of ``task``. Its planners are made afresh with the
     experiment's seed, so the rows do not depend on which tasks ran before in the process."""
@@ -96,6 +111,7 @@ def run_fleet_instance(task: FleetTask, model: Any = None) -> list[dict[str, Any
     for k in config.uavs:
         fleet = Fleet.shared(s.depot, k)
         fp = FleetProblem.from_scenario(s, fleet)
+        _warm_up(config, model, s, fleet.depots)
         for m, p in planners.items():
             t0 = time.perf_counter()
             routes = p.plan_fleet(s, fleet.depots)
