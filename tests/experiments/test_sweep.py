@@ -366,3 +366,10 @@ def test_tasks_go_in_chunks_with_the_serial_rows(tmp_path: Path, monkeypatch) ->
                             cache_dir=tmp_path / "cache")
     assert chunked.tasks_run == 16
     assert untimed(chunked.rows, serial.columns) == untimed(serial.rows, serial.columns)
+
+
+def test_the_fleet_example_file_is_a_valid_sweep() -> None:
+    example = Path(__file__).resolve().parents[2] / "examples" / "sweep_fleet.toml"
+    config = config_of(example.read_text())
+    assert config.experiment == "fleet" and [p.uavs for p in config.points()] == [1, 2, 3, 4]
+    assert config.methods == ("optimizer", "ain", "ql")
