@@ -55,7 +55,7 @@ if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
     from uavai.routing.solvers import solve
     from uavai.routing.tspwp import Problem
     warm = Problem(depot, xy[:30], np.full(30, 1e4), np.zeros(30))
-    solve(warm, "ils")
+    solve(warm, "ils", **opts)
     if n <= MAX_ROUTED_HOTSPOTS:
         t = time.process_time()
         sol = solve(Problem(depot, xy, np.full(n, 1e4), np.zeros(n)), "ils", seed=seed, **opts)
@@ -130,14 +130,16 @@ def main() -> None:
                 rows.append({"n": n, "seed": seed, "solver": name, **r,
                              "gap_pct": 100.0 * (r["length"] / best - 1.0)})
     print(f"\n(load at the end {os.getloadavg()[0]:.2f})\n")
-    print("| N | solver | median gap to the best (%) | median CPU (s) | peak memory (MB) |")
-    print("|---|---|---|---|---|")
+    print("| N | solver | median gap to the best (%) | max gap (%) | median CPU (s) | peak memory (MB) |")
+    print("|---|---|---|---|---|---|")
     for n in sorted({r["n"] for r in rows}):
         for name in names:
             sel = [r for r in rows if r["n"] == n and r["solver"] == name]
             gap = statistics.median(r["gap_pct"] for r in sel)
             cpu = statistics.median(r["cpu_s"] for r in sel)
-            print(f"| {n} | {name} | {gap:.3f} | {cpu:.2f} | {max(r['peak_mb'] for r in sel):.0f} |")
+            worst = max(r["gap_pct"] for r in sel)
+            peak = max(r["peak_mb"] for r in sel)
+            print(f"| {n} | {name} | {gap:.3f} | {worst:.3f} | {cpu:.4f} | {peak:.0f} |")
 
 
 if __name__ == "__main__":
