@@ -156,3 +156,13 @@ def test_dense_solvers_past_their_limit_are_one_error_line(capsys, monkeypatch, 
     assert one_error(code, err) and "at most 3 hotspots, got 5" in err and "ils" in err
     code, _, err = run(capsys, "solve", scenario_file, "--solver", "ils")
     assert code == 0
+
+
+def test_methods_past_the_dense_bound_are_refused_before_planning(capsys, monkeypatch, scenario_file):
+    from uavai import params
+
+    monkeypatch.setattr(params, "MAX_DENSE_HOTSPOTS", 3)
+    code, _, err = run(capsys, "plan", scenario_file, "--method", "optimizer")
+    assert one_error(code, err) and "at most 3" in err and "uavai solve" in err
+    code, _, err = run(capsys, "mission", scenario_file, "--method", "optimizer")
+    assert one_error(code, err) and "at most 3" in err

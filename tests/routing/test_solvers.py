@@ -230,3 +230,20 @@ def test_routing_limit_per_solver(monkeypatch) -> None:
     assert solve(q, "ils", candidates="alpha").metrics.served == 40
     with pytest.raises(SolverError, match="candidates"):
         solve(q, "ils", candidates="delaunay")
+
+
+def test_paths_that_were_bounded_by_the_routing_limit_still_are(monkeypatch) -> None:
+    from uavai import params
+    from uavai.errors import RouteError
+    from uavai.planners import PlannerError, check_planner_size
+    from uavai.routing import tspwp
+    from uavai.routing.fleet import FleetProblem
+
+    n = params.MAX_DENSE_HOTSPOTS + 1
+    for method in ("optimizer", "ql", "ain-paper", "fleet-optimizer"):
+        with pytest.raises(PlannerError, match=f"at most {params.MAX_DENSE_HOTSPOTS}"):
+            check_planner_size(method, n)
+    check_planner_size("optimizer", params.MAX_DENSE_HOTSPOTS)
+    monkeypatch.setattr(tspwp, "MAX_DENSE_HOTSPOTS", 3)
+    with pytest.raises(RouteError, match="fleet problem: 4 hotspots; a dense"):
+        FleetProblem(uniform_problem(4, 0), np.array([[0.0, 0.0], [10.0, 10.0]]))

@@ -40,7 +40,15 @@ from uavai.errors import ParameterError, UavaiError
 from uavai.experiments.metrics import score_route
 from uavai.fileio import atomic_write, read_text_if_exists
 from uavai.network.scenario import Scenario, make_maps, random_scenario
-from uavai.params import MAX_INSTANCES, MAX_WORKERS, ChannelParams, ScenarioParams, UAVParams, check_int
+from uavai.params import (
+    MAX_DENSE_HOTSPOTS,
+    MAX_INSTANCES,
+    MAX_WORKERS,
+    ChannelParams,
+    ScenarioParams,
+    UAVParams,
+    check_int,
+)
 from uavai.planners import PlannerError, make_planner, planner_info
 from uavai.routing.tspwp import Problem, validate_route
 
@@ -77,9 +85,11 @@ class ExperimentConfig:
         test_size = self.scenario.n_train_hotspots + self.scenario.n_new_hotspots
         if not hotspots:
             raise ParameterError("ExperimentConfig.hotspots: expected at least one N, got none")
-        bad = [n for n in hotspots if not 1 <= n <= test_size]
+        top = min(test_size, MAX_DENSE_HOTSPOTS)          # the planners' bound (uavai.planners)
+        bad = [n for n in hotspots if not 1 <= n <= top]
         if bad:
-            raise ParameterError(f"ExperimentConfig.hotspots: expected N in [1, {test_size}] (the test map), "
+            what = "the test map" if top == test_size else f"the planners' bound, {MAX_DENSE_HOTSPOTS}"
+            raise ParameterError(f"ExperimentConfig.hotspots: expected N in [1, {top}] ({what}), "
                                  f"got {bad[0]}")
         if len(set(hotspots)) != len(hotspots):
             raise ParameterError(f"ExperimentConfig.hotspots: N values repeat in {list(hotspots)}")

@@ -25,16 +25,21 @@ from uavai.planners.registry import (
 #: Most hotspots a method plans for (docs/limits.md): beyond it a plan would run for a long time
 #: (``ain``: 0.24 s CPU at N = 1000, 3.2 s at N = 5000 and about 4 x per doubling beyond, its
 #: insertion being O(N^2), on the 2-core development machine; docs/planner.md, "At scale").
-#: Methods not listed are bounded by :data:`uavai.params.MAX_HOTSPOTS` only.
+#: Methods not listed plan for at most :data:`uavai.params.MAX_DENSE_HOTSPOTS` (5,000, the bound every
+#: route had before the single-UAV ``ils`` solver went past it: their run time beyond is not measured).
 MAX_HOTSPOTS_BY_METHOD: dict[str, int] = {"ain": 5000}
 
 
 def check_planner_size(name: str, n: int) -> None:
     """Raise :class:`PlannerError` when ``n`` hotspots are more than method ``name`` plans for."""
-    limit = MAX_HOTSPOTS_BY_METHOD.get(name)
-    if limit is not None and n > limit:
+    from uavai.params import MAX_DENSE_HOTSPOTS
+
+    limit = MAX_HOTSPOTS_BY_METHOD.get(name, MAX_DENSE_HOTSPOTS)
+    if n > limit:
+        hint = ("use --method optimizer or fewer hotspots" if limit < MAX_DENSE_HOTSPOTS or name == "ain"
+                else "use fewer hotspots, or uavai solve for one route over more")
         raise PlannerError(f"--method {name}: {n} hotspots, but it plans for at most {limit} in reasonable"
-                           " time (docs/limits.md); use --method optimizer or fewer hotspots")
+                           f" time (docs/limits.md); {hint}")
 
 
 __all__ = [

@@ -27,7 +27,7 @@ from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
 from uavai.routing.heuristics import reorder
 from uavai.routing.prize import extended_dist_m, prize_collect
-from uavai.routing.tspwp import Problem, RouteMetrics, route_metrics, validate_route
+from uavai.routing.tspwp import Problem, RouteMetrics, check_dense, route_metrics, validate_route
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +45,7 @@ class FleetProblem:
             raise RouteError(f"fleet problem: depots must be (K, 2) finite coordinates, got {depots.shape}")
         if self.problem.start is not None:
             raise RouteError("fleet problem: the hotspot problem must have no start")
+        check_dense(self.problem.n, "fleet problem")        # its solvers work on the (K + N)^2 matrices
         object.__setattr__(self, "depots", depots)
 
     @classmethod

@@ -107,8 +107,8 @@ def check_dense(n: int, what: str = "the distance matrix") -> None:
     (N + 1)^2 table (``what`` names who needs it)."""
     if n > MAX_DENSE_HOTSPOTS:
         raise RouteError(f"{what}: {n:,} hotspots; a dense (N + 1)^2 distance matrix is built for at most"
-                         f" {MAX_DENSE_HOTSPOTS:,} (docs/limits.md; the ils solver works from the"
-                         f" coordinates up to {MAX_ROUTED_HOTSPOTS:,})")
+                         f" {MAX_DENSE_HOTSPOTS:,} (docs/limits.md; the single-UAV ils solver works from"
+                         f" the coordinates up to {MAX_ROUTED_HOTSPOTS:,})")
 
 
 def _legs(pts: np.ndarray) -> np.ndarray:
