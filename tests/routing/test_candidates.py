@@ -126,3 +126,31 @@ def test_ils_with_alpha_candidates_never_longer_and_repeatable(seed: int) -> Non
     fixed = optimise_points(xy, None, max_kicks=100, seed=seed, candidates="alpha", fixed_edge=(3, 7))
     i = int(np.flatnonzero(fixed == 3)[0])
     assert 7 in (fixed[(i + 1) % 120], fixed[i - 1])
+
+
+def test_interpreted_candidates_and_search_match_the_compiled() -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = """
+import json, numpy as np
+from uavai.routing.candidates import alpha_candidates
+from uavai.routing.local_search import neighbour_lists_xy, optimise_points
+xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
+res = alpha_candidates(xy, neighbour_lists_xy(xy, 30))
+tour = optimise_points(xy, None, max_kicks=200, seed=3, candidates="alpha")
+print(json.dumps({"cand": res.cand.tolist(), "bound": res.bound, "tour": tour.tolist()}))
+"""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2] / "src"), UAVAI_KERNELS="interpret")
+    out = subprocess.run([sys.executable, "-W", "error", "-c", code], capture_output=True, text=True, env=env,
+                         check=True)
+    interpreted = json.loads(out.stdout.strip().splitlines()[-1])
+    xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
+    res = alpha_candidates(xy, neighbour_lists_xy(xy, 30))
+    tour = optimise_points(xy, None, max_kicks=200, seed=3, candidates="alpha")
+    assert interpreted["cand"] == res.cand.tolist()
+    assert interpreted["bound"] == pytest.approx(res.bound, rel=1e-12)
+    assert interpreted["tour"] == tour.tolist()
