@@ -229,3 +229,13 @@ def test_the_text_output_says_when_the_kernels_ran_interpreted(scenarios) -> Non
     assert "planned in" in shell["out"] and "(kernels interpreted;" in shell["out"]
     called = probe("solve", scenarios[20], code=CALLED)
     assert "planned in" in called["out"] and "interpreted" not in called["out"]
+
+
+def test_a_command_runs_with_one_openblas_thread_unless_the_user_set_it(monkeypatch, capsys) -> None:
+    from uavai.cli import main
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    assert main(["--help"]) == 0 and os.environ["OPENBLAS_NUM_THREADS"] == "1"
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
+    assert main(["--help"]) == 0 and os.environ["OPENBLAS_NUM_THREADS"] == "4"
+    capsys.readouterr()

@@ -51,8 +51,13 @@ def main(argv: list[str] | None = None) -> int:
     checked to be finite instead (docs/limits.md), so a warning would only be a stray line. Errors of
     the operating system (disk full, no memory, a broken pipe) are one ``error:`` line too.
     """
+    import os
     import warnings
 
+    # before numpy is imported: one OpenBLAS thread (uavai's linear algebra is 2 x 2 and 4 x 4; a pool
+    # of threads costs a command about 0.1 s of CPU at start, and in worker pools it would oversubscribe
+    # the cores); a value the user set is kept
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     _safe_streams()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
