@@ -92,6 +92,21 @@ print(json.dumps({"kernels": sorted({d.py_func.__module__ for d in gc.get_object
     assert "uavai.routing.exact" not in got["kernels"]         # 20 hotspots: not the exact solver
 
 
+@pytest.mark.parametrize("candidates", [None, "alpha"])
+def test_warm_up_loads_the_alpha_candidates_when_asked(candidates) -> None:
+    code = """
+import gc, json, sys
+from numba.core.registry import CPUDispatcher
+from uavai.routing.solvers import warm_up
+warm_up("ils", 200, candidates=None if sys.argv[1] == "-" else sys.argv[1])
+print(json.dumps({"kernels": sorted({d.py_func.__module__ for d in gc.get_objects()
+                                     if isinstance(d, CPUDispatcher) and d.overloads})}))
+"""
+    got = probe(candidates or "-", code=code)
+    assert "uavai.routing.local_search" in got["kernels"]
+    assert ("uavai.routing.candidates" in got["kernels"]) == (candidates == "alpha")
+
+
 @pytest.mark.parametrize("args", [["--help"], ["solve", "--help"], ["mission", "--help"],
                                   ["reproduce", "--help"], ["sweep", "--help"]])
 def test_help_imports_neither_numpy_nor_numba(args) -> None:

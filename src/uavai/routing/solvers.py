@@ -82,6 +82,10 @@ def _warm_prize() -> None:
     solve_ils(_tiny(MAX_EXACT + 4, budget_s=150.0), 0, kicks=2)   # a budget that binds: the prize search
 
 
+def _warm_alpha() -> None:
+    solve_ils(_tiny(MAX_EXACT + 4), 0, kicks=2, candidates="alpha")    # the alpha-nearness kernels
+
+
 def _warm_two_opt() -> None:
     for start in (False, True):
         solve_two_opt(_tiny(MAX_EXACT + 4, start), 0)
@@ -89,7 +93,7 @@ def _warm_two_opt() -> None:
 
 #: The numba kernels of each built-in solver, loaded by :func:`warm_up` on a tiny instance.
 _WARMERS: dict[str, Callable[[], None]] = {"exact": _warm_exact, "ils": _warm_ils, "prize": _warm_prize,
-                                           "two-opt": _warm_two_opt}
+                                           "two-opt": _warm_two_opt, "alpha": _warm_alpha}
 
 
 def kernels_of(solver: str, n: int | None = None, budget: bool = False) -> tuple[str, ...]:
@@ -98,7 +102,7 @@ def kernels_of(solver: str, n: int | None = None, budget: bool = False) -> tuple
     compiled prize search; a solver registered with ``jit=True`` by a user: ils and two-opt."""
     if solver == "default":
         sets = ("exact", "ils") if n is None else ("exact",) if n <= MAX_EXACT else ("ils",)
-    elif solver in _WARMERS and solver != "prize":
+    elif solver in _WARMERS and solver not in ("prize", "alpha"):
         sets = (solver,)
     else:
         spec = _REGISTRY.get(solver)
@@ -106,7 +110,8 @@ def kernels_of(solver: str, n: int | None = None, budget: bool = False) -> tuple
     return (*sets, "prize") if budget and "ils" in sets else sets
 
 
-def warm_up(solver: str | None = None, n: int | None = None, budget: bool = False) -> None:
+def warm_up(solver: str | None = None, n: int | None = None, budget: bool = False,
+            candidates: str | None = None) -> None:
     """Load the numba kernels that ``solver`` runs on ``n`` hotspots (under a budget or not), once per
     process (from numba's on-disk cache, or by compiling them), on a tiny instance, so that no
     solver's timed run includes this one-off cost (a first solve took about 930 ms for a 9 ms plan).
@@ -115,7 +120,10 @@ def warm_up(solver: str | None = None, n: int | None = None, budget: bool = Fals
     kernels run in the interpreter (:func:`uavai.jit.interpreting`)."""
     if interpreting():
         return
-    for name in (("ils", "two-opt") if solver is None else kernels_of(solver, n, budget)):
+    names = ("ils", "two-opt") if solver is None else kernels_of(solver, n, budget)
+    if candidates == "alpha" and "ils" in names:
+        names = (*names, "alpha")             # ils's option: the alpha-nearness candidate kernels too
+    for name in names:
         if name not in _warm:
             _WARMERS[name]()
             _warm.add(name)
@@ -174,7 +182,7 @@ def solve(problem: Problem, solver: str = "default", *, seed: int = 0, **options
         raise SolverError(f"solver {solver!r}: at most {spec.max_n:,} hotspots, got {problem.n:,}{why}")
     if spec.jit:
         # one-off kernel loading is never part of the solver's time
-        warm_up(solver, problem.n, problem.weights.budget_s is not None)
+        warm_up(solver, problem.n, problem.weights.budget_s is not None, options.get("candidates"))
     start = time.perf_counter()
     route = spec.fn(problem, seed, **options)
     elapsed = time.perf_counter() - start
