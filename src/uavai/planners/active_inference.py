@@ -679,17 +679,28 @@ def insert_least_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, ne
                              f"and {cov.shape}")
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
         raise ParameterError("insertion: the predicted increments must be finite numbers")
+    _check_words(seq, new_nodes, n, obs_var)
+    obs_var = float(obs_var)
+    if bool((mean[:, :, 0] == mean[:, :1, 0]).all() and (cov == cov[:, :1]).all()):     # pooled
+        return _run_insertion(_global_insertion_cached, mean, cov, _NO_LM, 1.0, seq, new_nodes, obs_var)
+    return _run_insertion(_global_insertion, mean, cov, seq, new_nodes, obs_var)
+
+
+def _check_words(seq: np.ndarray, new_nodes: np.ndarray, n: int, obs_var: float) -> None:
+    """The insertion's word and letters (nodes of tables of ``n``) and observation variance."""
     nodes = np.concatenate([seq, new_nodes])
     if len(seq) < 2 or nodes.min() < 0 or nodes.max() >= n:
         raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
     if not obs_var > 0:
         raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
-    pooled = bool((mean[:, :, 0] == mean[:, :1, 0]).all() and (cov == cov[:, :1]).all())
+
+
+def _run_insertion(kernel: Any, *args: Any) -> np.ndarray:
+    """``kernel(*args)``; its ValueError (every candidate's surprise NaN: covariances that are not
+    covariances) as one ParameterError."""
     try:
-        if pooled:
-            return _global_insertion_cached(mean, cov, _NO_LM, 1.0, seq, new_nodes, float(obs_var))
-        return _global_insertion(mean, cov, seq, new_nodes, float(obs_var))
-    except ValueError as exc:   # every candidate's surprise is NaN: covariances that are not covariances
+        return kernel(*args)
+    except ValueError as exc:
         raise ParameterError(f"insertion: {exc} (are the covariances positive semi-definite?)") from None
 
 
@@ -717,15 +728,8 @@ def insert_least_surprise_parts(pts: np.ndarray, lm: np.ndarray, lc: np.ndarray,
         raise ParameterError("insertion: the predicted increments must be finite numbers")
     if not (np.isfinite(unit) and unit > 0):
         raise ParameterError(f"insertion: unit expected > 0, got {unit!r}")
-    nodes = np.concatenate([seq, new_nodes])
-    if len(seq) < 2 or nodes.min() < 0 or nodes.max() >= n:
-        raise ParameterError(f"insertion: every node must be in 0..{n - 1} and the word needs both ends")
-    if not obs_var > 0:
-        raise ParameterError(f"insertion: obs_var expected > 0, got {obs_var!r}")
-    try:
-        return _global_insertion_cached(pts, lc, lm, float(unit), seq, new_nodes, float(obs_var))
-    except ValueError as exc:
-        raise ParameterError(f"insertion: {exc} (are the covariances positive semi-definite?)") from None
+    _check_words(seq, new_nodes, n, obs_var)
+    return _run_insertion(_global_insertion_cached, pts, lc, lm, float(unit), seq, new_nodes, float(obs_var))
 
 
 def pooled_tables(pts: np.ndarray, lm: np.ndarray, lc: np.ndarray, unit: float
