@@ -21,6 +21,7 @@ interpreter, numba never imported. The environment variable ``UAVAI_KERNELS`` ov
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable
 from typing import Any
@@ -93,8 +94,10 @@ def fast_loading() -> bool:
     return _fast_loading
 
 
-def _fast_load_cache(py_func: Callable) -> Any:
-    """numba's cache of one kernel, loading without the target's full initialisation."""
+@functools.cache
+def _fast_load_cache_class() -> type:
+    """numba's cache class of a kernel, loading without the target's full initialisation (made once,
+    when the first kernel is compiled: it subclasses a numba class)."""
     from numba.core.caching import FunctionCache
 
     class FastLoadCache(FunctionCache):
@@ -106,7 +109,7 @@ def _fast_load_cache(py_func: Callable) -> Any:
             with self._guard_against_spurious_io_errors():
                 return self._load_overload(sig, target_context)
 
-    return FastLoadCache(py_func)
+    return FastLoadCache
 
 
 def njit(*args: Any, **options: Any) -> Any:
@@ -121,7 +124,7 @@ def njit(*args: Any, **options: Any) -> Any:
         kernel = numba.njit(**options)(fn)
         _compiled += 1
         if options.get("cache") and fast_loading() and hasattr(kernel, "py_func"):
-            kernel._cache = _fast_load_cache(kernel.py_func)
+            kernel._cache = _fast_load_cache_class()(kernel.py_func)
         return kernel
 
     if args and callable(args[0]) and len(args) == 1 and not options:

@@ -24,7 +24,8 @@ INTERPRET_MAX_FLEET = 20
 def one_shot(ctx: click.Context) -> bool:
     """Whether the command runs alone in its process (``uavai ...`` or ``python -m uavai ...`` from a
     shell, i.e. :func:`main` reading ``sys.argv``), not called by a program that runs more."""
-    return isinstance(ctx.find_root().obj, dict) and bool(ctx.find_root().obj.get("one_shot"))
+    obj = ctx.find_root().obj
+    return isinstance(obj, dict) and bool(obj.get("one_shot"))
 
 
 def interpret_if_small(n_hotspots: int, budget: bool, limit: int = INTERPRET_MAX_HOTSPOTS) -> bool:
