@@ -91,6 +91,31 @@ def test_full_knowledge_optimizer_fits_the_deadline_and_delivers_most(bundle):
     assert sum(e.kind in ("abnormal", "observed") for e in prior.events) == len(prior.observations)
 
 
+def test_the_optimizer_re_solve_starts_from_the_rest_of_its_route(bundle, monkeypatch):
+    """The in-flight re-solve is warm-started: ils gets the remaining route (in the pending hotspots'
+    numbering) as ``initial`` and replan_rounds(pending) rounds; its answer maps back to scenario ids."""
+    import uavai.mission.belief as belief
+
+    sc, _ = perturbed(12, 4)
+    seen = []
+    real = belief.solve
+
+    def spy(problem, solver, **kw):
+        seen.append((problem.n, kw.get("initial"), kw.get("rounds")))
+        return real(problem, solver, **kw)
+
+    monkeypatch.setattr(belief, "solve", spy)
+    inf = InFlight(bundle.world, threshold=threshold(bundle), hidden_demand=True, replan="every")
+    inf.now_s = 0.0
+    opt = DeadlineOptimizer(5000.0, inflight=inf, seed=3)
+    route, added = np.array([7, 2, 9]), np.array([4])
+    out = opt.replan(sc, sc.centres[0], route, added)
+    n, initial, rounds = seen[-1]
+    assert n == 4 and np.array_equal(initial, [2, 0, 3])          # pending = [2, 4, 7, 9]
+    assert rounds == belief.replan_rounds(4)
+    assert set(out.tolist()) <= {2, 4, 7, 9}
+
+
 def test_a_deadline_shorter_than_any_service_serves_nothing_and_does_not_fail(bundle):
     sc = random_scenario(6, 3)
     for deadline in (1.0, 150.0):

@@ -146,6 +146,33 @@ def test_ils_options_and_kicks_help() -> None:
         solve(p, "ils", iterations=10)
 
 
+def test_ils_warm_start_from_a_route() -> None:
+    """``initial``: the search starts from that route (any subset, in order); what it left out can still
+    be added, the result is valid, repeatable, and no worse on eq. 2 than the starting route."""
+    p = uniform_problem(40, 5, start=(300.0, 1700.0))
+    full = solve(p, "ils", seed=0)
+    part = full.route[::2]                                   # half the hotspots, in the route's order
+    warm = solve(p, "ils", seed=0, initial=part)
+    assert validate_route(warm.route, p.n).size == warm.route.size
+    assert np.array_equal(warm.route, solve(p, "ils", seed=0, initial=part).route)
+    assert warm.metrics.served > len(part)                    # high prizes: the rest is added back
+    assert objective(p, warm.route) <= objective(p, part) + 1e-9
+    # under a budget, with the prize search's rounds set (0: the greedy steps and the ILS only)
+    budget = 0.5 * full.metrics.completion_time_s
+    b = Problem(p.depot, p.centres, p.prize_mbps, p.service_s, p.speed_mps, TSPWPParams(budget_s=budget),
+                start=p.start)
+    for rounds in (0, 20):
+        sol = solve(b, "ils", seed=1, initial=part, rounds=rounds)
+        assert sol.metrics.completion_time_s <= budget + 1e-6
+    with pytest.raises(SolverError, match="ils: initial route: hotspot index 40 outside"):
+        solve(p, "ils", initial=[3, 40])
+    with pytest.raises(SolverError, match="ils: initial route: hotspot index 3 visited twice"):
+        solve(p, "ils", initial=[3, 3])
+    for bad in (-1, 2.5, True):
+        with pytest.raises(SolverError, match="ils: expected rounds >= 0"):
+            solve(b, "ils", rounds=bad)
+
+
 def test_unknown_and_unavailable_solvers(monkeypatch) -> None:
     p = uniform_problem(5, 0)
     with pytest.raises(SolverError, match="unknown solver 'nope'"):

@@ -149,10 +149,18 @@ class DeadlineTask:
     models: tuple[tuple[str, str], ...] = ()      # (variant, model path): "trained", "1-demo"
 
 
+#: The shuffled-Pi model of each (model file, seed), made once per process: a new model object per task
+#: would rebuild its dictionary strings and forget its remembered word distances every time.
+_SHUFFLED: dict[tuple[str, int], Any] = {}
+
+
 def _bundles(task: DeadlineTask) -> dict[str, Any]:
     out = {variant: worker_model(path) for variant, path in task.models}
     if "trained" in out:
-        out["shuffled-pi"] = shuffled_pi(out["trained"], task.config.seed)
+        key = (dict(task.models)["trained"], task.config.seed)
+        if key not in _SHUFFLED:
+            _SHUFFLED[key] = shuffled_pi(out["trained"], task.config.seed)
+        out["shuffled-pi"] = _SHUFFLED[key]
     return out
 
 

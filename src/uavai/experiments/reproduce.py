@@ -406,10 +406,11 @@ def _deadline_parameters(config: ReproduceConfig) -> dict[str, Any]:
     """The deadline experiment's configuration and the in-flight filter's constants, for the report."""
     from uavai.experiments.deadline import reproduce_config
     from uavai.learning.filtering import DEFAULT_QUANTILE, IN_FLIGHT_OBS_NOISE
-    from uavai.mission.belief import REPLAN_KICKS
+    from uavai.mission.belief import REPLAN_KICKS, REPLAN_ROUND_DIVISOR
 
     return {**reproduce_config(config).to_dict(), "in_flight_obs_noise": IN_FLIGHT_OBS_NOISE,
-            "abnormality_quantile": DEFAULT_QUANTILE, "optimizer_replan_kicks_per_hotspot": REPLAN_KICKS}
+            "abnormality_quantile": DEFAULT_QUANTILE, "optimizer_replan_kicks_per_hotspot": REPLAN_KICKS,
+            "optimizer_replan_warm_start": True, "optimizer_replan_round_divisor": REPLAN_ROUND_DIVISOR}
 
 
 def git_state() -> dict[str, Any] | None:

@@ -40,12 +40,21 @@ from uavai.learning.filtering import (
 from uavai.learning.world_model import WorldModel
 from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
-from uavai.routing.prize import prize_collect
+from uavai.routing.prize import prize_collect, prize_rounds
 from uavai.routing.solvers import solve
 from uavai.routing.tspwp import Problem
 
 #: Kicks per hotspot of the optimizer's re-solve in flight (:class:`DeadlineOptimizer`).
 REPLAN_KICKS = 10
+#: The re-solve's prize-search rounds are ``prize_rounds(n) // REPLAN_ROUND_DIVISOR``: a third of ``ils``'s
+#: default (its kicks are a third of the default's), and a quarter of that, since the search starts from
+#: the rest of the current route (docs/mission.md, "Deadline experiment").
+REPLAN_ROUND_DIVISOR = 12
+
+
+def replan_rounds(n: int) -> int:
+    """Prize-search rounds of the in-flight optimizer's re-solve over ``n`` pending hotspots."""
+    return prize_rounds(n) // REPLAN_ROUND_DIVISOR
 #: When the planner replans on observations.
 REPLAN_POLICIES = ("abnormal", "every", "never")
 
@@ -225,7 +234,8 @@ class DeadlineOptimizer:
     demand) and, at a replan, re-solves from the believed clock with the budget left (``budget_left``).
     The prize is the data of a hotspot (Mbit), so the budget step keeps the most data per second.
     A re-solve uses ``ils`` with :data:`REPLAN_KICKS` kicks per hotspot (one per hotspot served: the
-    default solver's exact DP or 100 kicks per hotspot would cost 0.1-0.2 s each).
+    default solver's exact DP or 100 kicks per hotspot would cost 0.1-0.2 s each), warm-started from the
+    rest of the current route (``ils``'s ``initial``) with :func:`replan_rounds` prize-search rounds.
     """
 
     name = "optimizer"
@@ -263,8 +273,11 @@ class DeadlineOptimizer:
             return np.zeros(0, dtype=np.int64)
         data, serv = self._beliefs(scenario)
         problem = deadline_problem(scenario, data, serv, budget, start=start_xy, keep=pending)
+        # warm start: the rest of the current route (in ``pending``'s numbering), the others addable
+        initial = np.searchsorted(pending, np.asarray(route, dtype=np.int64).reshape(-1))
         try:
-            sol = solve(problem, "ils", seed=self.seed, kicks=REPLAN_KICKS * len(pending))
+            sol = solve(problem, "ils", seed=self.seed, kicks=REPLAN_KICKS * len(pending), initial=initial,
+                        rounds=replan_rounds(len(pending)))
             return pending[sol.route]
         except SolverError:          # not even the way home fits what the UAV believes is left
             return np.zeros(0, dtype=np.int64)
@@ -281,5 +294,5 @@ def data_before_s(result: Any, deadline_s: float) -> float:
     return total
 
 
-__all__ = ["REPLAN_POLICIES", "DeadlineOptimizer", "InFlight", "data_before_s", "deadline_problem",
-           "replan_policy"]
+__all__ = ["REPLAN_KICKS", "REPLAN_POLICIES", "REPLAN_ROUND_DIVISOR", "DeadlineOptimizer", "InFlight",
+           "data_before_s", "deadline_problem", "replan_policy", "replan_rounds"]

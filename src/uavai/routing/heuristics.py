@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from uavai.errors import SolverError
+from uavai.errors import RouteError, SolverError
 from uavai.routing.local_search import (
     CANDIDATES,
     improve_path,
@@ -23,7 +23,7 @@ from uavai.routing.local_search import (
     optimise_points,
 )
 from uavai.routing.prize import extended_dist_m, extended_points, prize_collect, prize_rounds
-from uavai.routing.tspwp import Problem
+from uavai.routing.tspwp import Problem, validate_route
 
 ACCEPT = 0.3
 """ILS acceptance: a kicked tour longer by at most 0.3 mean edge lengths becomes the current tour
@@ -125,8 +125,10 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
 
 
 def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighbours: int,
-                  time_limit_s: float | None, accept: float, candidates: str | None) -> np.ndarray:
-    """``ils``: greedy-edge tour, ILS with the stall rule, prize collecting (all from coordinates)."""
+                  time_limit_s: float | None, accept: float, candidates: str | None,
+                  initial: np.ndarray | None = None, rounds: int | None = None) -> np.ndarray:
+    """``ils``: greedy-edge tour, ILS with the stall rule, prize collecting (all from coordinates).
+    With ``initial`` (a route): that route re-ordered by the ILS instead of a tour over every hotspot."""
     n = problem.n
     if n == 0:
         return np.zeros(0, dtype=np.int64)
@@ -134,17 +136,21 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
     pts = extended_points(problem)
     has_start = problem.start is not None
     m = n + 2 if has_start else n + 1
-    tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
-                           fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
-                           accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
-                           candidates=candidates or default_candidates(m))
-    tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
-    if has_start:
-        if tour[1] != n + 1:
-            tour[1:] = tour[1:][::-1]
-        route = tour[2:] - 1                        # start -> ... -> depot
+    if initial is not None:
+        route = reorder_points(pts, initial, n, kicks=kicks, stall=stall, seed=seed, has_start=has_start,
+                               accept=accept, deadline=deadline, candidates=candidates)
     else:
-        route = tour[1:] - 1
+        tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
+                               fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
+                               accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
+                               candidates=candidates or default_candidates(m))
+        tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+        if has_start:
+            if tour[1] != n + 1:
+                tour[1:] = tour[1:][::-1]
+            route = tour[2:] - 1                        # start -> ... -> depot
+        else:
+            route = tour[1:] - 1
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
         return reorder_points(pts, r, n, kicks=kicks // 4, stall=stall, seed=seed, has_start=has_start,
@@ -154,8 +160,8 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
         return reorder_points(pts, r, n, kicks=0, stall=0, seed=seed, has_start=has_start,
                               accept=accept, deadline=deadline, candidates=candidates)
 
-    # rounds of the prize search under a budget: prize.prize_rounds(n), fewer with fewer kicks
-    rounds = prize_rounds(n) * min(kicks, default_kicks(n)) // max(default_kicks(n), 1)
+    if rounds is None:      # the prize search's rounds under a budget: prize_rounds(n), fewer if fewer kicks
+        rounds = prize_rounds(n) * min(kicks, default_kicks(n)) // max(default_kicks(n), 1)
     return prize_collect(problem, route, reoptimise, polish=polish, perturbations=rounds,
                          deadline=deadline, seed=seed)
 
@@ -189,7 +195,8 @@ def solve_two_opt(problem: Problem, seed: int = 0) -> np.ndarray:
 
 def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neighbours: int = 10,
               time_limit_s: float | None = None, accept: float = ACCEPT,
-              stall: int | None = None, candidates: str | None = None) -> np.ndarray:
+              stall: int | None = None, candidates: str | None = None,
+              initial: np.ndarray | None = None, rounds: int | None = None) -> np.ndarray:
     """Iterated local search from the coordinates: greedy-edge start, 2-opt + Or-opt + Or-3opt with
     the K = ``neighbours`` nearest points (k-d tree), double-bridge kicks, then prize collecting.
 
@@ -200,6 +207,12 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     becomes the current tour (default 0.3). ``candidates``: the search's candidate lists, ``"nearest"``
     (the K nearest points) or ``"alpha"`` (the 5 alpha-nearest, :mod:`uavai.routing.candidates`);
     default :func:`default_candidates` of the tour's size.
+
+    Warm start: ``initial``, a route (distinct hotspot indices, any subset, in order; e.g. the rest of
+    a mission's route when replanning) is re-ordered by the same ILS and the prize-collecting step
+    starts from it, instead of from a tour over every hotspot; hotspots it leaves out can still be
+    added. ``rounds``: the prize search's ruin-and-recreate rounds under a budget (default
+    :func:`uavai.routing.prize.prize_rounds`, scaled down with ``kicks`` below its default).
     """
     kicks = default_kicks(problem.n) if kicks is None else int(kicks)
     stall = default_stall(problem.n) if stall is None else int(stall)
@@ -215,5 +228,14 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
         raise SolverError(f"ils: expected time_limit_s > 0, got {time_limit_s}")
     if candidates is not None and candidates not in CANDIDATES:
         raise SolverError(f"ils: expected candidates in {', '.join(CANDIDATES)}, got {candidates!r}")
+    if rounds is not None and (isinstance(rounds, bool) or not isinstance(rounds, int | np.integer)
+                               or rounds < 0):
+        raise SolverError(f"ils: expected rounds >= 0 (an integer), got {rounds!r}")
+    if initial is not None:
+        try:
+            initial = validate_route(initial, problem.n)
+        except RouteError as exc:
+            raise SolverError(f"ils: initial {exc}") from None
     return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
-                         time_limit_s=time_limit_s, accept=float(accept), candidates=candidates)
+                         time_limit_s=time_limit_s, accept=float(accept), candidates=candidates,
+                         initial=initial, rounds=None if rounds is None else int(rounds))

@@ -94,12 +94,17 @@ class Problem:
         so that scoring a route never builds the (N + 1)^2 matrix.
         """
         route = np.asarray(route, dtype=np.int64)
-        if len(route) == 0:
+        k = len(route)
+        if k == 0:
             return 0.0 if self.start is None else _legs(np.vstack([self.start, self.depot]))[0]
+        pts = np.empty((k + 2, 2))          # (origin, the route, depot), filled without np.vstack
+        pts[0] = self.depot if self.start is None else self.start
+        pts[1:-1] = self.centres[route]
+        pts[-1] = self.depot
+        legs = _legs(pts)
         if self.start is None:
-            return float(_legs(np.vstack([self.depot, self.centres[route], self.depot])).sum())
-        first = _legs(np.vstack([self.start, self.centres[route[0]]]))[0]
-        return float(first + _legs(np.vstack([self.centres[route], self.depot])).sum())
+            return float(legs.sum())
+        return float(legs[0] + legs[1:].sum())
 
 
 def check_dense(n: int, what: str = "the distance matrix") -> None:
