@@ -118,6 +118,23 @@ def test_neighbour_lists_are_nearest_first() -> None:
         assert np.allclose(cost[i, neigh[i]], cost[i, expect])
 
 
+@pytest.mark.parametrize("n", [5, 20, 48, 49, 90])
+def test_neighbour_lists_both_ways_agree_and_small_tables_break_ties_by_index(n: int) -> None:
+    """Full sort (up to FULL_SORT_TO nodes) and partial selection give the same lists without ties;
+    with ties, small tables list the lower index first."""
+    from uavai.routing import local_search as ls
+
+    cost = euclidean(n, n)
+    got = neighbour_lists(cost, 10)
+    k = min(10, n - 1)
+    masked = cost.copy()
+    np.fill_diagonal(masked, np.inf)
+    assert np.array_equal(got, np.argsort(masked, axis=1, kind="stable")[:, :k])
+    ties = np.ones((6, 6)) - np.eye(6)                       # every other node at the same cost
+    assert ls.FULL_SORT_TO >= 6
+    assert neighbour_lists(ties, 3).tolist() == [[j for j in range(6) if j != i][:3] for i in range(6)]
+
+
 def test_tiny_tours_and_bad_input() -> None:
     cost = euclidean(3, 0)
     assert improve_tour(cost, np.array([2, 0, 1])).tolist() == [2, 0, 1]

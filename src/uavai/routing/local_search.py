@@ -546,6 +546,11 @@ def _nearest_neighbour(cost: np.ndarray, first: int) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------- public API
+#: Up to this many nodes :func:`neighbour_lists` sorts every row (one stable sort: faster than a partial
+#: selection and two gathers for small tables, e.g. a fleet's routes; ties to the lower index).
+FULL_SORT_TO = 48
+
+
 def neighbour_lists(cost: np.ndarray, k: int) -> np.ndarray:
     """int64[n, k']: the k' = min(k, n - 1) nearest other nodes of every node, nearest first."""
     n = len(cost)
@@ -554,6 +559,8 @@ def neighbour_lists(cost: np.ndarray, k: int) -> np.ndarray:
         return np.zeros((n, 0), dtype=np.int64)
     masked = cost.copy()
     np.fill_diagonal(masked, np.inf)
+    if n <= FULL_SORT_TO:
+        return np.ascontiguousarray(np.argsort(masked, axis=1, kind="stable")[:, :k], dtype=np.int64)
     if k < n - 1:
         part = np.argpartition(masked, k - 1, axis=1)[:, :k]
     else:
