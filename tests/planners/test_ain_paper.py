@@ -250,3 +250,34 @@ def test_same_seed_same_plan(world):
     a = make_planner("ain-paper", world, seed=5).plan(sc)
     assert np.array_equal(a, make_planner("ain-paper", world, seed=5).plan(sc))
     assert np.array_equal(a, make_planner("ain-paper", world, seed=5).plan(sc))
+
+
+def test_compiled_insertion_surprise_is_the_numpy_formula_bit_for_bit() -> None:
+    """The compiled terms (and their interpreted form) give eq. 7's values of the NumPy form exactly,
+    so the insertion chooses the same edges with or without compiled kernels."""
+    from uavai.learning.surprise import bhattacharyya_2d
+    from uavai.planners import active_inference as ai
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(3, 40))
+        mean = rng.uniform(0, 3, (n, n, 2))
+        a = rng.normal(0, 0.05, (n, n, 2, 2))
+        cov = a @ np.swapaxes(a, -1, -2) + 1e-4 * np.eye(2)
+        k = int(rng.integers(2, n))
+        seq = np.r_[0, rng.permutation(np.arange(1, n))[:k - 1], 0]
+        new, obs = int(rng.integers(0, n)), float(rng.choice([1e-4, 1e-2, 0.3]))
+        mu0, p0 = ai.word_prediction(mean, cov, seq)
+        ea, eb = seq[:-1], seq[1:]
+        mu = mu0 - mean[ea, eb] + mean[ea, new] + mean[new, eb]
+        p = p0 - cov[ea, eb] + cov[ea, new] + cov[new, eb]
+        r = obs * np.eye(2)
+        expect = bhattacharyya_2d(mu0, p0 + r, mu, p + r)
+        assert np.array_equal(ai.insertion_surprise(mean, cov, seq, new, obs), expect)
+        assert np.array_equal(ai.insertion_surprise(mean, cov, seq, new, obs, ref=(mu0, p0)), expect)
+        terms_py = getattr(ai._insertion_terms, "py_func", ai._insertion_terms)
+        terms = terms_py(mean, cov, seq, new, mu0, p0, obs)
+        interp = 0.125 * terms[0] + 0.5 * (np.log(terms[1]) - 0.5 * (np.log(terms[2]) + np.log(terms[3])))
+        assert np.array_equal(interp, expect)
+        s_mu, s_p = getattr(ai._word_sums, "py_func", ai._word_sums)(mean, cov, seq)
+        assert np.array_equal(s_mu, mu0) and np.array_equal(s_p, p0)

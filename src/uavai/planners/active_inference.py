@@ -308,12 +308,75 @@ def insertion_surprise(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new: 
     [R_cum, T_cum] is compared with the prediction of ``seq`` itself (the reference), both seen
     through the observation model (eq. 3d: covariance + obs_var I).
     """
+    if COMPILED and mean.dtype == cov.dtype == np.float64:
+        # the arithmetic compiled (the same operations in the same order), the logarithms by NumPy as in
+        # bhattacharyya_2d: NumPy's log and the C library's differ in the last bit of some values
+        seq = np.ascontiguousarray(seq, dtype=np.int64)
+        mu0, p0 = ref if ref is not None else _word_sums(mean, cov, seq)
+        maha, det, det1, det2 = _insertion_terms(mean, cov, seq, int(new), np.asarray(mu0, dtype=np.float64),
+                                                 np.asarray(p0, dtype=np.float64), float(obs_var))
+        return 0.125 * maha + 0.5 * (np.log(det) - 0.5 * (np.log(det1) + np.log(det2)))
     mu0, p0 = ref if ref is not None else word_prediction(mean, cov, seq)
     a, b = seq[:-1], seq[1:]
     mu = mu0 - mean[a, b] + mean[a, new] + mean[new, b]
     p = p0 - cov[a, b] + cov[a, new] + cov[new, b]
     r = obs_var * np.eye(2)
     return bhattacharyya_2d(mu0, p0 + r, mu, p + r)
+
+
+@njit(cache=True)
+def _word_sums(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`word_prediction` compiled: the same sums, edge after edge (as NumPy sums along axis 0)."""
+    mu = np.zeros(2)
+    p = np.zeros((2, 2))
+    for t in range(len(seq) - 1):
+        a = seq[t]
+        b = seq[t + 1]
+        mu[0] += mean[a, b, 0]
+        mu[1] += mean[a, b, 1]
+        p[0, 0] += cov[a, b, 0, 0]
+        p[0, 1] += cov[a, b, 0, 1]
+        p[1, 0] += cov[a, b, 1, 0]
+        p[1, 1] += cov[a, b, 1, 1]
+    return mu, p
+
+
+@njit(cache=True)
+def _insertion_terms(mean: np.ndarray, cov: np.ndarray, seq: np.ndarray, new: int, mu0: np.ndarray,
+                     p0: np.ndarray, obs_var: float) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """:func:`insertion_surprise`'s terms before the logarithms, with the operations of its NumPy form
+    and :func:`~uavai.learning.surprise.bhattacharyya_2d` in the same order: (Mahalanobis term, det S,
+    det of the reference's covariance, det of each candidate's covariance), both seen through the
+    observation model (+ obs_var I)."""
+    m = len(seq) - 1
+    maha = np.empty(m)
+    det = np.empty(m)
+    det2 = np.empty(m)
+    c00 = p0[0, 0] + obs_var
+    c01 = p0[0, 1] + 0.0
+    c10 = p0[1, 0] + 0.0
+    c11 = p0[1, 1] + obs_var
+    det1 = c00 * c11 - c01 * c10
+    for t in range(m):
+        a = seq[t]
+        b = seq[t + 1]
+        mx = mu0[0] - mean[a, b, 0] + mean[a, new, 0] + mean[new, b, 0]
+        my = mu0[1] - mean[a, b, 1] + mean[a, new, 1] + mean[new, b, 1]
+        q00 = p0[0, 0] - cov[a, b, 0, 0] + cov[a, new, 0, 0] + cov[new, b, 0, 0] + obs_var
+        q01 = p0[0, 1] - cov[a, b, 0, 1] + cov[a, new, 0, 1] + cov[new, b, 0, 1] + 0.0
+        q10 = p0[1, 0] - cov[a, b, 1, 0] + cov[a, new, 1, 0] + cov[new, b, 1, 0] + 0.0
+        q11 = p0[1, 1] - cov[a, b, 1, 1] + cov[a, new, 1, 1] + cov[new, b, 1, 1] + obs_var
+        sa = 0.5 * (c00 + q00)
+        sb = 0.5 * (c01 + q01)
+        sc = 0.5 * (c10 + q10)
+        sd = 0.5 * (c11 + q11)
+        d = sa * sd - sb * sc
+        dx = mu0[0] - mx
+        dy = mu0[1] - my
+        maha[t] = (sd * dx * dx - (sb + sc) * dx * dy + sa * dy * dy) / d
+        det[t] = d
+        det2[t] = q00 * q11 - q01 * q10
+    return maha, det, det1, det2
 
 
 def insert_by_surprise(mean: np.ndarray, cov: np.ndarray, seq: Sequence[int], new_nodes: Sequence[int],
@@ -323,8 +386,8 @@ def insert_by_surprise(mean: np.ndarray, cov: np.ndarray, seq: Sequence[int], ne
     seq = np.asarray(seq, dtype=np.int64)
     for k in new_nodes:
         ups = insertion_surprise(mean, cov, seq, int(k), obs_var)
-        t = least_surprise(ups)
-        seq = np.insert(seq, t + 1, int(k))
+        t = least_surprise(ups) + 1
+        seq = np.concatenate((seq[:t], np.array([int(k)], dtype=np.int64), seq[t:]))
     return seq
 
 def known_reference(world: WorldModel, scenario: Scenario, n_words: int,
@@ -787,6 +850,7 @@ def warm_up() -> None:
     mean = np.stack([np.zeros_like(cost), cost], axis=-1)
     cov = np.broadcast_to(1e-3 * np.eye(2), (9, 9, 2, 2)).copy()
     seq = insert_least_surprise(mean, cov, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
+    insert_by_surprise(mean, cov, np.array([0, 1, 0]), [2], 1e-4)
     improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
     improve_path(cost, np.arange(9), max_kicks=0, seed=0)
     lm = np.zeros((9, 2))
