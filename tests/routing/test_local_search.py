@@ -135,6 +135,17 @@ def test_neighbour_lists_both_ways_agree_and_small_tables_break_ties_by_index(n:
     assert neighbour_lists(ties, 3).tolist() == [[j for j in range(6) if j != i][:3] for i in range(6)]
 
 
+@pytest.mark.parametrize("n", [2, 3, 4, 9, 30, 70])
+def test_descend_from_order_is_improve_tour_from_the_identity(n: int) -> None:
+    from uavai.routing.local_search import descend_from_order
+
+    cost = euclidean(n, 40 + n)
+    got = descend_from_order(cost)
+    ref = improve_tour(cost, np.arange(n))
+    z = int(np.flatnonzero(ref == 0)[0])
+    assert np.array_equal(got, np.roll(ref, -z)) and got[0] == 0 and is_permutation(got, n)
+
+
 def test_tiny_tours_and_bad_input() -> None:
     cost = euclidean(3, 0)
     assert improve_tour(cost, np.array([2, 0, 1])).tolist() == [2, 0, 1]

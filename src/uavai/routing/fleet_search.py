@@ -28,7 +28,7 @@ import numpy as np
 from uavai.errors import SolverError
 from uavai.jit import njit
 from uavai.routing.fleet import FleetProblem
-from uavai.routing.local_search import improve_tour, nearest_neighbour_tour
+from uavai.routing.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
 
 _EPS = 1e-9
 #: Record-to-record acceptance: a kicked solution within this fraction of the best makespan becomes the
@@ -385,9 +385,7 @@ def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: 
             key = nodes.tobytes()
             order = None if memo is None else memo.get(key)
             if order is None:
-                tour = improve_tour(c[np.ix_(nodes, nodes)], np.arange(m + 1))
-                tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
-                order = nodes[tour[1:]]
+                order = nodes[descend_from_order(c[nodes[:, None], nodes])[1:]]
                 if memo is not None:
                     memo[key] = order
             rt[k, :m] = order

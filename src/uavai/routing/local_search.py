@@ -741,6 +741,19 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
                    accept=float(accept))
 
 
+def descend_from_order(cost: np.ndarray, neighbours: int = 10) -> np.ndarray:
+    """The local search of :func:`improve_tour` (no kicks, default moves) on the closed tour 0, 1, ...,
+    n - 1 of a finite symmetric ``cost``, rotated to start at node 0; for internal callers that build
+    ``cost`` themselves (a fleet's routes, thousands of small tables per search): no input checks."""
+    n = len(cost)
+    if n <= 3:
+        return np.arange(n, dtype=np.int64)
+    tour = _search(cost, _NO_POINTS, neighbour_lists(cost, neighbours), np.arange(n, dtype=np.int64), -1, -1,
+                   or_opt=True, or3=False, max_kicks=0, stall_kicks=0, seed=0, accept=0.0)
+    z = int(np.flatnonzero(tour == 0)[0])
+    return np.concatenate((tour[z:], tour[:z]))
+
+
 def improve_path(cost: np.ndarray, path: np.ndarray, *, max_kicks: int = 0, seed: int = 0,
                  neighbours: int = 10, or_opt: bool = True, accept: float = 0.0, or3opt: bool = False,
                  stall_kicks: int = 0) -> np.ndarray:
