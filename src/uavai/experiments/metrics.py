@@ -27,7 +27,10 @@ def _letters(word: Sequence[Hashable] | np.ndarray) -> list[Hashable]:
     arr = np.asarray(word)
     if arr.ndim != 1 and arr.size:
         raise ValueError(f"a word must be 1-D, got shape {arr.shape}")
-    return [x.item() if isinstance(x, np.generic) else x for x in arr.tolist()] if arr.size else []
+    if not arr.size:
+        return []
+    out = arr.tolist()                      # Python scalars, except inside an object array
+    return [x.item() if isinstance(x, np.generic) else x for x in out] if arr.dtype == object else out
 
 
 def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
