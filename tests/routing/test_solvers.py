@@ -164,6 +164,12 @@ def test_ils_warm_start_from_a_route() -> None:
     for rounds in (0, 20):
         sol = solve(b, "ils", seed=1, initial=part, rounds=rounds)
         assert sol.metrics.completion_time_s <= budget + 1e-6
+    # required hotspots that the warm start leaves out are visited anyway, with or without a budget
+    rng = np.random.default_rng(0)
+    for budget in (None, 3000.0):
+        q = Problem([1000.0, 1000.0], rng.uniform(0, 2000, (15, 2)), np.full(15, 0.01), np.full(15, 60.0),
+                    required=[3, 7], weights=TSPWPParams(budget_s=budget))
+        assert {3, 7} <= set(solve(q, "ils", initial=[1, 2]).route.tolist())
     with pytest.raises(SolverError, match="ils: initial route: hotspot index 40 outside"):
         solve(p, "ils", initial=[3, 40])
     with pytest.raises(SolverError, match="ils: initial route: hotspot index 3 visited twice"):

@@ -211,7 +211,8 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     Warm start: ``initial``, a route (distinct hotspot indices, any subset, in order; e.g. the rest of
     a mission's route when replanning) is re-ordered by the same ILS and the prize-collecting step
     starts from it, instead of from a tour over every hotspot; hotspots it leaves out can still be
-    added. ``rounds``: the prize search's ruin-and-recreate rounds under a budget (default
+    added, and the required ones it leaves out are appended to it before the ILS. ``rounds``: the
+    prize search's ruin-and-recreate rounds under a budget (default
     :func:`uavai.routing.prize.prize_rounds`, scaled down with ``kicks`` below its default).
     """
     kicks = default_kicks(problem.n) if kicks is None else int(kicks)
@@ -236,6 +237,9 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
             initial = validate_route(initial, problem.n)
         except RouteError as exc:
             raise SolverError(f"ils: initial {exc}") from None
+        if problem.required is not None:        # required hotspots left out: appended, then re-ordered
+            missing = np.setdiff1d(np.asarray(problem.required, dtype=np.int64), initial)
+            initial = np.concatenate([initial, missing.astype(np.int64)])
     return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
                          time_limit_s=time_limit_s, accept=float(accept), candidates=candidates,
                          initial=initial, rounds=None if rounds is None else int(rounds))
