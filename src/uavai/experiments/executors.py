@@ -118,11 +118,14 @@ def _close(obj: Any) -> None:
 @contextmanager
 def _quiet_dask_logs() -> Iterator[None]:
     """Dask's own log lines (e.g. "Couldn't gather 1 keys, rescheduling" after a worker died: the
-    scheduler runs those tasks again) stay off the user's terminal; a failure reaches the user as the
-    sweep's one error line."""
+    scheduler runs those tasks again) stay off the user's terminal, and so do those of the event loop
+    under it (tornado's and asyncio's, e.g. a "Stream is closed" error of a connection to a killed
+    worker); a failure reaches the user as the sweep's one error line."""
     import distributed  # noqa: F401 - sets up its loggers (each with its own level)
 
-    names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+    roots = ("distributed", "tornado", "asyncio")
+    children = tuple(r + "." for r in roots)
+    names = [*roots, *(n for n in logging.root.manager.loggerDict if n.startswith(children))]
     loggers = [logging.getLogger(n) for n in names]
     before = [lg.level for lg in loggers]
     for lg in loggers:
