@@ -119,7 +119,9 @@ def test_other_errors_are_one_line(capsys, tmp_path, scenario):
         (("mission", path, "--method", "teleport"), "unknown method 'teleport'"),
         (("mission", path, "--method", "optimizer", "--slot", "0"), r"--slot: expected a finite number"),
         (("mission", path, "--method", "optimizer", "--slot", "1e-7", "--trajectory", tmp_path / "q.csv"),
-         r"trajectory: slot_s 1e-07 s gives"),
+         r"--slot 1e-07 s gives .* slots over the .* mission; at most 1,000,000"),
+        (("mission", path, "--method", "optimizer", "--uavs", "2", "--slot", "1e-7", "--trajectory",
+          tmp_path / "q2.csv"), r"--slot 1e-07 s gives .* slots over the .* mission; at most 1,000,000"),
         (("mission", path, "--method", "optimizer", "--model", tmp_path / "none.npz"), "none.npz"),
     ]:
         code, out, err = run(capsys, *args)

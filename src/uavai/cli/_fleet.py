@@ -92,10 +92,11 @@ def write_fleet_trajectory_csv(path: str, result: Any) -> int:
 
     import numpy as np
 
+    from uavai.cli._output import slot_trajectory
     from uavai.errors import UavaiError
     from uavai.fileio import atomic_write
 
-    qs = [u.trajectory() for u in result.uavs]
+    qs = [slot_trajectory(u) for u in result.uavs]
     if not all(np.all(np.isfinite(q)) for q in qs):
         raise UavaiError(f"{path}: the trajectory has a non-finite position or time; nothing written")
     with atomic_write(path, "w", encoding="utf-8", newline="") as fh:

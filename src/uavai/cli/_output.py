@@ -153,3 +153,14 @@ def print_result(result: dict[str, Any], as_json: bool, quiet: bool = False) -> 
         click.echo(json.dumps(result, allow_nan=False))
     else:
         click.echo(format_result(result, quiet))
+
+
+def slot_trajectory(result: Any) -> Any:
+    """``result.trajectory()``; a slot too short for the mission's length (known only once it has
+    flown) is one error naming ``--slot``."""
+    from uavai.errors import ParameterError, UavaiError
+
+    try:
+        return result.trajectory()
+    except ParameterError as exc:
+        raise UavaiError("--slot " + str(exc).removeprefix("trajectory: slot_s ")) from None

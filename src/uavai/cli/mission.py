@@ -29,10 +29,11 @@ def write_trajectory_csv(path: str, result) -> int:
     """q_u(t) of every slot as CSV rows ``slot,t_s,x_m,y_m`` (slot 1 = take-off); returns M."""
     import numpy as np
 
+    from uavai.cli._output import slot_trajectory
     from uavai.errors import UavaiError
     from uavai.fileio import atomic_write
 
-    q = result.trajectory()
+    q = slot_trajectory(result)
     if not np.all(np.isfinite(q)):
         raise UavaiError(f"{path}: the trajectory has a non-finite position or time; nothing written")
     with atomic_write(path, "w", encoding="utf-8", newline="") as fh:
