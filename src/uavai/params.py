@@ -88,12 +88,23 @@ def check_counts(what: str, values: Any) -> tuple[int, ...]:
     return out
 
 
+def is_finite_number(value: Any) -> bool:
+    """A real number (int or float, not bool) that is finite as a float: an integer too large for a
+    float (a JSON literal of 400 digits, say) is not."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def check_range(
     owner: str, name: str, value: Any, lo: float | None = None, hi: float | None = None,
     *, lo_open: bool = False, hi_open: bool = False,
 ) -> None:
     """Raise :class:`ParameterError` naming ``owner.name``, the expected range and the value."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = is_finite_number(value)
     if ok and lo is not None:
         ok = value > lo if lo_open else value >= lo
     if ok and hi is not None:

@@ -61,6 +61,10 @@ def test_schedule_is_in_time_order_ties_kept():
     ([{"time_s": float("nan"), "kind": "disappear", "id": "h001"}],
      r"events\[0\]\.time_s: expected a finite"),
     ([{"time_s": -2, "kind": "disappear", "id": "h001"}], r"events\[0\]: .*time_s must be >= 0, got -2"),
+    ([{"time_s": 10**400, "kind": "disappear", "id": "h001"}],          # an integer no float can hold
+     r"events\[0\]\.time_s: expected a finite number, got 10{30}"),
+    ([{"time_s": 1, "kind": "appear", "id": "h099", "x": -10**400, "y": 2, "users": [USER]}],
+     r"events\[0\]\.x: expected a finite number, got -10{30}"),
     ([{"time_s": 1, "kind": "disappear", "id": ""}], r"events\[0\]\.id: expected a non-empty string"),
     ([{"time_s": 1, "kind": "disappear", "id": "depot"}], r"the depot cannot appear"),
     ([{"time_s": 1, "kind": "users", "id": "h001", "users": []}],

@@ -66,6 +66,7 @@ BROKEN = {
     "huge_integer.json": r"hotspots\[0\]\.x: expected a number in \[0, 2000\]" + W
                          + r", got 111111111111\.\.\. \(5000 digits, overflows to infinity\)$",
     "params_huge_area.json": r"params\.width_m: expected a number <= 1e\+08, got 1e\+308$",
+    "params_integer_beyond_float.json": r"params\.user_radius_m: expected a finite number, got 10{36}\.\.\.$",
     "huge_n_users.json": r"hotspots\[0\]\.n_users: expected an integer <= 10000, got 1000000000000$",
     "params_users_mean_huge.json": r"params\.users_mean: expected a number <= 10000, got 1000000000000\.0$",
     "params_requests_mean_huge.json": r"params\.requests_mean: expected a number <= 1e\+06, got 1e\+30$",

@@ -97,6 +97,8 @@ def test_trajectory_from_json() -> None:
                               "completion_time_s": float("nan")})
     assert t == Trajectory("ain", ("a", "b"), 5.0, None)
     assert trajectory_from_json({"served": ["a"], "method": "ql"}).route == ("a",)
+    big = trajectory_from_json({"route": ["a"], "distance_m": 10**400, "completion_time_s": -10**400})
+    assert (big.distance_m, big.completion_time_s) == (None, None)        # no float holds them
     with pytest.raises(Exception, match="expected a 'route'"):
         trajectory_from_json({"route": [1, 2]})
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from uavai.errors import ScenarioError
 from uavai.network.scenario import DEPOT_ID, HotspotMap, Scenario, Users, draw_users, make_maps
-from uavai.params import MAX_DEMAND_MBIT, MAX_TIME_S, ScenarioParams, check_int
+from uavai.params import MAX_DEMAND_MBIT, MAX_TIME_S, ScenarioParams, check_int, is_finite_number
 
 APPEAR, DISAPPEAR, USERS = "appear", "disappear", "users"
 #: Most fresh hotspots (on no map) a generated schedule may add: ten times the test map, so that an
@@ -42,8 +42,7 @@ _KEYS = {APPEAR: {"time_s", "kind", "id", "x", "y", "users"},
 
 
 def _number(value: Any, where: str) -> float:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok:
+    if not is_finite_number(value):
         raise ScenarioError(f"{where}: expected a finite number, got {value!r}")
     return float(value)
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavai.errors import ScenarioError
-from uavai.params import MAX_HOTSPOTS, ScenarioParams, check_int
+from uavai.params import MAX_HOTSPOTS, ScenarioParams, check_int, is_finite_number
 
 #: Map kinds, the paper's test map first (the default).
 MAP_KINDS = ("test", "train", "uniform", "clustered")
@@ -121,8 +121,7 @@ class MapSpec:
         if self.clusters > MAX_MAP_HOTSPOTS:
             raise ScenarioError(f"clusters: at most {MAX_MAP_HOTSPOTS:,}, got {self.clusters:,}")
         s = self.cluster_sigma_m
-        if s is not None and not (isinstance(s, int | float) and not isinstance(s, bool)
-                                  and math.isfinite(s) and s > 0):
+        if s is not None and not (is_finite_number(s) and s > 0):
             raise ScenarioError(f"cluster sigma: expected a finite number of metres > 0, got {s!r}")
 
     def default_size(self, params: ScenarioParams) -> int | None:

@@ -38,6 +38,7 @@ from uavai.params import (
     ChannelParams,
     ScenarioParams,
     UAVParams,
+    is_finite_number,
 )
 
 #: Version written by :func:`save_scenario` (the only one there is).
@@ -216,8 +217,7 @@ def _area(data: Any) -> tuple[float, float, float]:
     out = []
     for name in ("width_m", "height_m", "user_radius_m"):
         value = params.get(name) if isinstance(params, dict) else None
-        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-        out.append(float(value) if ok else float(getattr(defaults, name)))
+        out.append(float(value) if is_finite_number(value) else float(getattr(defaults, name)))
     return out[0], out[1], out[2]
 
 

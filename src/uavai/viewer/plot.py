@@ -5,7 +5,6 @@ share one map."""
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.network.scenario import Scenario
+from uavai.params import is_finite_number
 from uavai.viewer import draw
 
 #: File types :func:`plot_plan` writes.
@@ -47,8 +47,7 @@ class Trajectory:
 
 def _number(doc: dict, key: str) -> float | None:
     value = doc.get(key)
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    return float(value) if ok else None
+    return float(value) if is_finite_number(value) else None
 
 
 def trajectory_from_json(doc: Any, where: str = "plan") -> Trajectory:
