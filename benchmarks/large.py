@@ -11,7 +11,8 @@ included: a reference's distance matrix counts) and the process's peak resident 
 - ``ils``: ``uavai.routing.solvers.solve(problem, "ils", seed=s)`` with its defaults; above the
   routing limit (``uavai.params.MAX_ROUTED_HOTSPOTS``, docs/limits.md) a ``Problem`` cannot be built,
   and the figure is that of ils' tour stage, ``optimise_points`` with the options ``ils`` passes
-  (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, Or-3opt): with prizes this
+  (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, Or-3opt or, from
+  ``LK_FROM`` nodes, the LK step and double-bridge kicks): with prizes this
   large the prize step after it keeps every hotspot;
 - ``ils-alpha`` / ``ils-nearest``: ``ils`` with ``candidates="alpha"`` / ``"nearest"`` (the
   alpha-nearness lists of :mod:`uavai.routing.candidates`, or the k-d tree's nearest points);
@@ -62,11 +63,12 @@ if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
         cpu = time.process_time() - t
         order = np.r_[0, sol.route + 1]
     else:                                   # beyond the routing limit: ils' tour stage on the points
-        from uavai.routing.heuristics import ACCEPT, OR3OPT_FROM, default_kicks, default_stall
+        from uavai.routing.heuristics import ACCEPT, OR3OPT_FROM, _lk_options, default_kicks, default_stall
         from uavai.routing.local_search import optimise_points
         t = time.process_time()
         order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n),
-                                seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **opts)
+                                seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM,
+                                **_lk_options(None, len(pts)), **opts)
         cpu = time.process_time() - t
 elif solver == "elkai":
     from elkai import _elkai

@@ -30,9 +30,26 @@ ACCEPT = 0.3
 (measured better than 'only when not longer' from N = 200 up; docs/optimizer.md)."""
 
 
-def default_kicks(n: int) -> int:
-    """ILS kick cap for ``n`` hotspots (the stall rule usually stops it earlier; docs/optimizer.md)."""
+def default_kicks(n: int, lk: bool | None = None) -> int:
+    """ILS kick cap for ``n`` hotspots: :data:`KICKS_PER_NODE` n, or with the LK step (``lk``; None:
+    :func:`default_lk` of the n + 1 nodes of the closed tour) :func:`lk_kicks_per_node` n (the stall
+    rule may stop either earlier; docs/optimizer.md)."""
+    if default_lk(n + 1) if lk is None else lk:
+        return round(lk_kicks_per_node(n) * n)
     return KICKS_PER_NODE * n
+
+
+def lk_kicks_per_node(n: int) -> float:
+    """Kicks per node of the ILS with the LK step: 4 (n / 1000)^0.4, clipped to [4, 10] (4 up to
+    1000 nodes, 10 from 10,000: a kick costs about 230 microseconds there, a run 1 s at n = 1000 and
+    23 s at n = 10,000; the tour of 10,000 gained 0.05 % from 4 to 10 per node, docs/optimizer.md)."""
+    return min(10.0, max(4.0, 4.0 * (n / 1000.0) ** 0.4))
+
+
+def default_lk(m: int) -> bool:
+    """Whether the ILS on a tour of ``m`` nodes uses the LK step (depth :data:`LK_DEPTH`) and
+    double-bridge kicks: from :data:`LK_FROM` nodes on."""
+    return LK_FROM is not None and m >= LK_FROM
 
 
 def default_stall(n: int) -> int:
@@ -50,6 +67,14 @@ STALL_DIV = 40
 OR3OPT_FROM = 500
 """Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
 not at N = 100)."""
+LK_FROM: int | None = 500
+"""From this many nodes the ILS's local search is the LK step with a sequential 3-opt basis move
+(``optimise_points(lk_depth=LK_DEPTH)``, in place of Or-3opt) and its kicks double bridges
+(``kick="bridge"``), with :func:`lk_kicks_per_node` kicks per node (measured better at equal CPU at
+500, 1000 and 10,000 nodes; tours of fewer nodes are those of the previous version;
+docs/optimizer.md, fourth round). None: never."""
+LK_DEPTH = 25
+"""Most 3-opt basis moves in one LK chain."""
 ALPHA_FROM: int | None = None
 """``candidates=None`` takes the alpha-nearness lists from this many nodes on (None: never; measured
 not to pay in the present ILS, docs/optimizer.md)."""
@@ -97,9 +122,14 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
     return tour[tour != origin - 1]
 
 
+def _lk_options(lk: bool | None, m: int) -> dict:
+    """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``)."""
+    return {"lk_depth": LK_DEPTH, "kick": "bridge"} if (default_lk(m) if lk is None else lk) else {}
+
+
 def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, stall: int, seed: int,
                    has_start: bool, accept: float, deadline: float | None = None,
-                   candidates: str | None = None) -> np.ndarray:
+                   candidates: str | None = None, lk: bool | None = None) -> np.ndarray:
     """:func:`reorder` on the extended points ``pts`` (:func:`uavai.routing.prize.extended_points`):
     ILS from the route's order with distances from coordinates (no matrix)."""
     route = np.asarray(route, dtype=np.int64)
@@ -111,7 +141,8 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
         m = len(nodes)
         out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
                               fixed_edge=(m - 1, 0), accept=accept, or3opt=m >= OR3OPT_FROM,
-                              time_limit_s=time_limit, candidates=candidates or default_candidates(m))
+                              time_limit_s=time_limit, candidates=candidates or default_candidates(m),
+                              **_lk_options(lk, m))
         out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
         if out[-1] != m - 1:
             out[1:] = out[1:][::-1]
@@ -119,14 +150,16 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
     nodes = np.concatenate([[0], route + 1])
     out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
                           seed=seed, accept=accept, or3opt=len(nodes) >= OR3OPT_FROM,
-                          time_limit_s=time_limit, candidates=candidates or default_candidates(len(nodes)))
+                          time_limit_s=time_limit, candidates=candidates or default_candidates(len(nodes)),
+                          **_lk_options(lk, len(nodes)))
     out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
     return nodes[out[1:]] - 1
 
 
 def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighbours: int,
                   time_limit_s: float | None, accept: float, candidates: str | None,
-                  initial: np.ndarray | None = None, rounds: int | None = None) -> np.ndarray:
+                  initial: np.ndarray | None = None, rounds: int | None = None,
+                  lk: bool | None = None) -> np.ndarray:
     """``ils``: greedy-edge tour, ILS with the stall rule, prize collecting (all from coordinates).
     With ``initial`` (a route): that route re-ordered by the ILS instead of a tour over every hotspot."""
     n = problem.n
@@ -138,12 +171,12 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
     m = n + 2 if has_start else n + 1
     if initial is not None:
         route = reorder_points(pts, initial, n, kicks=kicks, stall=stall, seed=seed, has_start=has_start,
-                               accept=accept, deadline=deadline, candidates=candidates)
+                               accept=accept, deadline=deadline, candidates=candidates, lk=lk)
     else:
         tour = optimise_points(pts[:m], None, max_kicks=kicks, stall_kicks=stall, seed=seed,
                                fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
                                accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
-                               candidates=candidates or default_candidates(m))
+                               candidates=candidates or default_candidates(m), **_lk_options(lk, m))
         tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
         if has_start:
             if tour[1] != n + 1:
@@ -154,14 +187,15 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
 
     def reoptimise(r: np.ndarray) -> np.ndarray:
         return reorder_points(pts, r, n, kicks=kicks // 4, stall=stall, seed=seed, has_start=has_start,
-                              accept=accept, deadline=deadline, candidates=candidates)
+                              accept=accept, deadline=deadline, candidates=candidates, lk=lk)
 
     def polish(r: np.ndarray) -> np.ndarray:
         return reorder_points(pts, r, n, kicks=0, stall=0, seed=seed, has_start=has_start,
-                              accept=accept, deadline=deadline, candidates=candidates)
+                              accept=accept, deadline=deadline, candidates=candidates, lk=lk)
 
     if rounds is None:      # the prize search's rounds under a budget: prize_rounds(n), fewer if fewer kicks
-        rounds = prize_rounds(n) * min(kicks, default_kicks(n)) // max(default_kicks(n), 1)
+        full = default_kicks(n, lk)
+        rounds = prize_rounds(n) * min(kicks, full) // max(full, 1)
     return prize_collect(problem, route, reoptimise, polish=polish, perturbations=rounds,
                          deadline=deadline, seed=seed)
 
@@ -196,9 +230,11 @@ def solve_two_opt(problem: Problem, seed: int = 0) -> np.ndarray:
 def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neighbours: int = 10,
               time_limit_s: float | None = None, accept: float = ACCEPT,
               stall: int | None = None, candidates: str | None = None,
-              initial: np.ndarray | None = None, rounds: int | None = None) -> np.ndarray:
-    """Iterated local search from the coordinates: greedy-edge start, 2-opt + Or-opt + Or-3opt with
-    the K = ``neighbours`` nearest points (k-d tree), double-bridge kicks, then prize collecting.
+              initial: np.ndarray | None = None, rounds: int | None = None,
+              lk: bool | None = None) -> np.ndarray:
+    """Iterated local search from the coordinates: greedy-edge start, 2-opt + Or-opt with the
+    K = ``neighbours`` nearest points (k-d tree) and segment-swap kicks (from :data:`LK_FROM` nodes:
+    the LK step with a sequential 3-opt basis move and double-bridge kicks), then prize collecting.
 
     Stops after ``stall`` kicks in a row without a shorter tour (default :func:`default_stall`) or
     after ``kicks`` kicks (default :func:`default_kicks`): same seed, same route. ``time_limit_s``
@@ -206,7 +242,9 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     machine's speed. ``accept``: a kicked tour longer by at most this many mean edge lengths still
     becomes the current tour (default 0.3). ``candidates``: the search's candidate lists, ``"nearest"``
     (the K nearest points) or ``"alpha"`` (the 5 alpha-nearest, :mod:`uavai.routing.candidates`);
-    default :func:`default_candidates` of the tour's size.
+    default :func:`default_candidates` of the tour's size. ``lk``: the LK step with a sequential
+    3-opt basis move and double-bridge kicks instead of Or-3opt and segment swaps (default
+    :func:`default_lk` of the tour's size: from :data:`LK_FROM` nodes).
 
     Warm start: ``initial``, a route (distinct hotspot indices, any subset, in order; e.g. the rest of
     a mission's route when replanning) is re-ordered by the same ILS and the prize-collecting step
@@ -215,7 +253,12 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     prize search's ruin-and-recreate rounds under a budget (default
     :func:`uavai.routing.prize.prize_rounds`, scaled down with ``kicks`` below its default).
     """
-    kicks = default_kicks(problem.n) if kicks is None else int(kicks)
+    if lk is not None and not isinstance(lk, (bool, np.bool_)):
+        raise SolverError(f"ils: expected lk true, false or None, got {lk!r}")
+    lk = None if lk is None else bool(lk)
+    if lk is None:
+        lk = default_lk(problem.n + 2 if problem.start is not None else problem.n + 1)
+    kicks = default_kicks(problem.n, lk) if kicks is None else int(kicks)
     stall = default_stall(problem.n) if stall is None else int(stall)
     if kicks < 0:
         raise SolverError(f"ils: expected kicks >= 0, got {kicks}")
@@ -242,4 +285,4 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
             initial = np.concatenate([initial, missing.astype(np.int64)])
     return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
                          time_limit_s=time_limit_s, accept=float(accept), candidates=candidates,
-                         initial=initial, rounds=None if rounds is None else int(rounds))
+                         initial=initial, rounds=None if rounds is None else int(rounds), lk=lk)

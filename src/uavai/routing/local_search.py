@@ -16,6 +16,10 @@ accept=0.0, or3opt=False, stall_kicks=0) -> tour``
     in a row did not improve the best tour. Deterministic for a seed (own splitmix64 generator, no
     global state). ``fixed_edge=(a, b)`` is an edge that is in the input tour and that no move removes.
 
+    :func:`optimise_points` also takes ``lk_depth`` (an LK step whose basis move is a sequential
+    3-opt move evaluated from tour positions, in place of Or-3opt) and ``kick="bridge"`` (a double
+    bridge of three adjacent blocks instead of the swap of two).
+
 ``improve_path(cost, path, *, max_kicks=0, seed=0, ...) -> path``
     The same for an open path whose endpoints ``path[0]`` and ``path[-1]`` stay fixed: solved as the
     closed tour with the edge (path[-1], path[0]) fixed.
@@ -40,12 +44,28 @@ from uavai.errors import SolverError
 from uavai.jit import interpreting, njit
 from uavai.routing.candidates import ALPHA_K, POOL, alpha_candidates
 
-__all__ = ["CANDIDATES", "improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
+__all__ = ["CANDIDATES", "KICKS", "improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
            "neighbour_lists_xy", "optimise_points", "search_candidates", "tour_length", "tour_length_xy"]
 
 CANDIDATES = ("nearest", "alpha")
 """Candidate lists of :func:`optimise_points`: the K nearest points, or the 5 alpha-nearest
 (:mod:`uavai.routing.candidates`)."""
+
+KICKS = ("segment", "bridge")
+"""Kicks of :func:`optimise_points`: two adjacent blocks swapped (A B C D -> A C B D, three edges
+change: an Or-3opt move), or three adjacent blocks in reverse order (A B C D E -> A D C B E, a
+double bridge: four edges change)."""
+
+KICK_BLOCK = 50
+"""Blocks of a kick: 1 to 50 nodes each (docs/optimizer.md, ILS settings)."""
+
+LK_BREADTH = 5
+"""The LK step (``lk_depth`` > 0) scans the first 5 candidates of t2 at its first level, all K at
+deeper levels (docs/optimizer.md, fourth round)."""
+
+LK_WINDOW = 250
+"""A non-closing 3-opt move of the LK step is applied only when t3 and t5 lie within 250 tour
+positions of t2: its flips stay short on the array tour (docs/optimizer.md, fourth round)."""
 
 _EPS = 1e-10
 
@@ -226,7 +246,200 @@ def _or3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, queue, inq, ht, jr, jn) 
 
 
 @njit(cache=True)
-def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq, ht, jr, jn, seg) -> float:
+def _forbidden(u: int, v: int, fa: int, fb: int, added: np.ndarray) -> bool:
+    """Whether the tour edge (u, v) may not be removed: the fixed edge, or an edge the current chain
+    added (``added``: row w = [chain id, up to two nodes joined to w by the chain]; the id of the
+    current chain in row n)."""
+    if _is_fixed(u, v, fa, fb):
+        return True
+    return added[u, 0] == added[len(added) - 1, 0] and (added[u, 1] == v or added[u, 2] == v)
+
+
+@njit(cache=True)
+def _mark_added(added: np.ndarray, u: int, v: int) -> None:
+    """Record the edge (u, v) as added by the current chain (a node has at most two: they stay in
+    the tour)."""
+    c = added[len(added) - 1, 0]
+    for w, x in ((u, v), (v, u)):
+        if added[w, 0] != c:
+            added[w, 0] = c
+            added[w, 1] = x
+            added[w, 2] = -1
+        else:
+            added[w, 2] = x
+
+
+@njit(cache=True)
+def _apply3(tour, pos, kind, t1, t2, t3, t4, t5, t6, stk, ns, jr, jn) -> int:
+    """Apply the sequential move of ``kind`` (0: the 2-opt t1 t2 t3 t4; 1-4: the 3-opt reconnections
+    of :func:`_lk3opt`) as 2-opt moves, each logged on the undo stack ``stk`` from row ``ns``;
+    returns the new stack height."""
+    if kind == 0 or kind == 1 or kind == 2:
+        _move2(tour, pos, t1, t2, t4, t3, jr, jn)
+        stk[ns, 0], stk[ns, 1], stk[ns, 2], stk[ns, 3] = t1, t2, t4, t3
+        ns += 1
+        if kind != 0:
+            _move2(tour, pos, t1, t4, t6, t5, jr, jn)
+            stk[ns, 0], stk[ns, 1], stk[ns, 2], stk[ns, 3] = t1, t4, t6, t5
+            ns += 1
+    elif kind == 3:
+        _move2(tour, pos, t1, t2, t3, t4, jr, jn)
+        stk[ns, 0], stk[ns, 1], stk[ns, 2], stk[ns, 3] = t1, t2, t3, t4
+        _move2(tour, pos, t1, t3, t6, t5, jr, jn)
+        stk[ns + 1, 0], stk[ns + 1, 1], stk[ns + 1, 2], stk[ns + 1, 3] = t1, t3, t6, t5
+        _move2(tour, pos, t3, t5, t2, t4, jr, jn)
+        stk[ns + 2, 0], stk[ns + 2, 1], stk[ns + 2, 2], stk[ns + 2, 3] = t3, t5, t2, t4
+        ns += 3
+    else:
+        _move2(tour, pos, t1, t2, t6, t5, jr, jn)
+        stk[ns, 0], stk[ns, 1], stk[ns, 2], stk[ns, 3] = t1, t2, t6, t5
+        _move2(tour, pos, t2, t5, t3, t4, jr, jn)
+        stk[ns + 1, 0], stk[ns + 1, 1], stk[ns + 1, 2], stk[ns + 1, 3] = t2, t5, t3, t4
+        ns += 2
+    return ns
+
+
+@njit(cache=True)
+def _close(tour, pos, kind, t1, t2, t3, t4, t5, t6, stk, ns, jr, jn, queue, inq, ht, touched,
+           n_touched) -> None:
+    """Apply the closing move of an LK chain and queue every node the chain touched."""
+    _apply3(tour, pos, kind, t1, t2, t3, t4, t5, t6, stk, ns, jr, jn)
+    for v in (t3, t4, t5, t6):
+        if v >= 0:
+            _push(queue, inq, ht, v)
+    for q in range(n_touched):
+        _push(queue, inq, ht, touched[q])
+
+
+@njit(cache=True)
+def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr, jn,
+            stk, added, touched) -> float:
+    """LK step from the tour edge (t1, t2) whose basis move is a sequential 3-opt move, evaluated
+    from tour positions alone, without tentative flips (Lin & Kernighan 1973; Helsgaun 2000 §5).
+
+    ``lko`` = [depth, first-level breadth, window]. With t2 next to t1 (orientation dr: succ = the
+    next node in that direction, off(v) = the position of v counted from t2 in direction dr):
+    t3 among the first ``breadth`` candidates of t2 (at deeper levels all K) with
+    g1 = G - c(t2, t3) > 0 (G = c(t1, t2) at the first level), t4 either tour neighbour of t3, t5
+    among the candidates of t4 with g3 = g1 + c(t3, t4) - c(t4, t5) > 0 and t6 a tour neighbour of
+    t5. The removed edges (t1, t2), (t3, t4), (t5, t6) and the added (t2, t3), (t4, t5), (t6, t1)
+    make a tour in exactly these cases (t4 = pred(t3) splits the path t2 .. t1 into t2 .. t4 and
+    t3 .. t1; t4 = succ(t3) into t2 .. t3 and t4 .. t1):
+
+    - kind 0: t4 = pred(t3), closed by (t4, t1) at once (a 2-opt move);
+    - kind 1: t4 = pred(t3), t5 before t4, t6 = succ(t5): t1 t6..t4 t5..t2 t3..;
+    - kind 2: t4 = pred(t3), t5 after t3 (not t1), t6 = pred(t5): t1 t6..t3 t2..t4 t5..;
+    - kind 3: t4 = succ(t3), t5 before t3, t6 = succ(t5): t1 t6..t3 t2..t5 t4.. (Or-3opt);
+    - kind 4: t4 = succ(t3), t5 after t2 up to t3, t6 = pred(t5): t1 t6..t2 t3..t5 t4...
+
+    The first move whose closing gain g3 + c(t5, t6) - c(t6, t1) is > 0 is applied (as 2-opt moves)
+    and its gain returned. If none closes, the move with the largest gain before its closing edge,
+    g4 = g3 + c(t5, t6), is applied when g4 exceeds c(t6, its nearest candidate) (else no next level
+    can gain) and t3, t5 lie within ``window`` tour positions of t2 (its flips stay short), and the
+    chain goes on from the edge (t1, t6) with G = g4, at most ``depth`` levels; an edge the chain
+    added is never removed. A chain that does not close with a gain is undone (its 2-opt moves
+    reversed in reverse order) and 0 returned.
+    """
+    n = len(tour)
+    depth = lko[0]
+    k_near = min(lko[1], neigh.shape[1])
+    window = lko[2] if lko[2] > 0 else n
+    if _is_fixed(t1, t2, fa, fb):
+        return 0.0
+    g0 = _c(cost, xy, t1, t2)
+    ns = 0
+    added[n, 0] += 1                          # a new chain: the marks of the previous ones are void
+    touched[0] = t1
+    n_touched = 1
+    for level in range(depth):
+        if level == 1:
+            k_near = neigh.shape[1]
+        last = level == depth - 1
+        dr = 1 if tour[(pos[t1] + 1) % n] == t2 else -1
+        p2 = pos[t2]
+        touched[n_touched] = t2
+        n_touched += 1
+        open_g = _EPS
+        o_kind = -1
+        o3 = o4 = o5 = o6 = -1
+        succ2 = tour[(p2 + dr) % n]
+        for k3 in range(k_near):
+            t3 = neigh[t2, k3]
+            g1 = g0 - _c(cost, xy, t2, t3)
+            if g1 <= _EPS:
+                break
+            if t3 == t1 or t3 == succ2:
+                continue
+            off3 = ((pos[t3] - p2) * dr) % n
+            near3 = min(off3, n - off3) <= window
+            for x4 in range(2):
+                if x4 == 0:
+                    t4 = tour[(pos[t3] - dr) % n]
+                else:
+                    t4 = tour[(pos[t3] + dr) % n]
+                if t4 == t1 or _forbidden(t3, t4, fa, fb, added):
+                    continue
+                g2 = g1 + _c(cost, xy, t3, t4)
+                if x4 == 0 and g2 - _c(cost, xy, t4, t1) > _EPS:
+                    _close(tour, pos, 0, t1, t2, t3, t4, -1, -1, stk, ns, jr, jn, queue, inq, ht,
+                           touched, n_touched)
+                    return g2 - _c(cost, xy, t4, t1)
+                for k5 in range(k_near):
+                    t5 = neigh[t4, k5]
+                    g3 = g2 - _c(cost, xy, t4, t5)
+                    if g3 <= _EPS:
+                        break
+                    if t5 == t3 or t5 == t1:
+                        continue
+                    off5 = ((pos[t5] - p2) * dr) % n
+                    for x6 in range(2):
+                        if x4 == 0:
+                            if off5 < off3 - 1 and x6 == 0:
+                                kind = 1
+                            elif off5 > off3 and x6 == 1:
+                                kind = 2
+                            else:
+                                continue
+                        else:
+                            if off5 < off3 and x6 == 0:
+                                kind = 3
+                            elif 0 < off5 <= off3 and x6 == 1:
+                                kind = 4
+                            else:
+                                continue
+                        if x6 == 0:
+                            t6 = tour[(pos[t5] + dr) % n]
+                        else:
+                            t6 = tour[(pos[t5] - dr) % n]
+                        if t6 == t4 or _forbidden(t5, t6, fa, fb, added):
+                            continue
+                        g4 = g3 + _c(cost, xy, t5, t6)
+                        gain = g4 - _c(cost, xy, t6, t1)
+                        if gain > _EPS:
+                            _close(tour, pos, kind, t1, t2, t3, t4, t5, t6, stk, ns, jr, jn, queue, inq,
+                                   ht, touched, n_touched)
+                            return gain
+                        if (not last and g4 > open_g and near3 and min(off5, n - off5) <= window
+                                and g4 > _c(cost, xy, t6, neigh[t6, 0]) + _EPS):
+                            open_g = g4
+                            o_kind, o3, o4, o5, o6 = kind, t3, t4, t5, t6
+        if o_kind < 0:
+            break
+        ns = _apply3(tour, pos, o_kind, t1, t2, o3, o4, o5, o6, stk, ns, jr, jn)
+        _mark_added(added, t2, o3)
+        _mark_added(added, o4, o5)
+        touched[n_touched], touched[n_touched + 1], touched[n_touched + 2] = o3, o4, o5
+        n_touched += 3
+        t2 = o6
+        g0 = open_g
+    for q in range(ns - 1, -1, -1):           # undo: each 2-opt move (a, a2, b, b2) by (a, b, a2, b2)
+        _move2(tour, pos, stk[q, 0], stk[q, 2], stk[q, 1], stk[q, 3], jr, jn)
+    return 0.0
+
+
+@njit(cache=True)
+def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn, seg,
+                  stk, added, touched) -> float:
     """Apply the first improving 2-opt, Or-3opt (when ``or3``) or Or-opt move around node ``a``;
     return its gain (0 if none)."""
     n = len(tour)
@@ -260,7 +473,12 @@ def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq
                     return gain
         if not or_opt or n < 8:
             continue
-        if or3:
+        if lko[0] > 0:
+            gain = _lk3opt(cost, xy, neigh, tour, pos, a, a2, fa, fb, lko, queue, inq, ht, jr, jn,
+                           stk, added, touched)
+            if gain > 0.0:
+                return gain
+        elif or3:
             gain = _or3opt(cost, xy, neigh, tour, pos, a, a2, fa, fb, queue, inq, ht, jr, jn)
             if gain > 0.0:
                 return gain
@@ -317,18 +535,21 @@ def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq
 
 
 @njit(cache=True)
-def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht, jr, jn) -> float:
+def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
+                  added) -> float:
     """Run until the queue of active nodes is empty; return the total gain."""
     n = len(tour)
     seg = np.empty(3, dtype=np.int64)
+    stk = np.empty((3 * max(lko[0], 1), 4), dtype=np.int64)
+    touched = np.empty(1 + 4 * max(lko[0], 1), dtype=np.int64)
     total = 0.0
     while ht[0] < ht[1]:
         a = queue[ht[0] % n]
         ht[0] += 1
         inq[a] = False
         while True:
-            g = _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, queue, inq, ht,
-                              jr, jn, seg)
+            g = _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht,
+                              jr, jn, seg, stk, added, touched)
             if g <= 0.0:
                 break
             total += g
@@ -369,7 +590,53 @@ def _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht
 
 
 @njit(cache=True)
-def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3) -> None:
+def _bridge4(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf) -> float:
+    """Reverse the order of three adjacent short blocks B, C, D after a random position, each block
+    keeping its orientation: A B C D E -> A D C B E (a double bridge: four edges change, a move that
+    no sequential 3-opt move undoes).
+
+    Queues the eight endpoints of the changed edges and returns the length change (inf when the cut
+    would remove the fixed edge: then nothing changes). ``buf``: scratch of 3 ``max_block`` entries.
+    """
+    n = len(tour)
+    i = _randint(state, n)
+    l1 = 1 + _randint(state, max_block)
+    l2 = 1 + _randint(state, max_block)
+    l3 = 1 + _randint(state, max_block)
+    a_end = tour[i]
+    b_start = tour[(i + 1) % n]
+    b_end = tour[(i + l1) % n]
+    c_start = tour[(i + l1 + 1) % n]
+    c_end = tour[(i + l1 + l2) % n]
+    d_start = tour[(i + l1 + l2 + 1) % n]
+    d_end = tour[(i + l1 + l2 + l3) % n]
+    e_start = tour[(i + l1 + l2 + l3 + 1) % n]
+    if (_is_fixed(a_end, b_start, fa, fb) or _is_fixed(b_end, c_start, fa, fb)
+            or _is_fixed(c_end, d_start, fa, fb) or _is_fixed(d_end, e_start, fa, fb)):
+        return np.inf
+    delta = (_c(cost, xy, a_end, d_start) + _c(cost, xy, d_end, c_start) + _c(cost, xy, c_end, b_start)
+             + _c(cost, xy, b_end, e_start)
+             - _c(cost, xy, a_end, b_start) - _c(cost, xy, b_end, c_start) - _c(cost, xy, c_end, d_start)
+             - _c(cost, xy, d_end, e_start))
+    m = 0
+    for k in range(l3):
+        buf[m] = tour[(i + l1 + l2 + 1 + k) % n]
+        m += 1
+    for k in range(l2):
+        buf[m] = tour[(i + l1 + 1 + k) % n]
+        m += 1
+    for k in range(l1):
+        buf[m] = tour[(i + 1 + k) % n]
+        m += 1
+    for k in range(m):
+        _put(tour, pos, (i + 1 + k) % n, buf[k], jr, jn)
+    for v in (a_end, b_start, b_end, c_start, c_end, d_start, d_end, e_start):
+        _push(queue, inq, ht, v)
+    return delta
+
+
+@njit(cache=True)
+def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko) -> None:
     """Local search from every node, in sweeps until one finds nothing (a reversal can make a move
     feasible at a node whose bit is off; the last sweep makes the tour a true local optimum)."""
     n = len(tour)
@@ -378,17 +645,18 @@ def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3) -> None:
     ht = np.zeros(2, dtype=np.int64)
     jr = np.empty(0, dtype=np.int64)
     jn = np.zeros(1, dtype=np.int64)
+    added = np.zeros((n + 1 if lko[0] > 0 else 1, 3), dtype=np.int64)
     while True:
         for i in range(n):
             _push(queue, inq, ht, tour[i])
-        if _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht,
-                         jr, jn) <= 0.0:
+        if _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+                         jr, jn, added) <= 0.0:
             break
 
 
 @njit(cache=True)
-def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, n_kicks, stall_kicks,
-           state, accept, stats, block) -> None:
+def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko, n_kicks, stall_kicks,
+           state, accept, stats, block, kick) -> None:
     """Up to ``n_kicks`` kicks (blocks of 1..``block`` nodes), each followed by local search from the
     touched nodes (resumable).
 
@@ -399,13 +667,14 @@ def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, n_kicks, 
     changed positions. Stops early once ``stall_kicks`` (> 0) kicks in a row did not improve the best.
     """
     n = len(tour)
-    max_block = min(block, (n - 2) // 3)
+    max_block = min(block, (n - 2) // 3) if kick == 0 else min(block, (n - 2) // 4)
     queue = np.empty(n, dtype=np.int64)
     inq = np.zeros(n, dtype=np.bool_)
     ht = np.zeros(2, dtype=np.int64)
     jr = np.empty(max(4096, 4 * n), dtype=np.int64)
     jn = np.zeros(1, dtype=np.int64)
-    buf = np.empty(2 * max_block, dtype=np.int64)
+    buf = np.empty(3 * max_block, dtype=np.int64)
+    added = np.zeros((n + 1 if lko[0] > 0 else 1, 3), dtype=np.int64)
     cur_len = stats[2]
     best_len = stats[3]
     for _ in range(n_kicks):
@@ -414,10 +683,14 @@ def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, n_kicks, 
         stats[0] += 1
         stats[1] += 1
         jn[0] = 0
-        delta = _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
+        if kick == 0:
+            delta = _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
+        else:
+            delta = _bridge4(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
-        delta -= _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, queue, inq, ht, jr, jn)
+        delta -= _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+                               jr, jn, added)
         full = jn[0] > len(jr)
         if delta <= 0.0 or delta <= accept * best_len / n:
             if full:
@@ -659,14 +932,16 @@ def _fixed(tour: np.ndarray, fixed_edge: tuple[int, int] | None) -> tuple[int, i
 
 def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarray, fa: int, fb: int, *,
             or_opt: bool, or3: bool, max_kicks: int, stall_kicks: int, seed: int, accept: float,
-            deadline: float | None = None) -> np.ndarray:
+            deadline: float | None = None, lko: np.ndarray | None = None, kick: int = 0,
+            block: int = 50) -> np.ndarray:
     """Local search, then the kicks in chunks (the same tour whatever the chunking), stopped by
     ``max_kicks``, ``stall_kicks`` or ``deadline`` (``time.perf_counter`` value, checked per chunk)."""
     n = len(tour)
+    lko = np.zeros(3, dtype=np.int64) if lko is None else lko
     tour = tour.copy()
     pos = np.empty(n, dtype=np.int64)
     pos[tour] = np.arange(n)
-    _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3)
+    _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko)
     if n < 8 or max_kicks <= 0 or (deadline is not None and time.perf_counter() >= deadline):
         return tour
     state = np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF)], dtype=np.uint64)
@@ -677,8 +952,8 @@ def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarra
     chunk = max_kicks if deadline is None else max(20, 200_000 // n)
     while stats[0] < max_kicks:
         before = stats[0]
-        _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3,
-               int(min(chunk, max_kicks - stats[0])), stall_kicks, state, accept, stats, 50)
+        _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko,
+               int(min(chunk, max_kicks - stats[0])), stall_kicks, state, accept, stats, block, kick)
         if stats[0] == before or (deadline is not None and time.perf_counter() >= deadline):
             break
     return best
@@ -797,7 +1072,8 @@ def search_candidates(xy: np.ndarray, pool: np.ndarray, k: int = ALPHA_K) -> np.
 def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int = 0,
                     seed: int = 0, fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                     or_opt: bool = True, accept: float = 0.0, or3opt: bool = False, stall_kicks: int = 0,
-                    time_limit_s: float | None = None, candidates: str = "nearest") -> np.ndarray:
+                    time_limit_s: float | None = None, candidates: str = "nearest", lk_depth: int = 0,
+                    kick: str = "segment") -> np.ndarray:
     """:func:`improve_tour` on points: Euclidean costs computed in the kernel, no n x n matrix.
 
     ``optimise_points(xy: float64[n, 2], tour: int64[n] | None = None, *, ..., time_limit_s=None)
@@ -808,6 +1084,13 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     ``candidates="alpha"``: the search's lists are the 5 alpha-nearest nodes
     (:func:`search_candidates`) instead of the ``neighbours`` nearest (the greedy start still uses the
     nearest).
+
+    ``lk_depth`` > 0: instead of Or-3opt (``or3opt`` is then ignored), an LK step whose basis move is a
+    sequential 3-opt move evaluated from tour positions (:func:`_lk3opt`: every valid reconnection,
+    reversals included, the first with a gain taken; else the best non-closing one applied and the
+    chain continued, at most ``lk_depth`` 3-opt moves, undone when it does not close with a gain).
+    ``kick``: ``"segment"`` (two adjacent blocks of 1-50 nodes swapped, the default) or ``"bridge"``
+    (three adjacent blocks of 1-50 nodes in reverse order, a double bridge; :data:`KICKS`).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
@@ -817,6 +1100,10 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
         raise SolverError(f"local search: expected time_limit_s > 0, got {time_limit_s}")
     if candidates not in CANDIDATES:
         raise SolverError(f"local search: expected candidates in {', '.join(CANDIDATES)}, got {candidates!r}")
+    if isinstance(lk_depth, bool) or not isinstance(lk_depth, (int, np.integer)) or lk_depth < 0:
+        raise SolverError(f"local search: expected lk_depth an integer >= 0, got {lk_depth!r}")
+    if kick not in KICKS:
+        raise SolverError(f"local search: expected kick in {', '.join(KICKS)}, got {kick!r}")
     deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
     n = len(xy)
     alpha = candidates == "alpha" and n > 3
@@ -845,5 +1132,7 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
                   np.arange(n, dtype=np.int64), int(inv[fa]) if fa >= 0 else -1,
                   int(inv[fb]) if fb >= 0 else -1, or_opt=bool(or_opt), or3=bool(or3opt),
                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
-                  accept=float(accept), deadline=deadline)
+                  accept=float(accept), deadline=deadline,
+                  lko=np.array([lk_depth, LK_BREADTH, LK_WINDOW], dtype=np.int64),
+                  kick=KICKS.index(kick), block=KICK_BLOCK)
     return tour[out]

@@ -1,0 +1,177 @@
+"""The LK step with a sequential 3-opt basis move and the double-bridge kick of the local search:
+validity, local optimality against brute force, fixed edges, determinism, time limit, the ils switch."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uavai.errors import SolverError
+from uavai.routing import heuristics
+from uavai.routing import local_search as core
+from uavai.routing.local_search import optimise_points, tour_length_xy
+from uavai.routing.solvers import solve
+from uavai.routing.tspwp import Problem
+
+
+def points(n: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(0, 1000, (n, 2))
+
+
+def dist(xy: np.ndarray) -> np.ndarray:
+    return np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
+
+
+def is_permutation(tour: np.ndarray, n: int) -> bool:
+    return tour.dtype == np.int64 and sorted(tour.tolist()) == list(range(n))
+
+
+def best_3opt_gain(cost: np.ndarray, tour: np.ndarray) -> float:
+    """The largest gain of any 2-opt or 3-opt move (every choice of three removed tour edges, every
+    reconnection of the three segments that makes a tour), by enumeration."""
+    n = len(tour)
+    t = list(tour)
+    length = sum(cost[t[k], t[(k + 1) % n]] for k in range(n))
+    best = 0.0
+    for i, j, k in itertools.combinations(range(n), 3):
+        a, b, c = t[i + 1:j + 1], t[j + 1:k + 1], t[k + 1:] + t[:i + 1]
+        for first, second in ((a, b), (b, a)):
+            for r1, r2 in itertools.product((False, True), repeat=2):
+                x = first[::-1] if r1 else first
+                y = second[::-1] if r2 else second
+                new = c + x + y
+                new_len = sum(cost[new[q], new[(q + 1) % n]] for q in range(n))
+                best = max(best, length - new_len)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_depth_one_is_a_true_3opt_local_optimum(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With every node a candidate (K = n - 1 and the first-level breadth n), the LK step of depth 1
+    (one 3-opt move, no chain) plus 2-opt and Or-opt leaves no improving 2-opt or 3-opt move."""
+    n = 11
+    xy = points(n, 40 + seed)
+    monkeypatch.setattr(core, "LK_BREADTH", n)
+    start = np.random.default_rng(seed).permutation(n)
+    tour = optimise_points(xy, start, neighbours=n - 1, lk_depth=1)
+    assert is_permutation(tour, n)
+    assert tour_length_xy(xy, tour) <= tour_length_xy(xy, start)
+    assert best_3opt_gain(dist(xy), tour) < 1e-7
+
+
+def test_the_3opt_kinds_are_found_from_a_tour_one_move_away() -> None:
+    """Each reconnection of three segments (the four pure 3-opt ones, reversals included), applied to
+    an optimal tour of points on a circle, is undone by the depth-1 LK step alone (no Or-opt)."""
+    n = 24
+    ang = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    xy = np.c_[np.cos(ang), np.sin(ang)] * 500.0 + 500.0
+    opt = tour_length_xy(xy, np.arange(n))
+    base = list(range(n))
+    a, b, c = base[3:9], base[9:16], base[16:] + base[:3]
+    for x, y in ((a[::-1], b[::-1]), (b, a), (b, a[::-1]), (b[::-1], a)):
+        start = np.array(c + x + y)
+        assert tour_length_xy(xy, start) > opt + 1.0
+        out = optimise_points(xy, start, neighbours=8, lk_depth=1, or_opt=True)
+        assert tour_length_xy(xy, out) == pytest.approx(opt, rel=1e-12)
+
+
+@pytest.mark.parametrize("n", [8, 9, 17, 60, 240])
+def test_lk_and_bridge_give_permutations_never_longer(n: int) -> None:
+    xy = points(n, n)
+    start = np.random.default_rng(n).permutation(n)
+    runs = ((1, "segment", 0), (25, "segment", 0), (25, "bridge", 20 * n), (3, "bridge", 5 * n))
+    for depth, kick, kicks in runs:
+        tour = optimise_points(xy, start, max_kicks=kicks, seed=1, accept=0.3, lk_depth=depth, kick=kick)
+        assert is_permutation(tour, n)
+        assert tour_length_xy(xy, tour) <= tour_length_xy(xy, start) + 1e-9
+    plain = optimise_points(xy, start)
+    deep = optimise_points(xy, start, lk_depth=25)
+    assert is_permutation(deep, n)
+    if n >= 60:
+        assert tour_length_xy(xy, deep) < tour_length_xy(xy, plain)     # stronger than 2-opt + Or-opt
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_lk_with_bridge_kicks_reaches_the_brute_force_optimum(seed: int) -> None:
+    xy = points(9, 70 + seed)
+    cost = dist(xy)
+    opt = min(sum(cost[p[k], p[(k + 1) % 9]] for k in range(9)) for p in
+              ((0, *q) for q in itertools.permutations(range(1, 9))))
+    tour = optimise_points(xy, max_kicks=300, seed=seed, accept=0.3, lk_depth=25, kick="bridge")
+    assert tour_length_xy(xy, tour) == pytest.approx(opt, rel=1e-12)
+
+
+def test_fixed_edge_same_seed_and_time_limit() -> None:
+    xy = points(400, 9)
+    xy[7] = xy[200] + 900.0                                  # a far-away pair held together
+    runs = [optimise_points(xy, max_kicks=3000, seed=5, accept=0.3, fixed_edge=(7, 200), lk_depth=25,
+                            kick="bridge", time_limit_s=limit) for limit in (None, None, 1e6)]
+    for tour in runs:
+        assert is_permutation(tour, 400)
+        i = int(np.flatnonzero(tour == 7)[0])
+        assert 200 in (tour[(i + 1) % 400], tour[i - 1])
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+    other = optimise_points(xy, max_kicks=3000, seed=6, accept=0.3, fixed_edge=(7, 200), lk_depth=25,
+                            kick="bridge")
+    assert is_permutation(other, 400)
+    t = time.perf_counter()
+    optimise_points(points(3000, 6), max_kicks=10**7, seed=0, lk_depth=25, kick="bridge", time_limit_s=0.3)
+    assert time.perf_counter() - t < 5.0                      # stopped by the limit, not 10^7 kicks
+
+
+def test_open_path_with_lk_keeps_its_ends() -> None:
+    n = 80
+    rng = np.random.default_rng(3)
+    problem = Problem(np.array([1000.0, 1000.0]), rng.uniform(0, 2000, (n, 2)), np.full(n, 1e4),
+                      np.zeros(n), start=np.array([10.0, 20.0]))
+    sol = solve(problem, "ils", seed=2, lk=True)
+    assert sorted(sol.route.tolist()) == list(range(n))
+    again = solve(problem, "ils", seed=2, lk=True)
+    assert np.array_equal(sol.route, again.route)
+    plain = solve(problem, "ils", seed=2, lk=False)
+    assert np.array_equal(plain.route, solve(problem, "ils", seed=2).route)   # below LK_FROM: unchanged
+
+
+def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
+    assert heuristics.LK_FROM == 500
+    assert not heuristics.default_lk(499) and heuristics.default_lk(500)
+    assert heuristics.default_kicks(498) == heuristics.KICKS_PER_NODE * 498
+    assert heuristics.default_kicks(499) == 4 * 499
+    assert heuristics.default_kicks(10_000) == 100_000
+    assert heuristics.default_kicks(100, lk=True) == 400
+
+
+def test_bad_options() -> None:
+    xy = points(20, 0)
+    for bad in (-1, True, 2.5):
+        with pytest.raises(SolverError, match="lk_depth"):
+            optimise_points(xy, lk_depth=bad)
+    with pytest.raises(SolverError, match="kick"):
+        optimise_points(xy, kick="triple")
+    problem = Problem(np.array([1000.0, 1000.0]), xy * 2.0, np.full(20, 1e4), np.zeros(20))
+    with pytest.raises(SolverError, match="lk"):
+        solve(problem, "ils", lk="yes")
+
+
+def test_interpreted_lk_matches_the_compiled() -> None:
+    code = """
+import json, numpy as np
+from uavai.routing.local_search import optimise_points
+xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
+tour = optimise_points(xy, None, max_kicks=150, seed=3, accept=0.3, lk_depth=25, kick="bridge")
+print(json.dumps(tour.tolist()))
+"""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[2] / "src"), UAVAI_KERNELS="interpret")
+    out = subprocess.run([sys.executable, "-W", "error", "-c", code], capture_output=True, text=True, env=env,
+                         check=True)
+    xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
+    tour = optimise_points(xy, None, max_kicks=150, seed=3, accept=0.3, lk_depth=25, kick="bridge")
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == tour.tolist()
