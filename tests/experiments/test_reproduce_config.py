@@ -31,6 +31,8 @@ def test_parquet_beside_csv_and_rerun_from_run_json(tmp_path, capsys) -> None:
     assert untimed(read_results(again / "results.csv")) == untimed(rows)
     a, b = (json.loads((d / "run.json").read_text()) for d in (first, again))
     assert a["run"] == b["run"] and a["run"]["seed"] == 3 and a["model"] == b["model"]
+    loops = a["parameters"]["machine"]["numpy_float64_loops"]   # what can differ between hosts
+    assert set(loops) == {"exp", "log", "log10", "log2", "power", "sqrt"} and all(loops.values())
 
 
 @pytest.mark.parametrize(("extra", "expected"), [

@@ -443,8 +443,21 @@ def parameters(config: ReproduceConfig, model_path: Path | None, workers: int) -
         "model": {"file": str(model_path) if model_path else None, "key": config.model_key()},
         "code": {"package_digest": package_digest(), "git": git_state()},
         "machine": {"workers": workers, "cpus": os.cpu_count(), "python": platform.python_version(),
-                    "numpy": np.__version__, "platform": platform.platform()},
+                    "numpy": np.__version__, "platform": platform.platform(),
+                    "numpy_float64_loops": numpy_loops()},
     }
+
+
+def numpy_loops() -> dict[str, str] | None:
+    """The instruction set of NumPy's float64 loop for each transcendental function the channel model
+    and the planners use (NumPy >= 2 picks it by the CPU: AVX-512 loops differ from the others in the
+    last bit of some values, which can flip a tie between two routes; docs/reproduce.md)."""
+    try:
+        from numpy.lib.introspect import opt_func_info
+    except ImportError:                  # NumPy < 2
+        return None
+    info = opt_func_info(func_name="^(exp|log|log10|log2|power|sqrt)$", signature="float64")
+    return {name: str(next(iter(sigs.values()))["current"]) for name, sigs in sorted(info.items()) if sigs}
 
 
 def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: int | None = None,
