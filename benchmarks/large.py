@@ -8,7 +8,9 @@ prizes large enough that every hotspot is visited (a TSP). Reported per solver: 
 the best tour of the run, CPU seconds of the solve (``time.process_time``, the setup of the inputs
 included: a reference's distance matrix counts) and the process's peak resident memory (MB).
 
-- ``ils``: ``uavai.routing.solvers.solve(problem, "ils", seed=s)`` with its defaults; above the
+- ``ils``: ``uavai.routing.solvers.solve(problem, "ils", seed=s)`` with its defaults (the kernels
+  loaded and, above ``local_search.KD_TREE_FROM`` points, ``scipy.spatial`` imported before the
+  clock, as the references' packages are); above the
   routing limit (``uavai.params.MAX_ROUTED_HOTSPOTS``, docs/limits.md) a ``Problem`` cannot be built,
   and the figure is that of ils' tour stage, ``optimise_points`` with the options ``ils`` passes
   (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, Or-3opt or, from
@@ -57,6 +59,9 @@ if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
     from uavai.routing.tspwp import Problem
     warm = Problem(depot, xy[:30], np.full(30, 1e4), np.zeros(30))
     solve(warm, "ils", **opts)
+    from uavai.routing.local_search import KD_TREE_FROM
+    if len(pts) > KD_TREE_FROM:     # SciPy's k-d tree: its import (0.3-0.4 s CPU once per process) is
+        import scipy.spatial        # outside the clock, as the kernels' loading and the references' imports
     if n <= MAX_ROUTED_HOTSPOTS:
         t = time.process_time()
         sol = solve(Problem(depot, xy, np.full(n, 1e4), np.zeros(n)), "ils", seed=seed, **opts)
