@@ -114,6 +114,8 @@ def test_the_optimizer_re_solve_starts_from_the_rest_of_its_route(bundle, monkey
     assert n == 4 and np.array_equal(initial, [2, 0, 3])          # pending = [2, 4, 7, 9]
     assert rounds == belief.replan_rounds(4)
     assert set(out.tolist()) <= {2, 4, 7, 9}
+    out = opt.replan(sc, sc.centres[0], np.array([7, 2, 7, 9]), added)   # a repeated hotspot: once
+    assert np.array_equal(seen[-1][1], [2, 0, 3]) and len(out) > 0
 
 
 def test_a_deadline_shorter_than_any_service_serves_nothing_and_does_not_fail(bundle):

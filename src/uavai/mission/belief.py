@@ -55,6 +55,8 @@ REPLAN_ROUND_DIVISOR = 12
 def replan_rounds(n: int) -> int:
     """Prize-search rounds of the in-flight optimizer's re-solve over ``n`` pending hotspots."""
     return prize_rounds(n) // REPLAN_ROUND_DIVISOR
+
+
 #: When the planner replans on observations.
 REPLAN_POLICIES = ("abnormal", "every", "never")
 
@@ -273,8 +275,10 @@ class DeadlineOptimizer:
             return np.zeros(0, dtype=np.int64)
         data, serv = self._beliefs(scenario)
         problem = deadline_problem(scenario, data, serv, budget, start=start_xy, keep=pending)
-        # warm start: the rest of the current route (in ``pending``'s numbering), the others addable
-        initial = np.searchsorted(pending, np.asarray(route, dtype=np.int64).reshape(-1))
+        # warm start: the rest of the current route (in ``pending``'s numbering; a hotspot given twice
+        # counts once, where it first comes), the others addable
+        rest = list(dict.fromkeys(np.asarray(route, dtype=np.int64).reshape(-1).tolist()))
+        initial = np.searchsorted(pending, np.array(rest, dtype=np.int64))
         try:
             sol = solve(problem, "ils", seed=self.seed, kicks=REPLAN_KICKS * len(pending), initial=initial,
                         rounds=replan_rounds(len(pending)))
