@@ -557,81 +557,54 @@ def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, i
 
 
 @njit(cache=True)
-def _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf) -> float:
-    """Swap two adjacent short blocks B, C after a random position: A B C D -> A C B D.
+def _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, blocks, queue, inq, ht, jr, jn,
+                    buf) -> float:
+    """Reverse the order of ``blocks`` adjacent short blocks (1 to ``max_block`` nodes each) after a
+    random position, each block keeping its orientation. Two blocks: A B C D -> A C B D, the segment
+    swap (three edges change; itself an Or-3opt move). Three: A B C D E -> A D C B E, a double bridge
+    (four edges change, a move that no sequential 3-opt move undoes).
 
-    Queues the six endpoints of the changed edges and returns the length change (inf when the cut
-    would remove the fixed edge: then nothing changes). ``buf``: scratch of 2 ``max_block`` entries.
+    Queues the endpoints of the changed edges and returns the length change (inf when the cut would
+    remove the fixed edge: then nothing changes). ``buf``: scratch of ``blocks * max_block`` entries.
     """
     n = len(tour)
     i = _randint(state, n)
-    l1 = 1 + _randint(state, max_block)
-    l2 = 1 + _randint(state, max_block)
-    a_end = tour[i]
-    b_start = tour[(i + 1) % n]
-    b_end = tour[(i + l1) % n]
-    c_start = tour[(i + l1 + 1) % n]
-    c_end = tour[(i + l1 + l2) % n]
-    d_start = tour[(i + l1 + l2 + 1) % n]
-    if (_is_fixed(a_end, b_start, fa, fb) or _is_fixed(b_end, c_start, fa, fb)
-            or _is_fixed(c_end, d_start, fa, fb)):
+    off = np.zeros(blocks + 1, dtype=np.int64)       # block j: positions i + 1 + off[j] .. i + off[j + 1]
+    for j in range(blocks):
+        off[j + 1] = off[j] + 1 + _randint(state, max_block)
+    first = np.empty(blocks, dtype=np.int64)
+    last = np.empty(blocks, dtype=np.int64)
+    for j in range(blocks):
+        first[j] = tour[(i + 1 + off[j]) % n]
+        last[j] = tour[(i + off[j + 1]) % n]
+    before = tour[i]
+    after = tour[(i + off[blocks] + 1) % n]
+    if _is_fixed(before, first[0], fa, fb) or _is_fixed(last[blocks - 1], after, fa, fb):
         return np.inf
-    delta = (_c(cost, xy, a_end, c_start) + _c(cost, xy, c_end, b_start) + _c(cost, xy, b_end, d_start)
-             - _c(cost, xy, a_end, b_start) - _c(cost, xy, b_end, c_start) - _c(cost, xy, c_end, d_start))
-    for k in range(l2):
-        buf[k] = tour[(i + l1 + 1 + k) % n]
-    for k in range(l1):
-        buf[l2 + k] = tour[(i + 1 + k) % n]
-    for k in range(l1 + l2):
-        _put(tour, pos, (i + 1 + k) % n, buf[k], jr, jn)
-    for v in (a_end, b_start, b_end, c_start, c_end, d_start):
-        _push(queue, inq, ht, v)
-    return delta
-
-
-@njit(cache=True)
-def _bridge4(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf) -> float:
-    """Reverse the order of three adjacent short blocks B, C, D after a random position, each block
-    keeping its orientation: A B C D E -> A D C B E (a double bridge: four edges change, a move that
-    no sequential 3-opt move undoes).
-
-    Queues the eight endpoints of the changed edges and returns the length change (inf when the cut
-    would remove the fixed edge: then nothing changes). ``buf``: scratch of 3 ``max_block`` entries.
-    """
-    n = len(tour)
-    i = _randint(state, n)
-    l1 = 1 + _randint(state, max_block)
-    l2 = 1 + _randint(state, max_block)
-    l3 = 1 + _randint(state, max_block)
-    a_end = tour[i]
-    b_start = tour[(i + 1) % n]
-    b_end = tour[(i + l1) % n]
-    c_start = tour[(i + l1 + 1) % n]
-    c_end = tour[(i + l1 + l2) % n]
-    d_start = tour[(i + l1 + l2 + 1) % n]
-    d_end = tour[(i + l1 + l2 + l3) % n]
-    e_start = tour[(i + l1 + l2 + l3 + 1) % n]
-    if (_is_fixed(a_end, b_start, fa, fb) or _is_fixed(b_end, c_start, fa, fb)
-            or _is_fixed(c_end, d_start, fa, fb) or _is_fixed(d_end, e_start, fa, fb)):
-        return np.inf
-    delta = (_c(cost, xy, a_end, d_start) + _c(cost, xy, d_end, c_start) + _c(cost, xy, c_end, b_start)
-             + _c(cost, xy, b_end, e_start)
-             - _c(cost, xy, a_end, b_start) - _c(cost, xy, b_end, c_start) - _c(cost, xy, c_end, d_start)
-             - _c(cost, xy, d_end, e_start))
+    for j in range(blocks - 1):
+        if _is_fixed(last[j], first[j + 1], fa, fb):
+            return np.inf
+    # the added edges, then the removed ones, in this order (the same sum, bit for bit, as written out)
+    delta = _c(cost, xy, before, first[blocks - 1])
+    for j in range(blocks - 1, 0, -1):
+        delta += _c(cost, xy, last[j], first[j - 1])
+    delta += _c(cost, xy, last[0], after)
+    delta -= _c(cost, xy, before, first[0])
+    for j in range(blocks - 1):
+        delta -= _c(cost, xy, last[j], first[j + 1])
+    delta -= _c(cost, xy, last[blocks - 1], after)
     m = 0
-    for k in range(l3):
-        buf[m] = tour[(i + l1 + l2 + 1 + k) % n]
-        m += 1
-    for k in range(l2):
-        buf[m] = tour[(i + l1 + 1 + k) % n]
-        m += 1
-    for k in range(l1):
-        buf[m] = tour[(i + 1 + k) % n]
-        m += 1
+    for j in range(blocks - 1, -1, -1):
+        for k in range(off[j + 1] - off[j]):
+            buf[m] = tour[(i + 1 + off[j] + k) % n]
+            m += 1
     for k in range(m):
         _put(tour, pos, (i + 1 + k) % n, buf[k], jr, jn)
-    for v in (a_end, b_start, b_end, c_start, c_end, d_start, d_end, e_start):
-        _push(queue, inq, ht, v)
+    _push(queue, inq, ht, before)
+    for j in range(blocks):
+        _push(queue, inq, ht, first[j])
+        _push(queue, inq, ht, last[j])
+    _push(queue, inq, ht, after)
     return delta
 
 
@@ -683,10 +656,8 @@ def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko, n_ki
         stats[0] += 1
         stats[1] += 1
         jn[0] = 0
-        if kick == 0:
-            delta = _double_bridge(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
-        else:
-            delta = _bridge4(cost, xy, tour, pos, state, fa, fb, max_block, queue, inq, ht, jr, jn, buf)
+        delta = _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, 2 if kick == 0 else 3,
+                                queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
         delta -= _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
