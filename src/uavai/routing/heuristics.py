@@ -255,9 +255,7 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
     """
     if lk is not None and not isinstance(lk, (bool, np.bool_)):
         raise SolverError(f"ils: expected lk true, false or None, got {lk!r}")
-    lk = None if lk is None else bool(lk)
-    if lk is None:
-        lk = default_lk(problem.n + 2 if problem.start is not None else problem.n + 1)
+    lk = default_lk(problem.n + 2 if problem.start is not None else problem.n + 1) if lk is None else bool(lk)
     kicks = default_kicks(problem.n, lk) if kicks is None else int(kicks)
     stall = default_stall(problem.n) if stall is None else int(stall)
     if kicks < 0:
