@@ -6,7 +6,10 @@ forced (``UAVAI_KERNELS=compile``) where the command would interpret them, for c
 
 Every command runs as its own process (``python -m uavai ...``). "cold" points NUMBA_CACHE_DIR at an
 empty folder of its own (every kernel the command uses is compiled); the warm runs that follow reuse
-that folder.
+that folder. The package's bytecode is compiled first (``compileall``), as ``pip install`` does: an
+editable install writes it on the first run, unless ``PYTHONDONTWRITEBYTECODE`` is set, and then every
+process compiles the sources again (70 ms of a `solve`). The bare interpreter's start-up (``python -c
+pass``, with whatever ``.pth`` files its site-packages run) is printed for comparison.
 Wall time and CPU time (user + system of the child, from ``resource.getrusage``) are printed with the
 load average before and after, because the machine is shared. The last lines split a warm `solve` into
 its imports and kernel loading (``-X importtime`` and numba's own target initialisation).
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.util
 import os
 import platform
 import resource
@@ -51,7 +55,7 @@ def import_split(env: dict[str, str], scenario: str) -> str:
             continue
         parts = line.split("|")
         cum[parts[2].strip()] = int(parts[1])
-    names = ["click", "numpy", "jsonschema", "numba", "scipy.spatial", "uavai.routing.solvers",
+    names = ["site", "click", "numpy", "jsonschema", "fastjsonschema", "numba", "scipy.spatial", "uavai.routing.solvers",
              "uavai.network.scenario_io"]
     return ", ".join(f"{n} {cum[n] / 1e3:.0f} ms" for n in names if n in cum)
 
@@ -86,8 +90,14 @@ def main() -> None:
                                        str(Path(tmp) / "t.json")], {}),
             ("--help", [*uavai, "--help"], {}),
         ]
+        # the package's bytecode, as a pip install compiles it: without it every process compiles the
+        # sources (70 ms; an environment with PYTHONDONTWRITEBYTECODE never writes it)
+        package = Path(importlib.util.find_spec("uavai").origin).parent
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True, env=env)
+        bare = statistics.median(run([sys.executable, "-c", "pass"], env)[0] for _ in range(5))
         print(f"<!-- {stamp}, {platform.node()} ({os.cpu_count()} cores, shared), Python "
-              f"{platform.python_version()} -->")
+              f"{platform.python_version()}; the bare interpreter (python -c pass, its site-packages' .pth"
+              f" files included) starts in {bare:.3f} s wall; bytecode of {package} compiled first -->")
         print("| command | cold numba cache: wall / CPU s | warm: wall / CPU s (median) "
               "| load before -> after |")
         print("|---|---:|---:|---|")

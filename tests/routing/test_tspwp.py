@@ -9,6 +9,7 @@ from uavai.errors import ParameterError, RouteError
 from uavai.params import TSPWPParams, UAVParams
 from uavai.routing.tspwp import (
     Problem,
+    not_in,
     objective,
     route_length_m,
     route_metrics,
@@ -86,3 +87,20 @@ def test_unbounded_range_message_does_not_admit_infinity():
         TSPWPParams(budget_s=float("inf"))
     with pytest.raises(ParameterError, match=r"UAVParams\.speed_mps: expected a finite number in \[0\.001, "):
         UAVParams(speed_mps=0.0)
+
+
+def test_not_in_equals_setdiff1d():
+    """not_in is np.setdiff1d (sorted, distinct, int64) on random inputs, indices outside 0..n-1 in
+    ``want`` included; and the route checks built on it name the same index."""
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        n = int(rng.integers(0, 12))
+        have = rng.choice(n, int(rng.integers(0, n + 1)), replace=False) if n else np.zeros(0, np.int64)
+        want = None if rng.random() < 0.3 else rng.integers(-3, n + 3, int(rng.integers(0, 8)))
+        got = not_in(n, have, want)
+        assert got.dtype == np.int64
+        assert np.array_equal(got, np.setdiff1d(np.arange(n) if want is None else want, have))
+    with pytest.raises(RouteError, match="index 3 visited twice"):
+        validate_route([5, 3, 1, 3, 5], 6)
+    with pytest.raises(RouteError, match="required hotspot index 2 not visited"):
+        validate_route([0, 1], 4, required=[3, 2, 1])

@@ -278,6 +278,38 @@ def _validator() -> Any:
     return cls(schema)
 
 
+_JSON_SCALARS = (str, int, float, bool, type(None))
+
+
+def _json_native(value: Any) -> bool:
+    """True when ``value`` holds only what JSON text parses to (dicts with string keys, lists, strings,
+    ints, floats, booleans, None), exactly those types."""
+    kind = type(value)
+    if kind is dict:
+        return all(type(k) is str and _json_native(v) for k, v in value.items())
+    if kind is list:
+        return all(_json_native(v) for v in value)
+    return kind in _JSON_SCALARS
+
+
+def _fast_valid(view: Any) -> bool:
+    """True when ``view`` satisfies the schema, by the code fastjsonschema generated from it
+    (``uavai.network._scenario_check``): 2 ms, where importing jsonschema and checking take 80 ms of a
+    CLI call. False for anything else, which jsonschema then checks and describes; documents with
+    types JSON text cannot hold (a tuple, a numpy scalar) always go to jsonschema."""
+    if not _json_native(view):
+        return False
+    from fastjsonschema import JsonSchemaException
+
+    from uavai.network._scenario_check import validate
+
+    try:
+        validate(view)
+    except JsonSchemaException:
+        return False
+    return True
+
+
 _USER_KEYS = ("x", "y", "demand_mbit")
 
 
@@ -423,9 +455,12 @@ def _check_document(data: Any, source: str) -> None:
         words = _range_words(path, area) or "a finite number"
         raise _fail(source, path, f"expected {words}, got {_show(value)}")
 
+    view = _schema_view(data)
+    if _fast_valid(view):
+        return
     import jsonschema.exceptions
 
-    error = jsonschema.exceptions.best_match(_validator().iter_errors(_schema_view(data)))
+    error = jsonschema.exceptions.best_match(_validator().iter_errors(view))
     if error is not None:
         raise _fail(source, tuple(error.absolute_path), _schema_message(error, area))
 

@@ -18,6 +18,7 @@ from uavai.routing import fleet_exact, fleet_references, fleet_search
 from uavai.routing.fleet import FleetMetrics, FleetProblem, fleet_metrics, prize_step, validate_routes
 from uavai.routing.references import has_module
 from uavai.routing.solvers import checked_spec
+from uavai.routing.tspwp import not_in
 
 FleetSolverFn = Callable[..., list[np.ndarray]]
 
@@ -57,7 +58,7 @@ class FleetSolution:
     def skipped(self) -> np.ndarray:
         """Hotspot indices no UAV visits."""
         used = np.concatenate([np.zeros(0, dtype=np.int64), *self.routes])
-        return np.setdiff1d(np.arange(self.n_hotspots), used)
+        return not_in(self.n_hotspots, used)
 
 
 def solve_fleet(fp: FleetProblem, solver: str = "default", *, seed: int = 0, **options) -> FleetSolution:

@@ -23,7 +23,7 @@ from uavai.routing.local_search import (
     optimise_points,
 )
 from uavai.routing.prize import extended_dist_m, extended_points, prize_collect, prize_rounds
-from uavai.routing.tspwp import Problem, validate_route
+from uavai.routing.tspwp import Problem, not_in, validate_route
 
 ACCEPT = 0.3
 """ILS acceptance: a kicked tour longer by at most 0.3 mean edge lengths becomes the current tour
@@ -279,7 +279,7 @@ def solve_ils(problem: Problem, seed: int = 0, *, kicks: int | None = None, neig
         except RouteError as exc:
             raise SolverError(f"ils: initial {exc}") from None
         if problem.required is not None:        # required hotspots left out: appended, then re-ordered
-            missing = np.setdiff1d(np.asarray(problem.required, dtype=np.int64), initial)
+            missing = not_in(problem.n, initial, problem.required)
             initial = np.concatenate([initial, missing.astype(np.int64)])
     return _solve_points(problem, kicks=kicks, stall=stall, seed=seed, neighbours=neighbours,
                          time_limit_s=time_limit_s, accept=float(accept), candidates=candidates,

@@ -34,7 +34,7 @@ import numpy as np
 from uavai.errors import SolverError
 from uavai.routing import prize_moves
 from uavai.routing.prize_search import search_route
-from uavai.routing.tspwp import Problem, objective, within_budget
+from uavai.routing.tspwp import Problem, not_in, objective, within_budget
 
 _EPS = 1e-12
 
@@ -127,7 +127,7 @@ def _add_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.
     budget = problem.weights.budget_s
     n = problem.n
     while True:
-        skipped = np.setdiff1d(np.arange(n), route)
+        skipped = not_in(n, route)
         if skipped.size == 0:
             return route
         path = _path(route, n)
@@ -169,7 +169,7 @@ def _swap_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray,
     n = problem.n
     speed = problem.speed_mps
     while len(route):
-        skipped = np.setdiff1d(np.arange(n), route)
+        skipped = not_in(n, route)
         out = np.flatnonzero(~required[route])
         if skipped.size == 0 or out.size == 0 or len(skipped) * len(route) > _BLOCK:
             return route

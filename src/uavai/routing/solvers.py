@@ -21,7 +21,7 @@ from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
 from uavai.routing import references as _refs
 from uavai.routing.exact import MAX_EXACT, solve_exact
 from uavai.routing.heuristics import solve_ils, solve_two_opt
-from uavai.routing.tspwp import Problem, RouteMetrics, route_metrics, validate_route, within_budget
+from uavai.routing.tspwp import Problem, RouteMetrics, not_in, route_metrics, validate_route, within_budget
 
 SolverFn = Callable[..., np.ndarray]
 
@@ -149,7 +149,7 @@ class Solution:
     @property
     def skipped(self) -> np.ndarray:
         """Hotspot indices the route does not visit."""
-        return np.setdiff1d(np.arange(self.n_hotspots), self.route)
+        return not_in(self.n_hotspots, self.route)
 
 
 def checked_spec(registry: dict[str, Any], kind: str, solver: str, subject: Any, seed: int,

@@ -140,14 +140,32 @@ def validate_route(route: Sequence[int] | np.ndarray, n: int,
     bad = arr[(arr < 0) | (arr >= n)]
     if bad.size:
         raise RouteError(f"route: hotspot index {int(bad[0])} outside 0..{n - 1}")
-    if len(np.unique(arr)) != len(arr):
-        vals, counts = np.unique(arr, return_counts=True)
-        raise RouteError(f"route: hotspot index {int(vals[counts > 1][0])} visited twice")
+    counts = np.bincount(arr, minlength=n)
+    if arr.size and counts.max() > 1:
+        raise RouteError(f"route: hotspot index {int(np.flatnonzero(counts > 1)[0])} visited twice")
     if required is not None:
-        missing = np.setdiff1d(np.asarray(required, dtype=np.int64), arr)
+        missing = not_in(n, arr, required)
         if missing.size:
             raise RouteError(f"route: required hotspot index {int(missing[0])} not visited")
     return arr
+
+
+def not_in(n: int, have: np.ndarray, want: np.ndarray | None = None) -> np.ndarray:
+    """Sorted distinct indices of ``want`` (default: every index 0..n-1) that are not in ``have``, whose
+    indices lie in 0..n-1: ``np.setdiff1d(want, have)`` without its ``np.unique``, whose first call
+    imports ``numpy.ma`` (10 ms of a CLI call)."""
+    mask = np.zeros(n, dtype=bool)
+    outside = np.zeros(0, dtype=np.int64)
+    if want is None:
+        mask[:] = True
+    else:
+        w = np.asarray(want, dtype=np.int64).reshape(-1)
+        inside = (w >= 0) & (w < n)
+        mask[w[inside]] = True
+        outside = w[~inside]
+    mask[np.asarray(have, dtype=np.int64)] = False
+    found = np.flatnonzero(mask).astype(np.int64)
+    return np.union1d(found, outside) if outside.size else found
 
 
 def route_length_m(dist_m: np.ndarray, route: np.ndarray, start_dist_m: np.ndarray | None = None) -> float:
