@@ -248,3 +248,21 @@ def test_points_renumbering_makes_the_same_moves() -> None:
                              stall_kicks=0, seed=4, accept=0.3)
         tour = optimise_points(xy, max_kicks=3000, seed=4, accept=0.3, or3opt=True, fixed_edge=fixed)
         assert np.array_equal(tour, plain)
+
+
+@pytest.mark.parametrize("n", [5, 13, 40, 101, 400])
+def test_small_instances_table_gives_the_tours_of_the_points(n: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Up to KD_TREE_FROM points the kernels read a distance table made as they compute each distance:
+    the same numbers bit for bit, so the same tour as the kernels computing the distances from the
+    points (greedy start, kicks of both kinds, Or-3opt, LK chains, a fixed edge, acceptance)."""
+    from uavai.routing import local_search as core
+
+    assert n <= core.KD_TREE_FROM
+    xy = points(n, n)
+    runs = [dict(max_kicks=40 * n, seed=3), dict(max_kicks=20 * n, seed=1, or3opt=True, accept=0.3),
+            dict(max_kicks=5 * n, seed=2, lk_depth=5, kick="bridge", fixed_edge=(1, n - 1))]
+    table = [optimise_points(xy, **kw) for kw in runs]
+    assert core._points_or_table(xy)[0].shape == (n, n)
+    monkeypatch.setattr(core, "_points_or_table", lambda xy: (core._NO_COST, xy))
+    for kw, tour in zip(runs, table, strict=True):
+        assert np.array_equal(optimise_points(xy, **kw), tour), kw

@@ -41,7 +41,7 @@ import time
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.jit import interpreting, njit
+from uavai.jit import njit
 from uavai.routing.candidates import ALPHA_K, POOL, alpha_candidates
 
 __all__ = ["CANDIDATES", "KICKS", "improve_path", "improve_tour", "nearest_neighbour_tour", "neighbour_lists",
@@ -935,11 +935,11 @@ _NO_COST = np.zeros((0, 0))
 
 
 def _points_or_table(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cost, points) for the kernels: the points (costs computed in the kernel), or, when the kernels
-    run in the interpreter (:func:`uavai.jit.interpreting`, small instances), the table of the same
-    distances computed the same way (one lookup per edge instead of the arithmetic: the same numbers,
-    bit for bit, so the same tour)."""
-    if not interpreting() or len(xy) > KD_TREE_FROM:
+    """(cost, points) for the kernels: up to :data:`KD_TREE_FROM` points the table of the distances
+    computed as the kernel computes each one (one lookup per edge instead of the arithmetic: the same
+    numbers, bit for bit, so the same tour; 7-20 % less CPU compiled, twice as fast interpreted),
+    beyond it the points (costs computed in the kernel, no n x n array)."""
+    if len(xy) > KD_TREE_FROM:
         return _NO_COST, xy
     dx = xy[:, None, 0] - xy[None, :, 0]
     dy = xy[:, None, 1] - xy[None, :, 1]
