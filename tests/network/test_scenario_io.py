@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 from dataclasses import fields
 from pathlib import Path
 
@@ -323,3 +325,96 @@ def test_fast_user_check_agrees_with_the_schema() -> None:
         user = {k: values[rng.integers(len(values))] for k in keys}
         assert _plain_user(user) == validator.is_valid(user), user
     assert not _plain_user([1, 2, 3])
+
+
+# ------------------------------------------------------------------------------------ fast loading
+
+
+def _users_doc(tmp_path: Path) -> tuple[Path, str]:
+    path = tmp_path / "u.json"
+    save_scenario(path, random_scenario(6, seed=4), events=[])
+    return path, path.read_text()
+
+
+@pytest.mark.parametrize(("literal", "shown"), [
+    ("1e999", r"1e999 \(overflows to infinity\)"),
+    ("-4e400", r"-4e400 \(overflows to infinity\)"),
+    ("9" * 5000, r"9{12}\.\.\. \(5000 digits, overflows to infinity\)"),
+    ("1" + "0" * 400, r"10{36}\.\.\."),
+    ("NaN", "NaN"),
+])
+def test_number_too_large_in_a_user_is_named_as_written(tmp_path: Path, literal: str, shown: str) -> None:
+    """Files are parsed by the C parser alone first; a number that overflows (a float literal, an
+    integer past Python's conversion limit or past the largest float) sends the file through the exact
+    hooks, so the message shows it as written, as before."""
+    path, text = _users_doc(tmp_path)
+    doc = json.loads(text)
+    doc["hotspots"][2]["users"][3]["demand_mbit"] = "@"
+    doc["hotspots"][4]["users"][0]["x"] = "@@"
+    path.write_text(json.dumps(doc).replace('"@"', literal).replace('"@@"', "1e999"))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert re.fullmatch(rf"{re.escape(str(path))}: hotspots\[2\]\.users\[3\]\.demand_mbit: expected a finite"
+                        rf" number, got {shown}", str(info.value)), str(info.value)
+
+
+def test_scans_of_the_view_find_what_scans_of_the_document_find(tmp_path: Path) -> None:
+    """Plain user lists are left out of the scans for invalid text and non-finite numbers: on random
+    documents with such values in users, hotspots and parameters, the first finding and its path are
+    those of the whole document."""
+    from uavai.network.scenario_io import _check_text, _find_non_finite, _schema_view
+
+    _, text = _users_doc(tmp_path)
+    rng = np.random.default_rng(7)
+    bad = [math.inf, -math.inf, math.nan, 10**400, "\udc00", "ok", 3, True, None]
+    found = 0
+    for _ in range(1500):
+        doc = json.loads(text)
+        for _ in range(rng.integers(1, 4)):
+            value = bad[rng.integers(len(bad))]
+            where = rng.integers(3)
+            h = doc["hotspots"][rng.integers(len(doc["hotspots"]))]
+            if where == 0 and h["users"]:
+                h["users"][rng.integers(len(h["users"]))][["x", "y", "demand_mbit"][rng.integers(3)]] = value
+            elif where == 1:
+                h[["x", "y", "id"][rng.integers(3)]] = value
+            else:
+                doc.setdefault("params", {})["width_m"] = value
+        view = _schema_view(doc)
+        for scan in (_check_text, _find_non_finite):
+            whole, fast = next(scan(doc), None), next(scan(view), None)
+            assert (whole is None) == (fast is None) and (whole is None or whole[0] == fast[0]), (scan, doc)
+            found += whole is not None
+    assert found > 1000
+
+
+def test_fast_load_gives_the_scenario_of_the_exact_parse(tmp_path: Path) -> None:
+    """The same scenario, bit for bit, whether the file's numbers go through the C parser alone or
+    through the exact hooks (users checked on one array or one by one)."""
+    from uavai.network.scenario_io import _parse
+
+    path, text = _users_doc(tmp_path)
+    fast = load_scenario(path)
+    exact = scenario_from_dict(_parse(text, str(path), exact=True), source=str(path))
+    assert all(np.array_equal(a, b) for a, b in (
+        (fast.depot, exact.depot), (fast.centres, exact.centres), (fast.users.xy, exact.users.xy),
+        (fast.users.hotspot, exact.users.hotspot), (fast.users.demand_mbit, exact.users.demand_mbit)))
+    assert (fast.ids, fast.params, fast.uav, fast.channel, fast.seed) == (
+        exact.ids, exact.params, exact.uav, exact.channel, exact.seed)
+    assert fast.users.xy.flags.c_contiguous and fast.users.demand_mbit.flags.c_contiguous
+
+
+@pytest.mark.parametrize(("hotspot", "user", "key", "value", "message"), [
+    (1, 2, "demand_mbit", -1.0, r"hotspots\[1\]\.users\[2\]\.demand_mbit: expected a number >= 0, got -1"),
+    (3, 0, "x", -900.0, r"hotspots\[3\]\.users\[0\]\.x: expected a number in \[-100, 2100\] .*got -900\.0$"),
+    (0, 1, "y", 5000, r"hotspots\[0\]\.users\[1\]\.y: expected a number in \[-100, 2100\] .*got 5000$"),
+])
+def test_a_user_out_of_range_is_named_after_the_array_check(tmp_path: Path, hotspot: int, user: int,
+                                                            key: str, value: float, message: str) -> None:
+    path, text = _users_doc(tmp_path)
+    doc = json.loads(text)
+    doc["hotspots"][hotspot]["users"][user][key] = value
+    doc["hotspots"][5]["users"][0]["x"] = -800.0        # a later problem: the first one is named
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)

@@ -92,8 +92,13 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
-    """The parsed JSON of ``path`` and the source name used in messages."""
+class _Overflow(Exception):
+    """A number of a document parsed without the exact hooks overflowed a float (or Python's int
+    conversion): the document is parsed again with them, so that the message shows it as written."""
+
+
+def _read_text(path: str | os.PathLike) -> tuple[str, str]:
+    """The text of ``path`` (UTF-8, at most :data:`MAX_FILE_BYTES`) and the source name of messages."""
     source = os.fspath(path)
     if not source:
         raise ScenarioError("scenario file: expected a file name, got ''")
@@ -118,9 +123,17 @@ def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
             f"{source}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
     if not text.strip():
         raise ScenarioError(f"{source}: empty file, expected a JSON object")
+    return text, source
+
+
+def _parse(text: str, source: str, *, exact: bool) -> Any:
+    """The JSON of ``text``. NaN and infinities become :class:`_NonFinite` stand-ins; with ``exact``,
+    so does every number that overflows a float, with its text (each number through a Python hook);
+    without it numbers are parsed by the C parser alone (a third less time for a big file), and one
+    that overflows Python's int conversion raises :class:`_Overflow`."""
+    hooks: dict[str, Any] = {"parse_float": _parse_float, "parse_int": _parse_int} if exact else {}
     try:
-        data = json.loads(text, parse_constant=_NonFinite, parse_float=_parse_float, parse_int=_parse_int,
-                          object_pairs_hook=_no_duplicate_keys)
+        return json.loads(text, parse_constant=_NonFinite, object_pairs_hook=_no_duplicate_keys, **hooks)
     except json.JSONDecodeError as exc:
         raise ScenarioError(
             f"{source}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
@@ -128,7 +141,8 @@ def _read_document(path: str | os.PathLike) -> tuple[Any, str]:
         raise ScenarioError(f"{source}: duplicate key {json.dumps(exc.args[0])} in a JSON object") from None
     except RecursionError:
         raise ScenarioError(f"{source}: JSON nested too deeply") from None
-    return data, source
+    except ValueError:         # an integer of more digits than Python converts (exact: a stand-in)
+        raise _Overflow from None
 
 
 def load_scenario_document(path: str | os.PathLike) -> tuple[Scenario, dict[str, Any]]:
@@ -141,8 +155,13 @@ def load_scenario_document(path: str | os.PathLike) -> tuple[Scenario, dict[str,
     ScenarioError
         One line naming the file, the field path and the problem, for any unreadable or invalid file.
     """
-    data, source = _read_document(path)
-    return scenario_from_dict(data, source=source), data
+    text, source = _read_text(path)
+    try:
+        data = _parse(text, source, exact=False)
+        return _scenario(data, source, parsed=True), data
+    except _Overflow:          # a number too large for a float: parsed again, to name it as written
+        data = _parse(text, source, exact=True)
+        return scenario_from_dict(data, source=source), data
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
@@ -310,22 +329,36 @@ def _fast_valid(view: Any) -> bool:
     return True
 
 
-_USER_KEYS = ("x", "y", "demand_mbit")
+_FLOAT_MAX = sys.float_info.max
+
+
+def _finite_number(v: Any) -> bool:
+    """A number of the schema (int or float, not bool) that is finite as a float."""
+    if isinstance(v, float):
+        return math.isfinite(v)
+    return isinstance(v, int) and not isinstance(v, bool) and -_FLOAT_MAX <= v <= _FLOAT_MAX
 
 
 def _plain_user(user: Any) -> bool:
-    """True when ``user`` satisfies the schema's ``$defs/user`` (a fast, exact re-statement of it)."""
-    return (type(user) is dict and len(user) == 3
-            and all(isinstance(user.get(k), int | float) and not isinstance(user.get(k), bool)
-                    for k in _USER_KEYS)
-            and user["demand_mbit"] >= 0)
+    """True when ``user`` satisfies the schema's ``$defs/user`` (a fast, exact re-statement of it)
+    and its three numbers are finite floats (so that neither the schema nor the scans for non-finite
+    numbers and invalid text need to see it)."""
+    if type(user) is not dict or len(user) != 3:
+        return False
+    x, y, d = user.get("x"), user.get("y"), user.get("demand_mbit")
+    if type(x) is float and type(y) is float and type(d) is float:      # the common case, inlined
+        return x - x == 0.0 and y - y == 0.0 and d - d == 0.0 and d >= 0.0
+    return _finite_number(x) and _finite_number(y) and _finite_number(d) and d >= 0
 
 
 def _schema_view(data: Any) -> Any:
-    """``data`` with the user lists that are plainly valid left out, for a fast schema check.
+    """``data`` with the user lists that are plainly valid (:func:`_plain_user`) left out, for a fast
+    schema check and fast scans for non-finite numbers and invalid text.
 
     jsonschema takes about 40 us per object; a 100-hotspot file holds 2500 users. Lists with any
-    user that is not plainly valid stay in, so the schema still reports the problem.
+    user that is not plainly valid stay in, so the schema still reports the problem. The lists left
+    out hold no string and no non-finite number, so each scan finds in the view the first problem it
+    would find in ``data``, at the same path.
     """
     if not (isinstance(data, dict) and isinstance(data.get("hotspots"), list)):
         return data
@@ -444,18 +477,21 @@ def _check_text(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, str]]:
                 yield from _check_text(item, (*path, i))
 
 
-def _check_document(data: Any, source: str) -> None:
+def _check_document(data: Any, source: str, *, parsed: bool = False) -> None:
     """Steps 3 and 4 of the validation: sizes, no non-finite number or invalid text anywhere, then
-    the JSON Schema."""
+    the JSON Schema. ``parsed``: ``data`` was parsed without the exact number hooks (:func:`_parse`),
+    so a number that overflowed is an infinite float: :class:`_Overflow` is raised for it."""
     _check_sizes(data, source)
-    for path, text in _check_text(data):
+    view = _schema_view(data)
+    for path, text in _check_text(view):
         raise _fail(source, path, f"{ascii(text)[:40]} is not valid Unicode text (a lone surrogate)")
     area = _area(data)
-    for path, value in _find_non_finite(data):
+    for path, value in _find_non_finite(view):
+        if parsed and not isinstance(value, _NonFinite):
+            raise _Overflow
         words = _range_words(path, area) or "a finite number"
         raise _fail(source, path, f"expected {words}, got {_show(value)}")
 
-    view = _schema_view(data)
     if _fast_valid(view):
         return
     import jsonschema.exceptions
@@ -485,13 +521,20 @@ def _read_parameters(data: dict[str, Any], source: str
 
 def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, source: str
                    ) -> tuple[np.ndarray, dict[int, tuple[np.ndarray, np.ndarray]], dict[int, int]]:
-    """Centres (N, 2), explicit users {index: (xy, demand)} and fixed counts {index: n_users}."""
+    """Centres (N, 2), explicit users {index: (xy, demand)} and fixed counts {index: n_users}.
+
+    Checked in hotspot order: a unique id, the centre in the area, not both ``users`` and
+    ``n_users``, every user's demand in [0, MAX_DEMAND_MBIT], then each user's x and y in the area
+    grown by the user radius. The users' checks run once on one array of all of them; when one fails,
+    every user is checked one by one in that order, for the first problem's message."""
     centres = np.zeros((len(hotspots), 2))
     sizes = (("x", params.width_m), ("y", params.height_m))
     radius = params.user_radius_m
+    users = _all_users(hotspots, params.width_m, params.height_m, radius)
     first_at: dict[str, int] = {}
     explicit: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     fixed_counts: dict[int, int] = {}
+    start = 0
     for i, h in enumerate(hotspots):
         if h["id"] in first_at:
             raise _fail(source, ("hotspots", i, "id"),
@@ -502,6 +545,12 @@ def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, sourc
         if "users" in h and "n_users" in h:
             raise _fail(source, ("hotspots", i), "give users or n_users, not both")
         if "users" in h:
+            if users is not None:
+                stop = start + len(h["users"])
+                explicit[i] = (np.ascontiguousarray(users[start:stop, :2]),
+                               np.ascontiguousarray(users[start:stop, 2]))
+                start = stop
+                continue
             for k, u in enumerate(h["users"]):
                 _check_range(source, ("hotspots", i, "users", k, "demand_mbit"), u["demand_mbit"], 0.0,
                              MAX_DEMAND_MBIT)
@@ -512,6 +561,21 @@ def _read_hotspots(hotspots: list[dict[str, Any]], params: ScenarioParams, sourc
         elif "n_users" in h:
             fixed_counts[i] = int(h["n_users"])
     return centres, explicit, fixed_counts
+
+
+def _all_users(hotspots: list[dict[str, Any]], width: float, height: float, radius: float
+               ) -> np.ndarray | None:
+    """(x, y, demand) of every explicit user of every hotspot, in order, when all of them pass the
+    checks of :func:`_read_hotspots` (the same values as ``float`` of each); else None."""
+    try:
+        arr = np.array([(u["x"], u["y"], u["demand_mbit"]) for h in hotspots for u in h.get("users", ())],
+                       dtype=float).reshape(-1, 3)
+    except (OverflowError, TypeError, ValueError):
+        return None
+    x, y, d = arr[:, 0], arr[:, 1], arr[:, 2]
+    ok = (((d >= 0.0) & (d <= MAX_DEMAND_MBIT)).all() and ((x >= -radius) & (x <= width + radius)).all()
+          and ((y >= -radius) & (y <= height + radius)).all())
+    return arr if ok else None
 
 
 def _assemble_users(centres: np.ndarray, explicit: dict[int, tuple[np.ndarray, np.ndarray]],
@@ -547,7 +611,12 @@ def scenario_from_dict(data: Any, *, source: str = "scenario") -> Scenario:
     ScenarioError
         ``<source>: <field path>: <problem>`` for the first problem found.
     """
-    _check_document(data, source)
+    return _scenario(data, source)
+
+
+def _scenario(data: Any, source: str, *, parsed: bool = False) -> Scenario:
+    """:func:`scenario_from_dict` (``parsed``: as :func:`_check_document`)."""
+    _check_document(data, source, parsed=parsed)
     depot, params, uav, channel = _read_parameters(data, source)
     hotspots = data["hotspots"]
     centres, explicit, fixed_counts = _read_hotspots(hotspots, params, source)
