@@ -70,6 +70,8 @@ def main() -> None:
                      _median_ms(lambda: random_scenario(10_000, 1).sum_rate_mbps, 5)))
         rows.append(("save_scenario, 10000 hotspots (~250,000 users)",
                      _median_ms(lambda: save_scenario(path, big), 3)))
+        rows.append(("load_scenario, 10000 hotspots (~250,000 users) + rates",
+                     _median_ms(lambda: load_scenario(path).sum_rate_mbps, 3)))
         cli, cli_cpu = _cli_seconds(Path(tmp) / "big.json", 5)
         big_mb = (Path(tmp) / "big.json").stat().st_size / 1e6
     print(f"# {time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, numpy {np.__version__},"
