@@ -97,6 +97,16 @@ def _c(cost: np.ndarray, xy: np.ndarray, i: int, j: int) -> float:
 
 
 @njit(cache=True)
+def _wrap(x: int, n: int) -> int:
+    """x modulo n for -n <= x < 2 n (a compare instead of a division)."""
+    if x >= n:
+        return x - n
+    if x < 0:
+        return x + n
+    return x
+
+
+@njit(cache=True)
 def _is_fixed(u: int, v: int, fa: int, fb: int) -> bool:
     return (u == fa and v == fb) or (u == fb and v == fa)
 
@@ -312,7 +322,7 @@ def _close(tour, pos, kind, t1, t2, t3, t4, t5, t6, stk, ns, jr, jn, queue, inq,
 
 
 @njit(cache=True)
-def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr, jn,
+def _lk3opt(cost, xy, neigh, dn, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr, jn,
             stk, added, touched) -> float:
     """LK step from the tour edge (t1, t2) whose basis move is a sequential 3-opt move, evaluated
     from tour positions alone, without tentative flips (Lin & Kernighan 1973; Helsgaun 2000 §5).
@@ -355,28 +365,28 @@ def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr,
         if level == 1:
             k_near = neigh.shape[1]
         last = level == depth - 1
-        dr = 1 if tour[(pos[t1] + 1) % n] == t2 else -1
+        dr = 1 if tour[_wrap(pos[t1] + 1, n)] == t2 else -1
         p2 = pos[t2]
         touched[n_touched] = t2
         n_touched += 1
         open_g = _EPS
         o_kind = -1
         o3 = o4 = o5 = o6 = -1
-        succ2 = tour[(p2 + dr) % n]
+        succ2 = tour[_wrap(p2 + dr, n)]
         for k3 in range(k_near):
             t3 = neigh[t2, k3]
-            g1 = g0 - _c(cost, xy, t2, t3)
+            g1 = g0 - dn[t2, k3]
             if g1 <= _EPS:
                 break
             if t3 == t1 or t3 == succ2:
                 continue
-            off3 = ((pos[t3] - p2) * dr) % n
+            off3 = _wrap((pos[t3] - p2) * dr, n)
             near3 = min(off3, n - off3) <= window
             for x4 in range(2):
                 if x4 == 0:
-                    t4 = tour[(pos[t3] - dr) % n]
+                    t4 = tour[_wrap(pos[t3] - dr, n)]
                 else:
-                    t4 = tour[(pos[t3] + dr) % n]
+                    t4 = tour[_wrap(pos[t3] + dr, n)]
                 if t4 == t1 or _forbidden(t3, t4, fa, fb, added):
                     continue
                 g2 = g1 + _c(cost, xy, t3, t4)
@@ -386,12 +396,12 @@ def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr,
                     return g2 - _c(cost, xy, t4, t1)
                 for k5 in range(k_near):
                     t5 = neigh[t4, k5]
-                    g3 = g2 - _c(cost, xy, t4, t5)
+                    g3 = g2 - dn[t4, k5]
                     if g3 <= _EPS:
                         break
                     if t5 == t3 or t5 == t1:
                         continue
-                    off5 = ((pos[t5] - p2) * dr) % n
+                    off5 = _wrap((pos[t5] - p2) * dr, n)
                     for x6 in range(2):
                         if x4 == 0:
                             if off5 < off3 - 1 and x6 == 0:
@@ -408,9 +418,9 @@ def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr,
                             else:
                                 continue
                         if x6 == 0:
-                            t6 = tour[(pos[t5] + dr) % n]
+                            t6 = tour[_wrap(pos[t5] + dr, n)]
                         else:
-                            t6 = tour[(pos[t5] - dr) % n]
+                            t6 = tour[_wrap(pos[t5] - dr, n)]
                         if t6 == t4 or _forbidden(t5, t6, fa, fb, added):
                             continue
                         g4 = g3 + _c(cost, xy, t5, t6)
@@ -420,7 +430,7 @@ def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr,
                                    ht, touched, n_touched)
                             return gain
                         if (not last and g4 > open_g and near3 and min(off5, n - off5) <= window
-                                and g4 > _c(cost, xy, t6, neigh[t6, 0]) + _EPS):
+                                and g4 > dn[t6, 0] + _EPS):
                             open_g = g4
                             o_kind, o3, o4, o5, o6 = kind, t3, t4, t5, t6
         if o_kind < 0:
@@ -438,7 +448,7 @@ def _lk3opt(cost, xy, neigh, tour, pos, t1, t2, fa, fb, lko, queue, inq, ht, jr,
 
 
 @njit(cache=True)
-def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn, seg,
+def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn, seg,
                   stk, added, touched) -> float:
     """Apply the first improving 2-opt, Or-3opt (when ``or3``) or Or-opt move around node ``a``;
     return its gain (0 if none)."""
@@ -474,7 +484,7 @@ def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue
         if not or_opt or n < 8:
             continue
         if lko[0] > 0:
-            gain = _lk3opt(cost, xy, neigh, tour, pos, a, a2, fa, fb, lko, queue, inq, ht, jr, jn,
+            gain = _lk3opt(cost, xy, neigh, dn, tour, pos, a, a2, fa, fb, lko, queue, inq, ht, jr, jn,
                            stk, added, touched)
             if gain > 0.0:
                 return gain
@@ -535,7 +545,7 @@ def _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue
 
 
 @njit(cache=True)
-def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
+def _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
                   added) -> float:
     """Run until the queue of active nodes is empty; return the total gain."""
     n = len(tour)
@@ -548,7 +558,7 @@ def _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, i
         ht[0] += 1
         inq[a] = False
         while True:
-            g = _improve_node(cost, xy, neigh, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht,
+            g = _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, queue, inq, ht,
                               jr, jn, seg, stk, added, touched)
             if g <= 0.0:
                 break
@@ -609,7 +619,7 @@ def _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, blocks, queue
 
 
 @njit(cache=True)
-def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko) -> None:
+def _descend(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko) -> None:
     """Local search from every node, in sweeps until one finds nothing (a reversal can make a move
     feasible at a node whose bit is off; the last sweep makes the tour a true local optimum)."""
     n = len(tour)
@@ -622,21 +632,22 @@ def _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko) -> None:
     while True:
         for i in range(n):
             _push(queue, inq, ht, tour[i])
-        if _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+        if _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
                          jr, jn, added) <= 0.0:
             break
 
 
 @njit(cache=True)
-def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko, n_kicks, stall_kicks,
-           state, accept, stats, block, kick) -> None:
+def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, n_kicks, stall_kicks,
+           state, accept, stats, block, kick, accept_kicks) -> None:
     """Up to ``n_kicks`` kicks (blocks of 1..``block`` nodes), each followed by local search from the
     touched nodes (resumable).
 
     ``tour``/``pos`` hold the current tour (``cur`` a copy of it), ``best`` the best tour seen;
     ``stats`` = [kicks done, kicks since the best improved, current length, best length], updated.
     A kicked tour replaces the current one when it is longer by at most ``accept`` times the mean
-    edge length of the best tour (0: only when not longer); else it is undone from the journal of
+    edge length of the best tour (0: only when not longer; from kick number ``accept_kicks`` + 1 on,
+    counted over all chunks, only when not longer); else it is undone from the journal of
     changed positions. Stops early once ``stall_kicks`` (> 0) kicks in a row did not improve the best.
     """
     n = len(tour)
@@ -660,10 +671,10 @@ def _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko, n_ki
                                 queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
-        delta -= _local_search(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+        delta -= _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
                                jr, jn, added)
         full = jn[0] > len(jr)
-        if delta <= 0.0 or delta <= accept * best_len / n:
+        if delta <= 0.0 or (stats[0] <= accept_kicks and delta <= accept * best_len / n):
             if full:
                 cur[:] = tour
             else:
@@ -904,7 +915,7 @@ def _fixed(tour: np.ndarray, fixed_edge: tuple[int, int] | None) -> tuple[int, i
 def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarray, fa: int, fb: int, *,
             or_opt: bool, or3: bool, max_kicks: int, stall_kicks: int, seed: int, accept: float,
             deadline: float | None = None, lko: np.ndarray | None = None, kick: int = 0,
-            block: int = 50) -> np.ndarray:
+            block: int = 50, greedy_tail: float = 0.0) -> np.ndarray:
     """Local search, then the kicks in chunks (the same tour whatever the chunking), stopped by
     ``max_kicks``, ``stall_kicks`` or ``deadline`` (``time.perf_counter`` value, checked per chunk)."""
     n = len(tour)
@@ -912,7 +923,8 @@ def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarra
     tour = tour.copy()
     pos = np.empty(n, dtype=np.int64)
     pos[tour] = np.arange(n)
-    _descend(cost, xy, neigh, tour, pos, fa, fb, or_opt, or3, lko)
+    dn = _cand_dist(cost, xy, neigh) if lko[0] > 0 else _NO_COST
+    _descend(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko)
     if n < 8 or max_kicks <= 0 or (deadline is not None and time.perf_counter() >= deadline):
         return tour
     state = np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF)], dtype=np.uint64)
@@ -921,13 +933,25 @@ def _search(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray, tour: np.ndarra
     cur = tour.copy()
     best = tour.copy()
     chunk = max_kicks if deadline is None else max(20, 200_000 // n)
+    accept_kicks = max_kicks - round(greedy_tail * max_kicks)
     while stats[0] < max_kicks:
         before = stats[0]
-        _kicks(cost, xy, neigh, tour, pos, cur, best, fa, fb, or_opt, or3, lko,
-               int(min(chunk, max_kicks - stats[0])), stall_kicks, state, accept, stats, block, kick)
+        _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko,
+               int(min(chunk, max_kicks - stats[0])), stall_kicks, state, accept, stats, block, kick,
+               accept_kicks)
         if stats[0] == before or (deadline is not None and time.perf_counter() >= deadline):
             break
     return best
+
+
+def _cand_dist(cost: np.ndarray, xy: np.ndarray, neigh: np.ndarray) -> np.ndarray:
+    """float64[n, K]: the cost of the edge (i, neigh[i, k]), computed as :func:`_c` computes it (the
+    same number, bit for bit), read by the LK step instead of a square root per candidate."""
+    if xy.shape[0] > 0:
+        dx = xy[:, None, 0] - xy[neigh, 0]
+        dy = xy[:, None, 1] - xy[neigh, 1]
+        return np.sqrt(dx * dx + dy * dy)
+    return np.ascontiguousarray(np.take_along_axis(cost, neigh, axis=1))
 
 
 _NO_POINTS = np.zeros((0, 2))
@@ -1044,7 +1068,7 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
                     seed: int = 0, fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                     or_opt: bool = True, accept: float = 0.0, or3opt: bool = False, stall_kicks: int = 0,
                     time_limit_s: float | None = None, candidates: str = "nearest", lk_depth: int = 0,
-                    kick: str = "segment") -> np.ndarray:
+                    kick: str = "segment", greedy_tail: float = 0.0) -> np.ndarray:
     """:func:`improve_tour` on points: Euclidean costs computed in the kernel, no n x n matrix.
 
     ``optimise_points(xy: float64[n, 2], tour: int64[n] | None = None, *, ..., time_limit_s=None)
@@ -1062,6 +1086,9 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     chain continued, at most ``lk_depth`` 3-opt moves, undone when it does not close with a gain).
     ``kick``: ``"segment"`` (two adjacent blocks of 1-50 nodes swapped, the default) or ``"bridge"``
     (three adjacent blocks of 1-50 nodes in reverse order, a double bridge; :data:`KICKS`).
+    ``greedy_tail`` in [0, 1]: the last ``round(greedy_tail * max_kicks)`` kicks keep a kicked tour
+    only when it is not longer (``accept`` = 0 for them): the walk ends in a descent from its current
+    tour (counted on ``max_kicks``; a time limit or the stall rule may stop the kicks before it).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
@@ -1075,6 +1102,8 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
         raise SolverError(f"local search: expected lk_depth an integer >= 0, got {lk_depth!r}")
     if kick not in KICKS:
         raise SolverError(f"local search: expected kick in {', '.join(KICKS)}, got {kick!r}")
+    if not 0.0 <= greedy_tail <= 1.0:
+        raise SolverError(f"local search: expected greedy_tail in [0, 1], got {greedy_tail!r}")
     deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
     n = len(xy)
     alpha = candidates == "alpha" and n > 3
@@ -1105,5 +1134,5 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
                   accept=float(accept), deadline=deadline,
                   lko=np.array([lk_depth, LK_BREADTH, LK_WINDOW], dtype=np.int64),
-                  kick=KICKS.index(kick), block=KICK_BLOCK)
+                  kick=KICKS.index(kick), block=KICK_BLOCK, greedy_tail=float(greedy_tail))
     return tour[out]
