@@ -144,9 +144,12 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert heuristics.LK_FROM == 500
     assert not heuristics.default_lk(499) and heuristics.default_lk(500)
     assert heuristics.default_kicks(498) == heuristics.KICKS_PER_NODE * 498
-    assert heuristics.default_kicks(499) == 4 * 499
-    assert heuristics.default_kicks(10_000) == 100_000
-    assert heuristics.default_kicks(100, lk=True) == 400
+    assert heuristics.default_kicks(499) == 5 * 499
+    assert heuristics.default_kicks(1000) == 5000
+    assert heuristics.default_kicks(10_000) == 120_000
+    assert heuristics.default_kicks(100, lk=True) == 500
+    assert heuristics._lk_options(None, 499) == {}
+    assert heuristics._lk_options(None, 500)["greedy_tail"] == heuristics.GREEDY_TAIL == 0.3
 
 
 def test_bad_options() -> None:
@@ -175,3 +178,29 @@ print(json.dumps(tour.tolist()))
     xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
     tour = optimise_points(xy, None, max_kicks=150, seed=3, accept=0.3, lk_depth=25, kick="bridge")
     assert json.loads(out.stdout.strip().splitlines()[-1]) == tour.tolist()
+
+
+@pytest.mark.parametrize("kick", ["bridge", "segment"])
+def test_greedy_tail_is_acceptance_zero_on_the_last_kicks(kick: str) -> None:
+    """greedy_tail = 1: every kick accepts only tours that are not longer, the run of accept = 0; 0: the
+    run without it; between, the tail counts kicks over the time limit's chunks (the same tour)."""
+    xy = points(300, 12)
+    run = dict(max_kicks=900, seed=4, lk_depth=25, kick=kick)
+    greedy = optimise_points(xy, accept=0.0, **run)
+    assert np.array_equal(optimise_points(xy, accept=0.3, greedy_tail=1.0, **run), greedy)
+    walk = optimise_points(xy, accept=0.3, **run)
+    assert np.array_equal(optimise_points(xy, accept=0.3, greedy_tail=0.0, **run), walk)
+    tail = optimise_points(xy, accept=0.3, greedy_tail=0.4, **run)
+    assert is_permutation(tail, 300)
+    if kick == "bridge":                                      # here the tail changes the tour
+        assert not np.array_equal(tail, walk) and not np.array_equal(tail, greedy)
+    assert np.array_equal(optimise_points(xy, accept=0.3, greedy_tail=0.4, time_limit_s=1e6, **run), tail)
+    start = np.arange(300)
+    assert tour_length_xy(xy, optimise_points(xy, start, accept=0.3, greedy_tail=0.4, **run)) <= \
+        tour_length_xy(xy, start)
+
+
+def test_greedy_tail_bad_values() -> None:
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(SolverError, match="greedy_tail"):
+            optimise_points(points(20, 0), greedy_tail=bad)

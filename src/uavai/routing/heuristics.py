@@ -40,10 +40,11 @@ def default_kicks(n: int, lk: bool | None = None) -> int:
 
 
 def lk_kicks_per_node(n: int) -> float:
-    """Kicks per node of the ILS with the LK step: 4 (n / 1000)^0.4, clipped to [4, 10] (4 up to
-    1000 nodes, 10 from 10,000: a kick costs about 230 microseconds there, a run 1 s at n = 1000 and
-    23 s at n = 10,000; the tour of 10,000 gained 0.05 % from 4 to 10 per node, docs/optimizer.md)."""
-    return min(10.0, max(4.0, 4.0 * (n / 1000.0) ** 0.4))
+    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.4, clipped to [5, 12] (5 up to
+    1000 nodes, 12 from about 8000: a kick costs about 200 microseconds there, a run 1 s at n = 1000
+    and 25 s at n = 10,000; with the greedy tail (:data:`GREEDY_TAIL`) the tour of 10,000 gained
+    0.05 points from 10 to 12 per node and nothing from 12 to 14, docs/optimizer.md, fifth round)."""
+    return min(12.0, max(5.0, 5.0 * (n / 1000.0) ** 0.4))
 
 
 def default_lk(m: int) -> bool:
@@ -75,6 +76,10 @@ LK_FROM: int | None = 500
 docs/optimizer.md, fourth round). None: never."""
 LK_DEPTH = 25
 """Most 3-opt basis moves in one LK chain."""
+GREEDY_TAIL = 0.3
+"""With the LK step, the last 30 % of the kicks keep a kicked tour only when it is not longer (the
+walk, at ``ACCEPT`` until then, ends in a descent from its current tour: measured shorter tours at
+1000 and 10,000 nodes, docs/optimizer.md, fifth round)."""
 ALPHA_FROM: int | None = None
 """``candidates=None`` takes the alpha-nearness lists from this many nodes on (None: never; measured
 not to pay in the present ILS, docs/optimizer.md)."""
@@ -123,8 +128,11 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
 
 
 def _lk_options(lk: bool | None, m: int) -> dict:
-    """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``)."""
-    return {"lk_depth": LK_DEPTH, "kick": "bridge"} if (default_lk(m) if lk is None else lk) else {}
+    """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``): depth
+    :data:`LK_DEPTH`, double-bridge kicks, the last :data:`GREEDY_TAIL` of the kicks greedy."""
+    if default_lk(m) if lk is None else lk:
+        return {"lk_depth": LK_DEPTH, "kick": "bridge", "greedy_tail": GREEDY_TAIL}
+    return {}
 
 
 def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, stall: int, seed: int,
