@@ -146,7 +146,7 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert heuristics.default_kicks(498) == heuristics.KICKS_PER_NODE * 498
     assert heuristics.default_kicks(499) == 5 * 499
     assert heuristics.default_kicks(1000) == 5000
-    assert heuristics.default_kicks(10_000) == 120_000
+    assert heuristics.default_kicks(10_000) == 110_000
     assert heuristics.default_kicks(100, lk=True) == 500
     assert heuristics._lk_options(None, 499) == {}
     assert heuristics._lk_options(None, 500)["greedy_tail"] == heuristics.GREEDY_TAIL == 0.3

@@ -40,11 +40,12 @@ def default_kicks(n: int, lk: bool | None = None) -> int:
 
 
 def lk_kicks_per_node(n: int) -> float:
-    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.4, clipped to [5, 12] (5 up to
-    1000 nodes, 12 from about 8000: a kick costs about 200 microseconds there, a run 1 s at n = 1000
-    and 25 s at n = 10,000; with the greedy tail (:data:`GREEDY_TAIL`) the tour of 10,000 gained
-    0.05 points from 10 to 12 per node and nothing from 12 to 14, docs/optimizer.md, fifth round)."""
-    return min(12.0, max(5.0, 5.0 * (n / 1000.0) ** 0.4))
+    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.4, clipped to [5, 11] (5 up to
+    1000 nodes, 11 from about 7200: a kick costs about 230 microseconds at n = 10,000, a run 1 s at
+    n = 1000 and 27 s at 10,000; with the greedy tail (:data:`GREEDY_TAIL`) the tour of 10,000 was
+    0.150 / 0.139 / 0.124 % above LKH-3's with 10 / 11 / 12 kicks per node, the last 30-33 s of CPU,
+    over the 30 s target; docs/optimizer.md, fifth round)."""
+    return min(11.0, max(5.0, 5.0 * (n / 1000.0) ** 0.4))
 
 
 def default_lk(m: int) -> bool:
