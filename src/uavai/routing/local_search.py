@@ -18,7 +18,8 @@ accept=0.0, or3opt=False, stall_kicks=0) -> tour``
 
     :func:`optimise_points` also takes ``lk_depth`` (an LK step whose basis move is a sequential
     3-opt move evaluated from tour positions, in place of Or-3opt) and ``kick="bridge"`` (a double
-    bridge of three adjacent blocks instead of the swap of two).
+    bridge of three adjacent blocks instead of the swap of two) and ``greedy_tail`` (the last fraction
+    of the kicks accept only tours that are not longer).
 
 ``improve_path(cost, path, *, max_kicks=0, seed=0, ...) -> path``
     The same for an open path whose endpoints ``path[0]`` and ``path[-1]`` stay fixed: solved as the
