@@ -400,7 +400,8 @@ def _descend_route(c, dep, route, m):
         neigh[i] = np.argsort(row, kind="mergesort")[:k]
     tour = np.arange(n)
     pos = np.arange(n)
-    _descend(sub, np.zeros((0, 2)), neigh, tour, pos, -1, -1, True, False, np.zeros(3, dtype=np.int64))
+    _descend(sub, np.zeros((0, 2)), neigh, np.zeros((0, 0)), tour, pos, -1, -1, True, False,
+             np.zeros(3, dtype=np.int64))
     z = 0
     while tour[z] != 0:
         z += 1
