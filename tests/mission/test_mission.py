@@ -347,3 +347,16 @@ def test_a_hotspot_that_appears_again_is_accounted_once_per_life():
     late = Event(end + 2.0, APPEAR, h, s.centres[i], s.users.xy[mine], s.users.demand_mbit[mine])
     res = simulate_mission(s, CheapestInsertion(), EventSchedule((Event(end + 1.0, DISAPPEAR, h), late)))
     assert res.served.count(h) == 1 and res.missed == ((h, TOO_LATE),)
+
+
+def test_slot_too_short_error_carries_its_numbers_and_pickles() -> None:
+    import pickle
+
+    from uavai.mission.simulator import MAX_SLOTS, SlotTooShortError
+
+    exc = SlotTooShortError(1e-7, 4000.0)
+    assert isinstance(exc, ParameterError) and str(exc) == f"trajectory: slot_s {exc.problem}"
+    assert exc.problem.startswith("1e-07 s gives 4e+10 slots over the 4000 s mission; at most 1,000,000")
+    again = pickle.loads(pickle.dumps(exc))
+    assert (type(again), str(again), again.slot_s) == (SlotTooShortError, str(exc), 1e-7)
+    assert float(exc.problem.rsplit(">= ", 1)[1].split()[0]) >= 4000.0 / (MAX_SLOTS - 2) * 0.999

@@ -158,9 +158,10 @@ def print_result(result: dict[str, Any], as_json: bool, quiet: bool = False) -> 
 def slot_trajectory(result: Any) -> Any:
     """``result.trajectory()``; a slot too short for the mission's length (known only once it has
     flown) is one error naming ``--slot``."""
-    from uavai.errors import ParameterError, UavaiError
+    from uavai.errors import UavaiError
+    from uavai.mission.simulator import SlotTooShortError
 
     try:
         return result.trajectory()
-    except ParameterError as exc:
-        raise UavaiError("--slot " + str(exc).removeprefix("trajectory: slot_s ")) from None
+    except SlotTooShortError as exc:
+        raise UavaiError(f"--slot {exc.problem}") from None

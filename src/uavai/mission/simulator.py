@@ -62,6 +62,22 @@ _EPS = 1e-9
 MAX_SLOTS = 1_000_000
 
 
+class SlotTooShortError(ParameterError):
+    """A trajectory slot that would give more than :data:`MAX_SLOTS` slots over the mission; known only
+    once the mission has flown. ``problem`` words it without naming the argument (a command names its
+    own option)."""
+
+    def __init__(self, slot_s: float, mission_s: float) -> None:
+        self.slot_s, self.mission_s = slot_s, mission_s
+        least = mission_s / (MAX_SLOTS - 2)
+        self.problem = (f"{slot_s:g} s gives {mission_s / slot_s + 2:.3g} slots over the {mission_s:g} s"
+                        f" mission; at most {MAX_SLOTS:,} (use a slot >= {least:.3g} s)")
+        super().__init__(f"trajectory: slot_s {self.problem}")
+
+    def __reduce__(self) -> tuple[Any, tuple[float, float]]:     # pickled by a worker process
+        return type(self), (self.slot_s, self.mission_s)
+
+
 @dataclass(frozen=True)
 class MissionParams:
     """Slot duration t (s) of the recorded trajectory and the optional deadline T (s)."""
@@ -154,9 +170,7 @@ class MissionResult:
         check_range("trajectory", "slot_s", slot, 0.0, None, lo_open=True)
         end = self.completion_time_s
         if end / slot + 2 > MAX_SLOTS:
-            raise ParameterError(f"trajectory: slot_s {slot:g} s gives {end / slot + 2:.3g} slots over the"
-                                 f" {end:g} s mission; at most {MAX_SLOTS:,} (use a slot >= "
-                                 f"{end / (MAX_SLOTS - 2):.3g} s)")
+            raise SlotTooShortError(slot, end)
         times = np.arange(math.floor(end / slot) + 1, dtype=float) * slot
         times = times[times < end - _EPS] if end > 0 else times[:1]
         if end > 0:
