@@ -139,17 +139,21 @@ def _reverse(tour, pos, i, j, jr, jn) -> None:
     Both give the same cycle; only the orientation of the array differs.
     """
     n = len(tour)
-    inner = (j - i) % n + 1
+    inner = _wrap(j - i, n) + 1
     if 2 * inner > n:
-        i, j = (j + 1) % n, (i - 1) % n
+        i, j = _wrap(j + 1, n), _wrap(i - 1, n)
         inner = n - inner
     for _ in range(inner // 2):
         a = tour[i]
         b = tour[j]
         _put(tour, pos, i, b, jr, jn)
         _put(tour, pos, j, a, jr, jn)
-        i = (i + 1) % n
-        j = (j - 1) % n
+        i += 1
+        if i == n:
+            i = 0
+        j -= 1
+        if j < 0:
+            j = n - 1
 
 
 @njit(cache=True)
@@ -159,7 +163,7 @@ def _move2(tour, pos, a, a2, b, b2, jr, jn) -> None:
     Requires the same orientation for both edges: a2 = succ(a) and b2 = succ(b), or both preds.
     """
     n = len(tour)
-    if tour[(pos[a] + 1) % n] == a2:
+    if tour[_wrap(pos[a] + 1, n)] == a2:
         _reverse(tour, pos, pos[a2], pos[b], jr, jn)
     else:
         _reverse(tour, pos, pos[a], pos[b2], jr, jn)
@@ -457,9 +461,9 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
     k_near = neigh.shape[1]
     for direction in range(2):
         if direction == 0:
-            a2 = tour[(pos[a] + 1) % n]
+            a2 = tour[_wrap(pos[a] + 1, n)]
         else:
-            a2 = tour[(pos[a] - 1) % n]
+            a2 = tour[_wrap(pos[a] - 1, n)]
         if not _is_fixed(a, a2, fa, fb):
             # ---- 2-opt: new edge (a, c) replaces (a, a2); (c, c2) replaced by (a2, c2)
             d1 = _c(cost, xy, a, a2)
@@ -469,9 +473,9 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
                 if g1 <= _EPS:
                     break
                 if direction == 0:
-                    c2 = tour[(pos[c] + 1) % n]
+                    c2 = tour[_wrap(pos[c] + 1, n)]
                 else:
-                    c2 = tour[(pos[c] - 1) % n]
+                    c2 = tour[_wrap(pos[c] - 1, n)]
                 if c == a2 or c2 == a or _is_fixed(c, c2, fa, fb):
                     continue
                 gain = g1 + _c(cost, xy, c, c2) - _c(cost, xy, a2, c2)
@@ -496,14 +500,14 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
         # ---- Or-opt: the segment a..e (seg_len nodes in this direction) moves next to a neighbour c
         for seg_len in range(1, 4):
             if direction == 0:
-                p = tour[(pos[a] - 1) % n]
-                e = tour[(pos[a] + seg_len - 1) % n]
-                nx = tour[(pos[a] + seg_len) % n]
+                p = tour[_wrap(pos[a] - 1, n)]
+                e = tour[_wrap(pos[a] + seg_len - 1, n)]
+                nx = tour[_wrap(pos[a] + seg_len, n)]
                 s1 = a
             else:
-                p = tour[(pos[a] + 1) % n]
-                e = tour[(pos[a] - seg_len + 1) % n]
-                nx = tour[(pos[a] - seg_len) % n]
+                p = tour[_wrap(pos[a] + 1, n)]
+                e = tour[_wrap(pos[a] - seg_len + 1, n)]
+                nx = tour[_wrap(pos[a] - seg_len, n)]
                 s1 = e
             if _is_fixed(p, a, fa, fb) or _is_fixed(e, nx, fa, fb):
                 continue
@@ -516,14 +520,14 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
                 g1 = g0 - _c(cost, xy, a, c)
                 if g1 <= _EPS:
                     break
-                if (pos[c] - i0) % n < seg_len:
+                if _wrap(pos[c] - i0, n) < seg_len:
                     continue                                  # c inside the segment
                 for side in range(2):
                     if side == 0:
-                        c2 = tour[(pos[c] + 1) % n]
+                        c2 = tour[_wrap(pos[c] + 1, n)]
                     else:
-                        c2 = tour[(pos[c] - 1) % n]
-                    if (pos[c2] - i0) % n < seg_len or _is_fixed(c, c2, fa, fb):
+                        c2 = tour[_wrap(pos[c] - 1, n)]
+                    if _wrap(pos[c2] - i0, n) < seg_len or _is_fixed(c, c2, fa, fb):
                         continue
                     gain = g1 + _c(cost, xy, c, c2) - _c(cost, xy, e, c2)
                     if gain > _EPS:
