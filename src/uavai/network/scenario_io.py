@@ -568,8 +568,8 @@ def _all_users(hotspots: list[dict[str, Any]], width: float, height: float, radi
     """(x, y, demand) of every explicit user of every hotspot, in order, when all of them pass the
     checks of :func:`_read_hotspots` (the same values as ``float`` of each); else None."""
     try:
-        arr = np.array([(u["x"], u["y"], u["demand_mbit"]) for h in hotspots for u in h.get("users", ())],
-                       dtype=float).reshape(-1, 3)
+        arr = np.fromiter((v for h in hotspots for u in h.get("users", ())
+                           for v in (u["x"], u["y"], u["demand_mbit"])), dtype=float).reshape(-1, 3)
     except (OverflowError, TypeError, ValueError):
         return None
     x, y, d = arr[:, 0], arr[:, 1], arr[:, 2]
