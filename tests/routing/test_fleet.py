@@ -183,22 +183,3 @@ def test_remembered_route_orders_are_the_searched_ones() -> None:
             assert np.array_equal(fresh[0], kept[0]) and np.array_equal(fresh[2], kept[2])
     assert len(memo) == 9
 
-
-def test_compiled_route_descent_is_descend_from_order() -> None:
-    """The fleet's per-route local search in one compiled call gives the order of
-    descend_from_order on the route's table, ties in the candidate lists included (integer times)."""
-    from uavai.routing.fleet_search import _descend_route
-    from uavai.routing.local_search import FULL_SORT_TO, descend_from_order
-
-    rng = np.random.default_rng(3)
-    for trial in range(300):
-        n_nodes = int(rng.integers(5, 70))
-        pts = rng.uniform(0, 1000, (n_nodes, 2))
-        if trial % 2:
-            pts = np.round(pts / 100) * 100             # many equal distances: ties in the lists
-        c = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
-        m = int(rng.integers(3, min(n_nodes, FULL_SORT_TO)))
-        nodes = rng.choice(n_nodes, m + 1, replace=False)
-        dep, route = int(nodes[0]), np.concatenate([nodes[1:], rng.integers(0, n_nodes, 3)])
-        want = nodes[descend_from_order(c[nodes[:, None], nodes])[1:]]
-        assert np.array_equal(_descend_route(c, dep, route, m), want), (trial, m)

@@ -266,3 +266,23 @@ def test_small_instances_table_gives_the_tours_of_the_points(n: int, monkeypatch
     monkeypatch.setattr(core, "_points_or_table", lambda xy: (core._NO_COST, xy))
     for kw, tour in zip(runs, table, strict=True):
         assert np.array_equal(optimise_points(xy, **kw), tour), kw
+
+
+def test_descend_from_order_of_small_tables_in_one_compiled_call() -> None:
+    """Up to FULL_SORT_TO nodes descend_from_order runs as one compiled call; its tours are those of the
+    general path (neighbour_lists, then the search without kicks, rotated to node 0), ties in the
+    candidate lists included (points on a grid: many equal distances)."""
+    from uavai.routing import local_search as core
+
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        n = int(rng.integers(4, core.FULL_SORT_TO + 1))
+        pts = rng.uniform(0, 1000, (n, 2))
+        if trial % 2:
+            pts = np.round(pts / 100) * 100
+        cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        tour = core._search(cost, core._NO_POINTS, neighbour_lists(cost, 10), np.arange(n, dtype=np.int64),
+                            -1, -1, or_opt=True, or3=False, max_kicks=0, stall_kicks=0, seed=0, accept=0.0)
+        want = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
+        got = core.descend_from_order(cost)
+        assert got.dtype == np.int64 and np.array_equal(got, want), (trial, n)

@@ -28,13 +28,7 @@ import numpy as np
 from uavai.errors import SolverError
 from uavai.jit import njit
 from uavai.routing.fleet import FleetProblem
-from uavai.routing.local_search import (
-    FULL_SORT_TO,
-    _descend,
-    descend_from_order,
-    improve_tour,
-    nearest_neighbour_tour,
-)
+from uavai.routing.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
 
 _EPS = 1e-9
 #: Record-to-record acceptance: a kicked solution within this fraction of the best makespan becomes the
@@ -377,58 +371,21 @@ def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
 
 
 # ---------------------------------------------------------------------------------------- driver
-@njit(cache=True)
-def _descend_route(c, dep, route, m):
-    """:func:`~uavai.routing.local_search.descend_from_order` on the table of the closed route
-    ``dep``, ``route[:m]`` (m + 1 <= FULL_SORT_TO nodes, whose candidate lists are one stable sort
-    per row), in one compiled call; returns the route's new order (node ids of ``c``, ``dep`` first,
-    left out). The same table, lists and search, so the same order bit for bit (tested)."""
-    n = m + 1
-    nodes = np.empty(n, dtype=np.int64)
-    nodes[0] = dep
-    nodes[1:] = route[:m]
-    sub = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            sub[i, j] = c[nodes[i], nodes[j]]
-    k = min(10, n - 1)
-    neigh = np.empty((n, k), dtype=np.int64)
-    row = np.empty(n)
-    for i in range(n):
-        row[:] = sub[i]
-        row[i] = np.inf
-        neigh[i] = np.argsort(row, kind="mergesort")[:k]
-    tour = np.arange(n)
-    pos = np.arange(n)
-    _descend(sub, np.zeros((0, 2)), neigh, np.zeros((0, 0)), tour, pos, -1, -1, True, False,
-             np.zeros(3, dtype=np.int64))
-    z = 0
-    while tour[z] != 0:
-        z += 1
-    out = np.empty(m, dtype=np.int64)
-    for j in range(m):
-        out[j] = nodes[tour[(z + 1 + j) % n]]
-    return out
-
-
 def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: np.ndarray,
-           dirty: np.ndarray, memo: dict[tuple[int, bytes], np.ndarray] | None = None) -> None:
+           dirty: np.ndarray, memo: dict[bytes, np.ndarray] | None = None) -> None:
     """2-opt + Or-opt on every dirty route (our single-UAV local search), depot fixed at the front.
 
-    ``memo`` (for one matrix ``c``): the improved order of every route already improved, by its depot
-    and node sequence. The search is deterministic, so a route met again (the ruin-and-recreate rounds
-    rebuild many) gets the same order without searching again."""
+    ``memo`` (for one matrix ``c``): the improved order of every route already improved, by its node
+    sequence. The search is deterministic, so a route met again (the ruin-and-recreate rounds rebuild
+    many) gets the same order without searching again."""
     for k in np.flatnonzero(dirty):
         m = int(ln[k])
         if m >= 3:
-            key = (int(deps[k]), rt[k, :m].tobytes())
+            nodes = np.concatenate([[deps[k]], rt[k, :m]])
+            key = nodes.tobytes()
             order = None if memo is None else memo.get(key)
             if order is None:
-                if m + 1 <= FULL_SORT_TO:
-                    order = _descend_route(c, deps[k], rt[k], m)
-                else:
-                    nodes = np.concatenate([[deps[k]], rt[k, :m]])
-                    order = nodes[descend_from_order(c[nodes[:, None], nodes])[1:]]
+                order = nodes[descend_from_order(c[nodes[:, None], nodes])[1:]]
                 if memo is not None:
                     memo[key] = order
             rt[k, :m] = order
@@ -436,7 +393,7 @@ def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: 
         dirty[k] = False
 
 
-def _local_search(c, deps, rt, ln, tt, memo: dict[tuple[int, bytes], np.ndarray] | None = None) -> None:
+def _local_search(c, deps, rt, ln, tt, memo: dict[bytes, np.ndarray] | None = None) -> None:
     dirty = np.ones(len(deps), dtype=np.bool_)
     _intra(c, deps, rt, ln, tt, dirty, memo)
     for _ in range(100):
@@ -503,7 +460,7 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
         if kk == 1:
             _intra(c, deps, rt, ln, tt, np.ones(1, dtype=np.bool_))
         return [rt[k, : ln[k]].copy() for k in range(kk)]
-    memo: dict[tuple[int, bytes], np.ndarray] = {}
+    memo: dict[bytes, np.ndarray] = {}
     _local_search(c, deps, rt, ln, tt, memo)
     best = (rt.copy(), ln.copy(), tt.copy())
     cur = (rt.copy(), ln.copy(), tt.copy())

@@ -1016,13 +1016,42 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
                    accept=float(accept))
 
 
+@njit(cache=True)
+def _descend_small(cost, k):
+    """:func:`descend_from_order` of a table of at most :data:`FULL_SORT_TO` nodes in one compiled call:
+    the candidate lists by one stable sort per row (those of :func:`neighbour_lists`), the descent of
+    :func:`_search` without kicks, the rotation to node 0."""
+    n = len(cost)
+    neigh = np.empty((n, k), dtype=np.int64)
+    row = np.empty(n)
+    for i in range(n):
+        row[:] = cost[i]
+        row[i] = np.inf
+        neigh[i] = np.argsort(row, kind="mergesort")[:k]
+    tour = np.arange(n)
+    pos = np.arange(n)
+    _descend(cost, np.zeros((0, 2)), neigh, np.zeros((0, 0)), tour, pos, -1, -1, True, False,
+             np.zeros(3, dtype=np.int64))
+    z = 0
+    while tour[z] != 0:
+        z += 1
+    out = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        out[j] = tour[_wrap(z + j, n)]
+    return out
+
+
 def descend_from_order(cost: np.ndarray, neighbours: int = 10) -> np.ndarray:
     """The local search of :func:`improve_tour` (no kicks, default moves) on the closed tour 0, 1, ...,
     n - 1 of a finite symmetric ``cost``, rotated to start at node 0; for internal callers that build
-    ``cost`` themselves (a fleet's routes, thousands of small tables per search): no input checks."""
+    ``cost`` themselves (a fleet's routes, thousands of small tables per search): no input checks.
+    Up to :data:`FULL_SORT_TO` nodes in one compiled call (:func:`_descend_small`: the same lists and
+    search, so the same tour; seven NumPy calls around a 20-80 us search cost 60-90 us of Python)."""
     n = len(cost)
     if n <= 3:
         return np.arange(n, dtype=np.int64)
+    if n <= FULL_SORT_TO:
+        return _descend_small(np.ascontiguousarray(cost, dtype=np.float64), min(neighbours, n - 1))
     tour = _search(cost, _NO_POINTS, neighbour_lists(cost, neighbours), np.arange(n, dtype=np.int64), -1, -1,
                    or_opt=True, or3=False, max_kicks=0, stall_kicks=0, seed=0, accept=0.0)
     z = int(np.flatnonzero(tour == 0)[0])
