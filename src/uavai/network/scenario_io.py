@@ -266,10 +266,17 @@ def _range_words(path: tuple, area: tuple[float, float, float]) -> str | None:
     return f"a number in [{rng[0]:g}, {rng[1]:g}]{note}"
 
 
+def _overflows(value: Any) -> bool:
+    """A NaN or infinite float, or an integer too large for a float (what :func:`_find_non_finite`
+    reports besides the parser's stand-ins)."""
+    if isinstance(value, float):
+        return not math.isfinite(value)
+    return isinstance(value, int) and abs(value) > sys.float_info.max
+
+
 def _find_non_finite(value: Any, path: tuple = ()) -> Iterator[tuple[tuple, Any]]:
     """Every NaN or infinite number (or integer too large for a float) in the document, in order."""
-    if (isinstance(value, _NonFinite) or (isinstance(value, float) and not math.isfinite(value))
-            or (isinstance(value, int) and abs(value) > sys.float_info.max)):
+    if isinstance(value, _NonFinite) or _overflows(value):
         yield path, value
     elif isinstance(value, dict):
         for key, item in value.items():
@@ -329,14 +336,9 @@ def _fast_valid(view: Any) -> bool:
     return True
 
 
-_FLOAT_MAX = sys.float_info.max
-
-
 def _finite_number(v: Any) -> bool:
-    """A number of the schema (int or float, not bool) that is finite as a float."""
-    if isinstance(v, float):
-        return math.isfinite(v)
-    return isinstance(v, int) and not isinstance(v, bool) and -_FLOAT_MAX <= v <= _FLOAT_MAX
+    """A number of the schema (int or float, not bool) that :func:`_find_non_finite` does not report."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and not _overflows(v)
 
 
 def _plain_user(user: Any) -> bool:
