@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from uavai.network.scenario import random_scenario
-from uavai.network.scenario_io import _fast_valid, _schema_view, _validator, save_scenario
+from uavai.network.scenario_io import _fast_valid, _schema_view, _validator, scenario_to_dict
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "uavai" / "network"
 SCHEMA = SRC / "schemas" / "scenario.schema.json"
@@ -51,14 +51,8 @@ def documents() -> list[dict[str, Any]]:
     """Valid documents: the shipped examples, saved scenarios with and without users, events, fleets."""
     docs = [json.loads((DATA / "valid" / name).read_text()) for name in ("full.json", "minimal.json")]
     for seed, n in ((0, 2), (1, 3)):
-        scenario = random_scenario(n, seed=seed)
-        path = DATA.parent / f".fast_check_{seed}.json"
-        try:
-            save_scenario(path, scenario, events=[{"time_s": 5.0, "kind": "appear", "id": "new1",
-                                                  "x": 10.0, "y": 20.0}])
-            doc = json.loads(path.read_text())
-        finally:
-            path.unlink(missing_ok=True)
+        events = [{"time_s": 5.0, "kind": "appear", "id": "new1", "x": 10.0, "y": 20.0}]
+        doc = json.loads(json.dumps(scenario_to_dict(random_scenario(n, seed=seed), events=events)))
         for hotspot in doc["hotspots"]:          # two users show every field; more only cost time
             hotspot["users"] = hotspot["users"][:2]
         docs.append(doc)
