@@ -21,7 +21,7 @@ from uavai.experiments.deadline import (
     run_deadline,
     shuffled_pi,
 )
-from uavai.experiments.metrics import random_order_similarity, similarity, similarity_sum
+from uavai.experiments.metrics import random_order_similarity, similarities, similarity, similarity_sum
 from uavai.experiments.runner import ExperimentConfig, run_experiment
 from uavai.learning.model_io import load_model
 from uavai.learning.training import train_model
@@ -103,6 +103,17 @@ def test_the_two_normalisations():
     assert similarity_sum([], []) == 100.0
     lo_max, lo_sum = random_order_similarity(list(range(30)), np.random.default_rng(0))
     assert lo_max < 15.0 and 50.0 <= lo_sum < 58.0
+
+
+def test_both_similarities_from_one_distance_equal_each_separately():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n, m = int(rng.integers(0, 9)), int(rng.integers(0, 9))
+        w = [f"h{int(x)}" for x in rng.integers(0, 10, n)]
+        opt = [f"h{int(x)}" for x in rng.permutation(10)[:m]]
+        assert similarities(w, opt) == (similarity(w, opt), similarity_sum(w, opt))
+    assert similarities([], []) == (100.0, 100.0)
+    assert similarities(["a"], []) == (0.0, 0.0)           # D = 1 = max = |w| + |w'|
 
 
 def test_serial_and_parallel_rows_agree(models):

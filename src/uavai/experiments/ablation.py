@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uavai.experiments.figures import label
-from uavai.experiments.metrics import random_order_similarity, similarity, similarity_sum
+from uavai.experiments.metrics import random_order_similarity, similarities, similarity
 from uavai.experiments.runner import REFERENCE, instance_scenario
 from uavai.routing.tspwp import Problem, route_metrics
 
@@ -127,7 +127,7 @@ def similarity_rows(rows: Sequence[Row], seed: int = 0, samples: int = 20) -> li
                 other = idx.get((n, i, meth))
                 if other is not None:
                     w = other["route"].split()
-                    per[meth].append((similarity(w, opt), similarity_sum(w, opt)))
+                    per[meth].append(similarities(w, opt))
         fl = np.mean(floors, axis=0) if floors else (np.nan, np.nan)
         for m in methods:
             if per[m]:

@@ -33,6 +33,22 @@ def _letters(word: Sequence[Hashable] | np.ndarray) -> list[Hashable]:
     return [x.item() if isinstance(x, np.generic) else x for x in out] if arr.dtype == object else out
 
 
+def _distance(w: list[Hashable], w_opt: list[Hashable]) -> int:
+    """D_lev of ``w`` to ``w_opt``, the lesser over both orientations of ``w``."""
+    return min(Levenshtein.distance(w, w_opt), Levenshtein.distance(w[::-1], w_opt))
+
+
+def similarities(word: Sequence[Hashable] | np.ndarray,
+                 word_opt: Sequence[Hashable] | np.ndarray) -> tuple[float, float]:
+    """(:func:`similarity`, :func:`similarity_sum`) of ``word``, from one distance computation."""
+    w = _letters(word)
+    w_opt = _letters(word_opt)
+    if not w and not w_opt:
+        return 100.0, 100.0
+    dist = _distance(w, w_opt)
+    return 100.0 * (1.0 - dist / max(len(w), len(w_opt))), 100.0 * (1.0 - dist / (len(w) + len(w_opt)))
+
+
 def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
     """Similarity (%) of ``word`` to the optimizer's ``word_opt`` over both orientations (docs/model.md §6).
 
@@ -43,8 +59,7 @@ def similarity(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashabl
     longest = max(len(w), len(w_opt))
     if longest == 0:
         return 100.0
-    dist = min(Levenshtein.distance(w, w_opt), Levenshtein.distance(w[::-1], w_opt))
-    return 100.0 * (1.0 - dist / longest)
+    return 100.0 * (1.0 - _distance(w, w_opt) / longest)
 
 
 def similarity_sum(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Hashable] | np.ndarray) -> float:
@@ -58,8 +73,7 @@ def similarity_sum(word: Sequence[Hashable] | np.ndarray, word_opt: Sequence[Has
     total = len(w) + len(w_opt)
     if total == 0:
         return 100.0
-    dist = min(Levenshtein.distance(w, w_opt), Levenshtein.distance(w[::-1], w_opt))
-    return 100.0 * (1.0 - dist / total)
+    return 100.0 * (1.0 - _distance(w, w_opt) / total)
 
 
 def random_order_similarity(word_opt: Sequence[Hashable] | np.ndarray, rng: np.random.Generator,
@@ -67,11 +81,9 @@ def random_order_similarity(word_opt: Sequence[Hashable] | np.ndarray, rng: np.r
     """The floor of both similarities: their means over ``samples`` random orders of ``word_opt``'s
     letters (1 - D/max, 1 - D/(|w| + |w'|)), in %."""
     w = _letters(word_opt)
-    a, b = [], []
-    for _ in range(samples):
-        perm = [w[k] for k in rng.permutation(len(w))]
-        a.append(similarity(perm, w))
-        b.append(similarity_sum(perm, w))
+    pairs = [similarities([w[k] for k in rng.permutation(len(w))], w) for _ in range(samples)]
+    a = [p[0] for p in pairs]
+    b = [p[1] for p in pairs]
     return float(np.mean(a)), float(np.mean(b))
 
 
