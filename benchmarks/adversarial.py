@@ -7,8 +7,9 @@ Not part of CI (it takes minutes). Three parts:
    model files through plan/mission, hostile command lines;
 2. a sample of the same kinds of case as real subprocesses (``python -m uavai ...``), so that
    warnings or tracebacks of worker processes and of the interpreter itself are seen too;
-3. ``kill -9`` of ``uavai reproduce`` at random moments: processes of the killed command left after
-   5 s, and temporary files left in the folder after the next (completed) run.
+3. ``kill -9`` of ``uavai reproduce`` at random moments of a run, half of them while its workers
+   compute: processes of the killed command left after 5 s, and temporary files left in the folder
+   after the next (completed) run.
 
 Targets: 0 tracebacks, 0 hangs, 0 stray warnings, 0 silent wrong, 0 non-finite; 0 processes left,
 0 temporary files.
@@ -191,29 +192,56 @@ def alive(pids: set[int]) -> set[int]:
     return left
 
 
+def _timed_run(argv: list[str], env: dict[str, str]) -> float:
+    """Seconds of one uninterrupted run of ``argv`` (its output thrown away)."""
+    start = time.monotonic()
+    subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800,
+                   check=False)
+    return time.monotonic() - start
+
+
 def kills(folder: Path, n: int, rng: random.Random) -> None:
-    """kill -9 ``uavai reproduce`` ``n`` times at random moments, resuming each time; then finish."""
+    """kill -9 ``uavai reproduce`` ``n`` times at random moments, resuming each time; then finish.
+
+    Even kills land at a random moment of a run (0.3 s to 90 % of the length of an uninterrupted run
+    with the model cached, measured first in a folder of its own), odd ones a random 0-2 s after the
+    run's worker processes appear: so that the kills fall inside the run, and half of them while
+    its workers compute (a resumed run is shorter; a kill after its end is counted, not made)."""
     out, cache = folder / "repro", folder / "cache"
-    argv = [sys.executable, "-m", "uavai", "reproduce", "--quick", "--workers", "2", "--out", str(out),
-            "--cache", str(cache), "--no-progress"]
+    base = [sys.executable, "-m", "uavai", "reproduce", "--quick", "--workers", "2", "--cache", str(cache),
+            "--no-progress"]
+    argv = [*base, "--out", str(out)]
     env = {**os.environ, "PYTHONPATH": SRC}
+    _timed_run([*base, "--out", str(folder / "repro-untimed")], env)           # trains and caches the model
+    length = _timed_run([*base, "--out", str(folder / "repro-timed")], env)   # a run with the model cached
+    COUNTS["kill: uninterrupted run (s)"] = round(length, 1)
     for k in range(n):
         proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        at = rng.uniform(0.3, 25.0)
+        after_workers = k % 2 == 1
+        at = rng.uniform(0.0, 2.0) if after_workers else rng.uniform(0.3, max(0.3, 0.9 * length))
         seen: set[int] = set()
-        deadline = time.monotonic() + at
-        while time.monotonic() < deadline and proc.poll() is None:
+        started = time.monotonic()
+        deadline = None if after_workers else started + at
+        while proc.poll() is None:
             seen |= descendants(proc.pid)
+            now = time.monotonic()
+            if deadline is None and seen:
+                deadline = now + at
+            if deadline is not None and now >= deadline:
+                break
             time.sleep(0.05)
+        at = time.monotonic() - started
         if proc.poll() is not None:
             COUNTS["kill: run ended before the kill"] += 1
             continue
         seen |= descendants(proc.pid)
+        busy = alive(seen)                  # workers running at the moment of the kill
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         time.sleep(5.0)
         left = alive(seen)
         COUNTS["kill: kills"] += 1
+        COUNTS["kill: kills with workers alive"] += int(bool(busy))
         COUNTS["kill: workers seen"] += len(seen)
         COUNTS["kill: processes left after 5 s"] += len(left)
         for pid in left:
