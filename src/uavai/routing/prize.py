@@ -360,9 +360,11 @@ def _no_worse_than_the_extremes(problem: Problem, route: np.ndarray, start_route
     best, best_obj = route, objective(problem, route)
     if not required.any():
         empty = np.zeros(0, dtype=np.int64)
-        if objective(problem, empty) < best_obj - _EPS:
-            best, best_obj = empty, objective(problem, empty)
-    if len(start_route) == problem.n and within_budget(problem, start_route):
+        empty_obj = objective(problem, empty)
+        if empty_obj < best_obj - _EPS:
+            best, best_obj = empty, empty_obj
+    if (len(start_route) == problem.n and not np.array_equal(start_route, best)
+            and within_budget(problem, start_route)):       # (the route itself cannot beat itself)
         if objective(problem, start_route) < best_obj - _EPS:
             best = start_route
     return best

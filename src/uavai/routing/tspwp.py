@@ -211,11 +211,13 @@ def route_metrics(problem: Problem, route: Sequence[int] | np.ndarray) -> RouteM
     """Distance, completion time (flight / v + service), total sum-rate and eq. 2 of a route."""
     r = validate_route(route, problem.n, problem.required)
     dist = problem.length_m(r)
+    rate = float(problem.prize_mbps[r].sum())
+    w = problem.weights
     return RouteMetrics(
         distance_m=dist,
         completion_time_s=dist / problem.speed_mps + float(problem.service_s[r].sum()),
-        sum_rate_mbps=float(problem.prize_mbps[r].sum()),
-        objective=objective(problem, r),
+        sum_rate_mbps=rate,
+        objective=w.alpha * dist / 1000.0 - w.beta * rate,        # objective(problem, r), the same sums
         served=len(r),
     )
 
