@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from uavai.errors import ParameterError, ScenarioError, UavaiError
-from uavai.network import scenario_io
+from uavai.network import scenario_checks, scenario_io, scenario_json
 from uavai.network.events import EventSchedule
 from uavai.network.scenario import random_scenario
 from uavai.network.scenario_io import load_scenario, scenario_from_dict, scenario_to_dict
@@ -84,11 +84,11 @@ def test_lone_surrogate_ids_are_refused(tmp_path, doc):
 
 
 def test_size_limits_are_checked_before_work(monkeypatch, doc):
-    monkeypatch.setattr(scenario_io, "MAX_HOTSPOTS", 3)
+    monkeypatch.setattr(scenario_checks, "MAX_HOTSPOTS", 3)
     with pytest.raises(ScenarioError, match=r"hotspots: 4 hotspots; at most 3"):
         scenario_from_dict(doc)
-    monkeypatch.setattr(scenario_io, "MAX_HOTSPOTS", 10)
-    monkeypatch.setattr(scenario_io, "MAX_EVENTS", 1)
+    monkeypatch.setattr(scenario_checks, "MAX_HOTSPOTS", 10)
+    monkeypatch.setattr(scenario_checks, "MAX_EVENTS", 1)
     d = copy.deepcopy(doc)
     d["events"] = [{"time_s": 1, "kind": "disappear", "id": d["hotspots"][0]["id"]}] * 2
     with pytest.raises(ScenarioError, match=r"events: 2 events; at most 1"):
@@ -103,7 +103,7 @@ def test_size_limits_are_checked_before_work(monkeypatch, doc):
 
 
 def test_big_files_are_refused_without_reading_them_whole(monkeypatch, tmp_path):
-    monkeypatch.setattr(scenario_io, "MAX_FILE_BYTES", 100)
+    monkeypatch.setattr(scenario_json, "MAX_FILE_BYTES", 100)
     path = tmp_path / "big.json"
     path.write_text(" " * 1000 + "{}", encoding="utf-8")
     with pytest.raises(ScenarioError, match="larger than"):

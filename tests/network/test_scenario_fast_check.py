@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 from uavai.network.scenario import random_scenario
-from uavai.network.scenario_io import _fast_valid, _schema_view, _validator, scenario_to_dict
+from uavai.network.scenario_checks import _fast_valid, _schema_view, _validator
+from uavai.network.scenario_io import scenario_to_dict
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "uavai" / "network"
 SCHEMA = SRC / "schemas" / "scenario.schema.json"

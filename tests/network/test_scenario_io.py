@@ -15,9 +15,9 @@ import pytest
 from uavai.errors import ScenarioError
 from uavai.network.channel import hotspot_sum_rates, service_times_s
 from uavai.network.scenario import Scenario, Users, draw_users, random_scenario
+from uavai.network.scenario_checks import _plain_user
 from uavai.network.scenario_io import (
     DEFAULT_SEED,
-    _plain_user,
     load_scenario,
     load_scenario_document,
     save_scenario,
@@ -362,7 +362,7 @@ def test_scans_of_the_view_find_what_scans_of_the_document_find(tmp_path: Path) 
     """Plain user lists are left out of the scans for invalid text and non-finite numbers: on random
     documents with such values in users, hotspots and parameters, the first finding and its path are
     those of the whole document."""
-    from uavai.network.scenario_io import _check_text, _find_non_finite, _schema_view
+    from uavai.network.scenario_checks import _check_text, _find_non_finite, _schema_view
 
     _, text = _users_doc(tmp_path)
     rng = np.random.default_rng(7)
@@ -391,11 +391,11 @@ def test_scans_of_the_view_find_what_scans_of_the_document_find(tmp_path: Path) 
 def test_fast_load_gives_the_scenario_of_the_exact_parse(tmp_path: Path) -> None:
     """The same scenario, bit for bit, whether the file's numbers go through the C parser alone or
     through the exact hooks (users checked on one array or one by one)."""
-    from uavai.network.scenario_io import _parse
+    from uavai.network.scenario_json import parse_json
 
     path, text = _users_doc(tmp_path)
     fast = load_scenario(path)
-    exact = scenario_from_dict(_parse(text, str(path), exact=True), source=str(path))
+    exact = scenario_from_dict(parse_json(text, str(path), exact=True), source=str(path))
     assert all(np.array_equal(a, b) for a, b in (
         (fast.depot, exact.depot), (fast.centres, exact.centres), (fast.users.xy, exact.users.xy),
         (fast.users.hotspot, exact.users.hotspot), (fast.users.demand_mbit, exact.users.demand_mbit)))
