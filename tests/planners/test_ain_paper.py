@@ -67,7 +67,7 @@ def test_levenshtein_selection_on_tiny_dictionary():
 
 def test_levenshtein_memory_gives_the_same_distances(world, monkeypatch):
     """Remembered distances (repeated words, repeated calls, a full memory) equal fresh ones."""
-    import uavai.planners.active_inference as ai
+    import uavai.learning.word_distance as wd
     rng = np.random.default_rng(3)
     known = list(world.letters[1:])
     words = world.dictionary
@@ -82,12 +82,12 @@ def test_levenshtein_memory_gives_the_same_distances(world, monkeypatch):
         batch += [*batch[:3], ("never-seen", *batch[0][1:]), ("x", "y")]
         calls.append(batch)
     expect = [[fresh(c) for c in batch] for batch in calls]
-    ai._levenshtein_cache.pop(world, None)
+    wd._levenshtein_cache.pop(world, None)
     with monkeypatch.context() as m:
-        m.setattr(ai, "LEVENSHTEIN_CACHE_SIZE", 10)                 # the memory overflows at every call
+        m.setattr(wd, "LEVENSHTEIN_CACHE_SIZE", 10)                 # the memory overflows at every call
         assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect
-        assert len(ai._levenshtein_cache[world]) <= 2 * max(len(b) for b in calls)
-    ai._levenshtein_cache.pop(world, None)
+        assert len(wd._levenshtein_cache[world]) <= 2 * max(len(b) for b in calls)
+    wd._levenshtein_cache.pop(world, None)
     assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect
     assert [levenshtein_to_dictionary(world, b).tolist() for b in calls] == expect   # all remembered
 
@@ -128,7 +128,7 @@ def test_pruned_dictionary_distances_equal_rapidfuzzs(world):
     from rapidfuzz import process
     from rapidfuzz.distance import Levenshtein
 
-    import uavai.planners.active_inference as ai
+    import uavai.learning.word_distance as wd
     from uavai.learning.dictionary import letters_to_string
 
     rng = np.random.default_rng(21)
@@ -139,11 +139,11 @@ def test_pruned_dictionary_distances_equal_rapidfuzzs(world):
         words = [letters_to_string(np.resize(draw, k)) for _ in range(3)] + [
             letters_to_string(rng.permutation(n)[: min(k, n)])]
         expect = process.cdist(words, world.dictionary_strings, scorer=Levenshtein.distance).min(axis=1)
-        got = ai._least_distances_pruned(ai._dictionary_codes(world), ai._codes(words), n + 1)
+        got = wd._least_distances_pruned(wd._dictionary_codes(world), wd._codes(words), n + 1)
         assert got.tolist() == expect.tolist(), (trial, k)
     long = [tuple(rng.permutation(world.letters[1:]).tolist()) * 2]        # 2 x the letters > 64
     assert len(long[0]) > 64
-    ai._levenshtein_cache.pop(world, None)
+    wd._levenshtein_cache.pop(world, None)
     expect = min(levenshtein(o, w) for w in world.dictionary for o in (long[0], long[0][::-1]))
     assert levenshtein_to_dictionary(world, long).tolist() == [expect]
 
