@@ -146,10 +146,32 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert heuristics.default_kicks(498) == heuristics.KICKS_PER_NODE * 498
     assert heuristics.default_kicks(499) == 5 * 499
     assert heuristics.default_kicks(1000) == 5000
-    assert heuristics.default_kicks(10_000) == 110_000
+    assert heuristics.default_kicks(10_000) == 75_000
     assert heuristics.default_kicks(100, lk=True) == 500
     assert heuristics._lk_options(None, 499) == {}
     assert heuristics._lk_options(None, 500)["greedy_tail"] == heuristics.GREEDY_TAIL == 0.3
+    # blocks of 50 up to 1000 hotspots (the tours of the fifth round), growing to 100 at 10,000
+    assert heuristics._lk_options(None, 1001)["kick_block"] == 50 == core.KICK_BLOCK
+    assert [heuristics.lk_kick_block(m) for m in (500, 1001, 5001, 10_001, 100_001)] == [50, 50, 81, 100, 100]
+
+
+def test_kick_block_sets_the_largest_block_of_a_kick() -> None:
+    """kick_block=None is the default block (:data:`KICK_BLOCK`, the same tour); another block gives
+    another walk, a valid tour never longer than the start, the same for the same seed."""
+    xy = points(600, 21)
+    start = np.arange(600)
+    run = dict(max_kicks=1200, seed=2, accept=0.3, lk_depth=25, kick="bridge", greedy_tail=0.3)
+    default = optimise_points(xy, start, **run)
+    assert np.array_equal(optimise_points(xy, start, kick_block=core.KICK_BLOCK, **run), default)
+    big = optimise_points(xy, start, kick_block=120, **run)
+    assert is_permutation(big, 600) and not np.array_equal(big, default)
+    assert tour_length_xy(xy, big) <= tour_length_xy(xy, start)
+    assert np.array_equal(optimise_points(xy, start, kick_block=120, **run), big)
+    one = optimise_points(xy, start, kick_block=1, max_kicks=300, seed=1, kick="segment")
+    assert is_permutation(one, 600)
+    for bad in (0, -3, 2.5, True, "50"):
+        with pytest.raises(SolverError, match="kick_block"):
+            optimise_points(xy, kick_block=bad)
 
 
 def test_bad_options() -> None:

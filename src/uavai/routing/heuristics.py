@@ -40,12 +40,20 @@ def default_kicks(n: int, lk: bool | None = None) -> int:
 
 
 def lk_kicks_per_node(n: int) -> float:
-    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.4, clipped to [5, 11] (5 up to
-    1000 nodes, 11 from about 7200: a kick costs about 230 microseconds at n = 10,000, a run 1 s at
-    n = 1000 and 27 s at 10,000; with the greedy tail (:data:`GREEDY_TAIL`) the tour of 10,000 was
-    0.150 / 0.139 / 0.124 % above LKH-3's with 10 / 11 / 12 kicks per node, the last 30-33 s of CPU,
-    over the 30 s target; docs/optimizer.md, fifth round)."""
-    return min(11.0, max(5.0, 5.0 * (n / 1000.0) ** 0.4))
+    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.18, clipped to [5, 7.5] (5 up to
+    1000 nodes, 6.7 at 5000, 7.5 from about 9500), with blocks of :func:`lk_kick_block` nodes: at
+    n = 10,000 blocks of up to 100 nodes and 7.5 kicks per node gave tours 0.022 % shorter than blocks
+    of 50 and 11 per node (4 seeds, paired; 0.114 % above LKH-3 on seeds 0-1, against 0.139 %) in
+    about the same CPU, a kick of larger blocks costing more (about 330 against 230 microseconds;
+    docs/optimizer.md, sixth round)."""
+    return min(7.5, max(5.0, 5.0 * (n / 1000.0) ** 0.18))
+
+
+def lk_kick_block(n: int) -> int:
+    """Largest block of a double-bridge kick of the ILS with the LK step: 50 (n / 1000)^0.3 rounded,
+    clipped to [50, 100] (50 up to 1000 nodes, 81 at 5000, 100 from 10,000; docs/optimizer.md, sixth
+    round)."""
+    return round(min(100.0, max(50.0, 50.0 * (n / 1000.0) ** 0.3)))
 
 
 def default_lk(m: int) -> bool:
@@ -130,9 +138,11 @@ def nearest_neighbour_route(problem: Problem) -> np.ndarray:
 
 def _lk_options(lk: bool | None, m: int) -> dict:
     """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``): depth
-    :data:`LK_DEPTH`, double-bridge kicks, the last :data:`GREEDY_TAIL` of the kicks greedy."""
+    :data:`LK_DEPTH`, double-bridge kicks of blocks of up to :func:`lk_kick_block` nodes, the last
+    :data:`GREEDY_TAIL` of the kicks greedy."""
     if default_lk(m) if lk is None else lk:
-        return {"lk_depth": LK_DEPTH, "kick": "bridge", "greedy_tail": GREEDY_TAIL}
+        return {"lk_depth": LK_DEPTH, "kick": "bridge", "greedy_tail": GREEDY_TAIL,
+                "kick_block": lk_kick_block(m)}
     return {}
 
 

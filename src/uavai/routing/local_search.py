@@ -58,7 +58,8 @@ change: an Or-3opt move), or three adjacent blocks in reverse order (A B C D E -
 double bridge: four edges change)."""
 
 KICK_BLOCK = 50
-"""Blocks of a kick: 1 to 50 nodes each (docs/optimizer.md, ILS settings)."""
+"""Blocks of a kick: 1 to 50 nodes each by default (``optimise_points(kick_block=)``; docs/optimizer.md,
+ILS settings)."""
 
 LK_BREADTH = 5
 """The LK step (``lk_depth`` > 0) scans the first 5 candidates of t2 at its first level, all K at
@@ -1102,7 +1103,8 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
                     seed: int = 0, fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                     or_opt: bool = True, accept: float = 0.0, or3opt: bool = False, stall_kicks: int = 0,
                     time_limit_s: float | None = None, candidates: str = "nearest", lk_depth: int = 0,
-                    kick: str = "segment", greedy_tail: float = 0.0) -> np.ndarray:
+                    kick: str = "segment", greedy_tail: float = 0.0,
+                    kick_block: int | None = None) -> np.ndarray:
     """:func:`improve_tour` on points: Euclidean costs computed in the kernel, no n x n matrix.
 
     ``optimise_points(xy: float64[n, 2], tour: int64[n] | None = None, *, ..., time_limit_s=None)
@@ -1123,6 +1125,7 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     ``greedy_tail`` in [0, 1]: the last ``round(greedy_tail * max_kicks)`` kicks keep a kicked tour
     only when it is not longer (``accept`` = 0 for them): the walk ends in a descent from its current
     tour (counted on ``max_kicks``; a time limit or the stall rule may stop the kicks before it).
+    ``kick_block``: the blocks of a kick have 1 to ``kick_block`` nodes (None: :data:`KICK_BLOCK`).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
@@ -1138,6 +1141,10 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
         raise SolverError(f"local search: expected kick in {', '.join(KICKS)}, got {kick!r}")
     if not 0.0 <= greedy_tail <= 1.0:
         raise SolverError(f"local search: expected greedy_tail in [0, 1], got {greedy_tail!r}")
+    if kick_block is None:
+        kick_block = KICK_BLOCK
+    if isinstance(kick_block, bool) or not isinstance(kick_block, (int, np.integer)) or kick_block < 1:
+        raise SolverError(f"local search: expected kick_block an integer >= 1, got {kick_block!r}")
     deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
     n = len(xy)
     alpha = candidates == "alpha" and n > 3
@@ -1168,5 +1175,5 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
                   max_kicks=int(max_kicks), stall_kicks=int(stall_kicks), seed=int(seed),
                   accept=float(accept), deadline=deadline,
                   lko=np.array([lk_depth, LK_BREADTH, LK_WINDOW], dtype=np.int64),
-                  kick=KICKS.index(kick), block=KICK_BLOCK, greedy_tail=float(greedy_tail))
+                  kick=KICKS.index(kick), block=int(kick_block), greedy_tail=float(greedy_tail))
     return tour[out]
