@@ -28,6 +28,11 @@ included: a reference's distance matrix counts) and the process's peak resident 
   ``--lkh-time-limit`` (default 400 s) on its trials;
 - ``fast-tsp``: 16-bit integer distances (scaled), ``time_limit_s`` = the CPU time of ``ils`` on the
   same instance (``--fast-tsp-s`` to fix it).
+
+With ``elkai`` among the solvers the gaps are to its (LKH-3) tour, else to the best tour of the run.
+``--lkh-cache FILE`` takes the LKH-3 rows from a JSON file of earlier runs (``{"N,seed": {"length",
+"cpu_s", "peak_mb"}}``, as this script's elkai rows print them; a pair it lacks is run): LKH-3 takes
+6-25 s per instance at N = 1000 and 7-8 minutes at 10,000, and its tours are deterministic.
 """
 
 from __future__ import annotations
@@ -115,7 +120,9 @@ def main() -> None:
     parser.add_argument("--fast-tsp-s", type=float, default=None)
     parser.add_argument("--lkh-popmusic", type=int, default=5000, help="POPMUSIC candidates from this N")
     parser.add_argument("--lkh-time-limit", type=int, default=400, help="LKH-3 TIME_LIMIT (s), with POPMUSIC")
+    parser.add_argument("--lkh-cache", type=Path, default=None, help="JSON of earlier elkai rows by 'N,seed'")
     args = parser.parse_args()
+    cache = json.loads(args.lkh_cache.read_text()) if args.lkh_cache else {}
     lkh = f"{args.lkh_popmusic},{args.lkh_time_limit}"
     src = Path(__file__).resolve().parents[1] / "src"
     names = args.solvers.split(",") + (["before"] if args.before else [])
@@ -130,23 +137,32 @@ def main() -> None:
                 if name == "fast-tsp":
                     ils = next((res[k] for k in ("ils", "ils-alpha", "ils-nearest") if k in res), None)
                     extra = args.fast_tsp_s or (ils["cpu_s"] if ils else 2.0)
+                if name == "elkai" and f"{n},{seed}" in cache:
+                    res[name] = {k: cache[f"{n},{seed}"][k] for k in ("length", "cpu_s", "peak_mb")}
+                    print(f"  N={n} seed={seed} {name} (cached): {res[name]}", flush=True)
+                    continue
                 res[name] = run(n, seed, name, args.before if name == "before" else src, extra, lkh)
                 print(f"  N={n} seed={seed} {name}: {res[name]}", flush=True)
-            best = min(r["length"] for r in res.values())
+            best = res["elkai"]["length"] if "elkai" in res else min(r["length"] for r in res.values())
             for name, r in res.items():
                 rows.append({"n": n, "seed": seed, "solver": name, **r,
                              "gap_pct": 100.0 * (r["length"] / best - 1.0)})
     print(f"\n(load at the end {os.getloadavg()[0]:.2f})\n")
-    print("| N | solver | median gap to the best (%) | max gap (%) | median CPU (s) | peak memory (MB) |")
-    print("|---|---|---|---|---|---|")
+    to = "LKH-3" if "elkai" in names else "the best"
+    print(f"| N | solver | median gap to {to} (%) | max gap (%) | mean gap (%) | median CPU (s) (min-max) "
+          "| peak memory (MB) |")
+    print("|---|---|---|---|---|---|---|")
     for n in sorted({r["n"] for r in rows}):
         for name in names:
             sel = [r for r in rows if r["n"] == n and r["solver"] == name]
             gap = statistics.median(r["gap_pct"] for r in sel)
             cpu = statistics.median(r["cpu_s"] for r in sel)
             worst = max(r["gap_pct"] for r in sel)
+            mean = statistics.mean(r["gap_pct"] for r in sel)
+            lo, hi = min(r["cpu_s"] for r in sel), max(r["cpu_s"] for r in sel)
             peak = max(r["peak_mb"] for r in sel)
-            print(f"| {n} | {name} | {gap:.3f} | {worst:.3f} | {cpu:.4f} | {peak:.0f} |")
+            print(f"| {n} | {name} | {gap:.3f} | {worst:.3f} | {mean:.3f} | {cpu:.4f} ({lo:.4f}-{hi:.4f}) "
+                  f"| {peak:.0f} |")
 
 
 if __name__ == "__main__":
