@@ -33,6 +33,7 @@ import numpy as np
 
 from uavai.errors import SolverError
 from uavai.routing import prize_moves
+from uavai.routing.prize_large import search_route_large
 from uavai.routing.prize_search import search_route
 from uavai.routing.tspwp import Problem, not_in, objective, within_budget
 
@@ -273,10 +274,15 @@ def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.nda
 
 
 def prize_rounds(n: int) -> int:
-    """Ruin-and-recreate rounds of :func:`uavai.routing.prize_search.search_route` for ``n`` hotspots
-    under a budget: ROUNDS_BASE + ROUNDS_PER_HOTSPOT n up to ROUNDS_FULL_N hotspots (tuned with
-    benchmarks/prize.py; docs/optimizer.md; more rounds found no better route on three instances of 100
-    hotspots, 100 N neither), then falling as 1 / n^2 (a round's local search costs about n^2)."""
+    """Ruin-and-recreate rounds of the prize search for ``n`` hotspots under a budget. Below
+    :data:`LARGE_FROM` (:func:`uavai.routing.prize_search.search_route`): ROUNDS_BASE +
+    ROUNDS_PER_HOTSPOT n up to ROUNDS_FULL_N hotspots (tuned with benchmarks/prize.py; docs/optimizer.md;
+    more rounds found no better route on three instances of 100 hotspots, 100 N neither), then falling
+    as 1 / n^2 (a round's local search costs about n^2). From :data:`LARGE_FROM`
+    (:func:`uavai.routing.prize_large.search_route_large`, a move costs about n K):
+    LARGE_ROUNDS_PER_HOTSPOT n."""
+    if n >= LARGE_FROM:
+        return LARGE_ROUNDS_PER_HOTSPOT * n
     if n <= ROUNDS_FULL_N:
         return ROUNDS_BASE + ROUNDS_PER_HOTSPOT * n
     top = ROUNDS_BASE + ROUNDS_PER_HOTSPOT * ROUNDS_FULL_N
@@ -286,9 +292,11 @@ def prize_rounds(n: int) -> int:
 ROUNDS_BASE = 200
 ROUNDS_PER_HOTSPOT = 6
 ROUNDS_FULL_N = 100
-SEARCH_MAX_N = 500
-"""The compiled search's local search costs about N^2 per move (full 2-opt and Or-opt scans, on the
-(N + 2)^2 distances): above this many hotspots it is skipped and the greedy steps alone decide."""
+LARGE_FROM = 200
+"""From this many hotspots the prize search is :mod:`uavai.routing.prize_large` (neighbour lists, no
+(N + 2)^2 matrix); below it :mod:`uavai.routing.prize_search` (full scans on the matrix, about N^2 per
+move), whose routes are unchanged."""
+LARGE_ROUNDS_PER_HOTSPOT = 10
 
 
 def _search(problem: Problem, route: np.ndarray, required: np.ndarray,
@@ -301,9 +309,22 @@ def _search(problem: Problem, route: np.ndarray, required: np.ndarray,
     (2-opt and Or-opt alone can stop in a longer order, and the budget saved may fit a hotspot more).
     The best route of all."""
     w = problem.weights
-    best = search_route(extended_dist_m(problem), problem.prize_mbps, problem.service_s, required,
-                        w.budget_s, w.alpha, w.beta, problem.speed_mps, route, iterations=rounds,
-                        seed=seed, deadline=deadline)
+    if problem.n >= LARGE_FROM:
+        pts = extended_points(problem)
+
+        def search(r: np.ndarray, iterations: int, s: int) -> np.ndarray:
+            return search_route_large(pts, problem.prize_mbps, problem.service_s, required, w.budget_s,
+                                      w.alpha, w.beta, problem.speed_mps, r, iterations=iterations, seed=s,
+                                      deadline=deadline)
+    else:
+        dist = extended_dist_m(problem)
+
+        def search(r: np.ndarray, iterations: int, s: int) -> np.ndarray:
+            return search_route(dist, problem.prize_mbps, problem.service_s, required, w.budget_s, w.alpha,
+                                w.beta, problem.speed_mps, r, iterations=iterations, seed=s,
+                                deadline=deadline)
+
+    best = search(route, rounds, seed)
     if not (within_budget(problem, best) and objective(problem, best) < objective(problem, route) + _EPS):
         best = route                                            # not expected: the search only improves
     if polish is not None and len(best) > 2:
@@ -313,9 +334,7 @@ def _search(problem: Problem, route: np.ndarray, required: np.ndarray,
     if reorder is not None and len(best) > 2:               # a better order frees budget: search again
         cand = reorder(best)
         if problem.length_m(cand) < problem.length_m(best) - 1e-6:
-            cand = search_route(extended_dist_m(problem), problem.prize_mbps, problem.service_s, required,
-                                w.budget_s, w.alpha, w.beta, problem.speed_mps, cand,
-                                iterations=max(rounds // 4, 1), seed=seed + 1, deadline=deadline)
+            cand = search(cand, max(rounds // 4, 1), seed + 1)
             if within_budget(problem, cand) and objective(problem, cand) < objective(problem, best) - _EPS:
                 best = cand
     return best
@@ -346,7 +365,7 @@ def prize_collect(problem: Problem, route: np.ndarray,
             break
         if reoptimise is not None and len(route) > 2:
             route = reoptimise(route)
-    if perturbations > 0 and problem.weights.budget_s is not None and problem.n <= SEARCH_MAX_N:
+    if perturbations > 0 and problem.weights.budget_s is not None:
         route = _search(problem, route, required, polish or reoptimise, reoptimise, perturbations, seed,
                         deadline)
     return _no_worse_than_the_extremes(problem, route, start_route, required)
