@@ -279,10 +279,13 @@ def prize_rounds(n: int) -> int:
     ROUNDS_PER_HOTSPOT n up to ROUNDS_FULL_N hotspots (tuned with benchmarks/prize.py; docs/optimizer.md;
     more rounds found no better route on three instances of 100 hotspots, 100 N neither), then falling
     as 1 / n^2 (a round's local search costs about n^2). From :data:`LARGE_FROM`
-    (:func:`uavai.routing.prize_large.search_route_large`, a move costs about n K):
-    LARGE_ROUNDS_PER_HOTSPOT n."""
+    (:func:`uavai.routing.prize_large.search_route_large`, a round costs about n K):
+    LARGE_ROUNDS_PER_HOTSPOT n up to LARGE_ROUNDS_FULL_N hotspots, then falling as 1 / n (about
+    the same CPU seconds at any n; at 1000 hotspots more rounds found no better route)."""
     if n >= LARGE_FROM:
-        return LARGE_ROUNDS_PER_HOTSPOT * n
+        if n <= LARGE_ROUNDS_FULL_N:
+            return LARGE_ROUNDS_PER_HOTSPOT * n
+        return max(1, LARGE_ROUNDS_PER_HOTSPOT * LARGE_ROUNDS_FULL_N ** 2 // n)
     if n <= ROUNDS_FULL_N:
         return ROUNDS_BASE + ROUNDS_PER_HOTSPOT * n
     top = ROUNDS_BASE + ROUNDS_PER_HOTSPOT * ROUNDS_FULL_N
@@ -297,6 +300,7 @@ LARGE_FROM = 200
 (N + 2)^2 matrix); below it :mod:`uavai.routing.prize_search` (full scans on the matrix, about N^2 per
 move), whose routes are unchanged."""
 LARGE_ROUNDS_PER_HOTSPOT = 10
+LARGE_ROUNDS_FULL_N = 500
 
 
 def _search(problem: Problem, route: np.ndarray, required: np.ndarray,

@@ -143,7 +143,7 @@ def _best_edge(pts, nbr, path, pos, length, u, skip_s) -> tuple:
 
 @njit(cache=True)
 def _prize_move(pts, nbr, prize, service, req, budget, alpha, beta, speed, path, pos, length, noise, gamma,
-                queue, queued, qn, moved) -> int:
+                queue, queued, qn, moved, cheap_t, cheap_c) -> int:
     """One drop, else one add, else one swap (the best of its kind); the changed nodes go on the queue
     (count in ``moved[0]``). Returns the new length, or -1 when none lowers the cost within the budget."""
     n = len(prize)
@@ -173,7 +173,9 @@ def _prize_move(pts, nbr, prize, service, req, budget, alpha, beta, speed, path,
     for v in range(1, n - 1):
         if pos[v] >= 0:
             continue
-        c1, t1, _, _, _, _ = _best_edge(pts, nbr, path, pos, length, v, -5)
+        c1, t1, c2, t2, c3, t3 = _best_edge(pts, nbr, path, pos, length, v, -5)
+        cheap_t[v, 0], cheap_t[v, 1], cheap_t[v, 2] = t1, t2, t3      # for the swap below
+        cheap_c[v, 0], cheap_c[v, 1], cheap_c[v, 2] = c1, c2, c3
         if t1 < 0:
             continue
         extra = c1 / speed + service[v]
@@ -209,9 +211,12 @@ def _prize_move(pts, nbr, prize, service, req, budget, alpha, beta, speed, path,
                 continue
             add = _d(pts, p, u) + _d(pts, u, q) - dpq
             edge = -2
-            c1, t1, _, _, _, _ = _best_edge(pts, nbr, path, pos, length, u, s)
-            if c1 < add:
-                add, edge = c1, t1
+            for c in range(3):                      # u's cheapest edge not next to v (of its top 3)
+                t = cheap_t[u, c]
+                if t >= 0 and t != s - 1 and t != s:
+                    if cheap_c[u, c] < add:
+                        add, edge = cheap_c[u, c], t
+                    break
             d_len = add - det
             g = d_prize - km * d_len
             if g > best and d_len / speed + service[u] - service[v] <= slack:
@@ -370,7 +375,7 @@ def _order_search(pts, nbr, path, pos, length, buf, queue, queued, qn) -> float:
 
 @njit(cache=True)
 def _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, path, pos, length, buf, queue,
-                  queued, qn, noise, gamma) -> int:
+                  queued, qn, noise, gamma, cheap_t, cheap_c) -> int:
     """Prize moves until none, then 2-opt and Or-opt from the changed nodes; again while the order
     moves shorten the path. Returns the new length."""
     moved = np.zeros(1, dtype=np.int64)
@@ -378,7 +383,7 @@ def _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, pat
         while True:
             moved[0] = qn
             new = _prize_move(pts, nbr, prize, service, req, budget, alpha, beta, speed, path, pos, length,
-                              noise, gamma, queue, queued, qn, moved)
+                              noise, gamma, queue, queued, qn, moved, cheap_t, cheap_c)
             if new < 0:
                 break
             length = new
@@ -467,6 +472,8 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
     free = np.empty(n, dtype=np.int64)
     newcomers = np.zeros(n, dtype=np.bool_)
     moved = np.zeros(1, dtype=np.int64)
+    cheap_t = np.full((n, 3), -1, dtype=np.int64)
+    cheap_c = np.full((n, 3), np.inf)
     length = len(path0)
     cur[:length] = path0
     qn = 0
@@ -475,7 +482,7 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
         qn = _push(queue, queued, qn, cur[k])
     noise = np.ones(n)
     length = _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, cur, pos, length, buf,
-                           queue, queued, qn, noise, 1.0)
+                           queue, queued, qn, noise, 1.0, cheap_t, cheap_c)
     cur_cost = _cost(pts, prize, cur, length, alpha, beta, total)
     if best_len[0] == 0 or cur_cost < _cost(pts, prize, best_path, best_len[0], alpha, beta, total) - _EPS:
         best_path[:length] = cur[:length]
@@ -533,7 +540,7 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
         for v in range(n):
             noise[v] = 1.0 + _NOISE * (_randint(state, 1 << 20) / (1 << 20) - 0.5)
         cand_len = _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, cand, pos,
-                                 cand_len, buf, queue, queued, qn, noise, gamma)
+                                 cand_len, buf, queue, queued, qn, noise, gamma, cheap_t, cheap_c)
         c = _cost(pts, prize, cand, cand_len, alpha, beta, total)
         threshold = _ACCEPT * best_cost * max(0.0, 1.0 - (it0 + it) / max(total_rounds, 1))
         if c <= cur_cost + _EPS or c <= best_cost + threshold:
