@@ -456,7 +456,7 @@ def _cluster_in(pts, nbr, prize, service, req, budget, speed, path, pos, length,
 
 @njit(cache=True)
 def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, path0, iterations, max_ruin,
-                    restart, state, best_path, best_len, it0, total_rounds) -> int:
+                    restart, state, best_path, best_len, it0, total_rounds, accept) -> int:
     """Local search from ``path0``, then ``iterations`` ruin-and-recreate rounds (module docstring).
     ``best_path`` / ``best_len[0]``: the best path so far (in and out, for runs in chunks)."""
     n = len(prize)
@@ -542,7 +542,7 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
         cand_len = _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, cand, pos,
                                  cand_len, buf, queue, queued, qn, noise, gamma, cheap_t, cheap_c)
         c = _cost(pts, prize, cand, cand_len, alpha, beta, total)
-        threshold = _ACCEPT * best_cost * max(0.0, 1.0 - (it0 + it) / max(total_rounds, 1))
+        threshold = accept * best_cost * max(0.0, 1.0 - (it0 + it) / max(total_rounds, 1))
         if c <= cur_cost + _EPS or c <= best_cost + threshold:
             cur[:cand_len] = cand[:cand_len]
             length, cur_cost = cand_len, c
@@ -577,7 +577,8 @@ def neighbour_lists(pts: np.ndarray, k: int = NEIGHBOURS) -> np.ndarray:
 def search_route_large(pts: np.ndarray, prize: np.ndarray, service: np.ndarray, required: np.ndarray,
                        budget: float, alpha: float, beta: float, speed: float, route: np.ndarray, *,
                        iterations: int, seed: int = 0, max_ruin: int = 10, restart: int = 100,
-                       neighbours: int = NEIGHBOURS, deadline: float | None = None) -> np.ndarray:
+                       neighbours: int = NEIGHBOURS, accept: float = _ACCEPT,
+                       deadline: float | None = None) -> np.ndarray:
     """The best route (hotspot indices) found by :func:`prize_ils_large` from ``route``.
 
     ``pts``: the (N + 2, 2) extended points; ``prize``, ``service``, ``required``: per hotspot (N,);
@@ -602,7 +603,7 @@ def search_route_large(pts: np.ndarray, prize: np.ndarray, service: np.ndarray, 
     while True:
         chunk = iterations - done if deadline is None else min(200, iterations - done)
         prize_ils_large(*args, path, chunk, int(max_ruin), int(restart), state, best, best_len, done,
-                        int(iterations))
+                        int(iterations), float(accept))
         done += chunk
         if done >= iterations or (deadline is not None and time.perf_counter() >= deadline):
             break
