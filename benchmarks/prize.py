@@ -20,6 +20,9 @@ peak memory = its VmHWM - its VmRSS at the fork (MB).
 ``--cache FILE`` (JSON): results of every solver but ``ils`` are kept there and reused (PyVRP with an
 iteration stop is repeatable for a seed), so that a new ``ils`` is measured against the same
 references without running them again; their CPU seconds are then those of the run that made them.
+``--save-ils-as NAME`` also keeps this run's ``ils`` results there under NAME, and ``--cached NAME,...``
+shows such kept results beside the others (e.g. the ``ils`` of an earlier version: run this file with
+that version's package first).
 """
 
 from __future__ import annotations
@@ -107,13 +110,17 @@ def main() -> None:
     parser.add_argument("--best-iterations", default="20000")
     parser.add_argument("--memory", action="store_true")
     parser.add_argument("--cache", default=None)
+    parser.add_argument("--save-ils-as", default=None)
+    parser.add_argument("--cached", default="")
     args = parser.parse_args()
+    kept = [s for s in args.cached.split(",") if s]
     names = [s for s in args.solvers.split(",")
              if s.split("-best")[0].split("-cpu")[0] in available_solvers()]
     if "pyvrp-cpu" in names:                                # needs the ils and pyvrp runs first
         names = [s for s in names if s != "pyvrp-cpu"] + ["pyvrp-cpu"]
         if "pyvrp" not in names or "ils" not in names:
             raise SystemExit("error: pyvrp-cpu needs ils and pyvrp in --solvers")
+    names += kept
     best_iters = _best_iterations(args.best_iterations)
     cache = {}
     if args.cache and os.path.exists(args.cache):
@@ -132,6 +139,11 @@ def main() -> None:
                 p = instance(n, seed, fraction)
                 res: dict[str, tuple[float, float, float]] = {}
                 for name in names:
+                    if name in kept:
+                        key = f"{name}|{n}|{fraction}|{seed}|{{}}"
+                        if key in cache:
+                            res[name] = tuple(cache[key])
+                        continue
                     if name == "pyvrp-best":
                         iters = best_iters if isinstance(best_iters, int) else best_iters.get(n, 0)
                         if iters <= 0:
@@ -149,11 +161,13 @@ def main() -> None:
                         res[name] = _call(p, solver, seed, options, args.memory)
                         if name != "ils":
                             cache[key] = list(res[name])
+                        elif args.save_ils_as:
+                            cache[f"{args.save_ils_as}|{n}|{fraction}|{seed}|{{}}"] = list(res[name])
                 best = min(c for c, _, _ in res.values())
                 for name, (c, t, mb) in res.items():
                     rows.append({"n": n, "budget": fraction, "solver": name, "gap": 100 * (c / best - 1),
                                  "time_s": t, "mb": mb})
-                print(f"  N={n} budget={fraction} seed={seed}: "
+                print(f"  N={n} budget={fraction} seed={seed} best {best:.2f}: "
                       + ", ".join(f"{k} {100 * (v[0] / best - 1):.2f}% {v[1]:.2f}s {v[2]:.0f}MB"
                                   for k, v in res.items()), flush=True)
                 if args.cache:

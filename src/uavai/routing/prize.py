@@ -14,7 +14,8 @@ A TSP tour over every hotspot is the starting point; then, in turn:
    repeats (at most ``max_rounds`` times);
 5. with ``perturbations`` > 0 under a budget: the compiled iterated search of
    :mod:`uavai.routing.prize_search` (drop / add / swap with 2-opt and Or-opt in between, that many
-   ruin-and-recreate rounds), then the caller's ``polish``;
+   ruin-and-recreate rounds; from :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize_large`, the
+   same search on neighbour lists), then the caller's ``polish``;
 6. the result is never worse on eq. 2 than the empty route (when no hotspot is required) or than the
    starting tour over every hotspot (when that fits the budget): one-at-a-time drops cannot give up a
    far-away cluster of low prizes whose members each cost little detour.
@@ -307,7 +308,8 @@ def _search(problem: Problem, route: np.ndarray, required: np.ndarray,
             polish: Callable[[np.ndarray], np.ndarray] | None,
             reorder: Callable[[np.ndarray], np.ndarray] | None, rounds: int, seed: int,
             deadline: float | None) -> np.ndarray:
-    """The compiled iterated search under the budget (:mod:`uavai.routing.prize_search`), then the
+    """The compiled iterated search under the budget (:mod:`uavai.routing.prize_search`; from
+    :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize_large`), then the
     caller's ``polish`` (re-order, then add) when it lowers eq. 2 and fits; then ``reorder`` (the
     caller's ILS) on the best route: when its order is shorter, a quarter of the rounds again from it
     (2-opt and Or-opt alone can stop in a longer order, and the budget saved may fit a hotspot more).
