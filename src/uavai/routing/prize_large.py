@@ -30,7 +30,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from uavai.jit import njit
 from uavai.routing.local_search import _next_random
@@ -563,6 +562,8 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
 
 def neighbour_lists(pts: np.ndarray, k: int = NEIGHBOURS) -> np.ndarray:
     """(M, min(k, M - 1)) the nearest other nodes of every node (k-d tree; ties by index)."""
+    from scipy.spatial import cKDTree  # imported here: an exact solve never loads it
+
     m = len(pts)
     k = max(1, min(k, m - 1))
     _, idx = cKDTree(pts).query(pts, k=k + 1)
