@@ -131,6 +131,8 @@ def main() -> None:
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}", flush=True)
     rows = []
     solve(instance(20, 0, 0.5), "ils")                                      # numba loaded
+    if max(int(s) for s in args.sizes.split(",")) >= 200:
+        solve(instance(200, 0, 0.5), "ils")            # and the prize search of 200+ hotspots
     if any(s.startswith("pyvrp") for s in names):
         solve(instance(20, 0, 0.5), "pyvrp", iterations=10)                  # pyvrp imported
     for n in (int(s) for s in args.sizes.split(",")):
