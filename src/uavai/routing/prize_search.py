@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.local_search import _next_random
+from uavai.routing.tour_arrays import _next_random
 
 _EPS = 1e-9
 _GAMMAS = np.array([0.0, 0.5, 1.0, 1.0, 1.5])
