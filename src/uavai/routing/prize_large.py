@@ -32,8 +32,8 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.local_search import _next_random
 from uavai.routing.prize_search import _ACCEPT, _GAMMAS, _NOISE
+from uavai.routing.tour_arrays import _next_random
 
 _EPS = 1e-9
 NEIGHBOURS = 12
