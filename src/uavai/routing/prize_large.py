@@ -32,8 +32,7 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.prize_search import _ACCEPT, _GAMMAS, _NOISE
-from uavai.routing.tour_arrays import _next_random
+from uavai.routing.prize_search import _ACCEPT, _accept_round, _randint, _recreate_criterion
 
 _EPS = 1e-9
 NEIGHBOURS = 12
@@ -45,11 +44,6 @@ def _d(pts, i, j) -> float:
     dx = pts[i, 0] - pts[j, 0]
     dy = pts[i, 1] - pts[j, 1]
     return np.sqrt(dx * dx + dy * dy)
-
-
-@njit(cache=True)
-def _randint(state, m: int) -> int:
-    return int(_next_random(state) % np.uint64(m))
 
 
 @njit(cache=True)
@@ -535,28 +529,14 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
                     _remove_at(cand, pos, cand_len, s)
                     cand_len -= 1
                     drop += 1
-        gamma = _GAMMAS[_randint(state, len(_GAMMAS))]
-        for v in range(n):
-            noise[v] = 1.0 + _NOISE * (_randint(state, 1 << 20) / (1 << 20) - 0.5)
+        gamma = _recreate_criterion(state, noise)
         cand_len = _local_search(pts, nbr, prize, service, req, budget, alpha, beta, speed, cand, pos,
                                  cand_len, buf, queue, queued, qn, noise, gamma, cheap_t, cheap_c)
         c = _cost(pts, prize, cand, cand_len, alpha, beta, total)
         threshold = accept * best_cost * max(0.0, 1.0 - (it0 + it) / max(total_rounds, 1))
-        if c <= cur_cost + _EPS or c <= best_cost + threshold:
-            cur[:cand_len] = cand[:cand_len]
-            length, cur_cost = cand_len, c
-        if c < best_cost - _EPS:
-            best_path[:cand_len] = cand[:cand_len]
-            best_len[0] = cand_len
-            best_cost = c
-            stall = 0
-        else:
-            stall += 1
-            if stall >= restart:
-                length = best_len[0]
-                cur[:length] = best_path[:length]
-                cur_cost = best_cost
-                stall = 0
+        length, cur_cost, best_cost, stall = _accept_round(cur, cand, cand_len, c, length, cur_cost,
+                                                           best_path, best_len, best_cost, stall, restart,
+                                                           threshold)
     return iterations
 
 

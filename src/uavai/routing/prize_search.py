@@ -56,6 +56,41 @@ def _randint(state, m: int) -> int:
 
 
 @njit(cache=True)
+def _recreate_criterion(state, noise) -> float:
+    """A round's add criterion: the exponent g drawn from ``_GAMMAS`` and each hotspot's jitter of
+    its add score (``noise``, in place), in that order from ``state``."""
+    gamma = _GAMMAS[_randint(state, len(_GAMMAS))]
+    for v in range(len(noise)):
+        noise[v] = 1.0 + _NOISE * (_randint(state, 1 << 20) / (1 << 20) - 0.5)
+    return gamma
+
+
+@njit(cache=True)
+def _accept_round(cur, cand, cand_len, c, length, cur_cost, best_path, best_len, best_cost, stall,
+                  restart, threshold) -> tuple:
+    """A round's end (module docstring): the new path ``cand`` (cost ``c``) becomes the current one when
+    it costs no more than it or at most ``threshold`` more than the best; a new best is kept; after
+    ``restart`` rounds without one the best is the current path again. Returns (length, cur_cost,
+    best_cost, stall)."""
+    if c <= cur_cost + _EPS or c <= best_cost + threshold:
+        cur[:cand_len] = cand[:cand_len]
+        length, cur_cost = cand_len, c
+    if c < best_cost - _EPS:
+        best_path[:cand_len] = cand[:cand_len]
+        best_len[0] = cand_len
+        best_cost = c
+        stall = 0
+    else:
+        stall += 1
+        if stall >= restart:
+            length = best_len[0]
+            cur[:length] = best_path[:length]
+            cur_cost = best_cost
+            stall = 0
+    return length, cur_cost, best_cost, stall
+
+
+@njit(cache=True)
 def _length(dist, path, length) -> float:
     s = 0.0
     for t in range(length - 1):
@@ -419,28 +454,14 @@ def prize_ils(dist, prize, service, req, budget, alpha, beta, speed, path0, iter
                     inr[cand[k]] = False
                     _remove_at(cand, cand_len, k)
                     cand_len -= 1
-        gamma = _GAMMAS[_randint(state, len(_GAMMAS))]      # recreate: a random add criterion
-        for v in range(n):
-            noise[v] = 1.0 + _NOISE * (_randint(state, 1 << 20) / (1 << 20) - 0.5)
+        gamma = _recreate_criterion(state, noise)            # recreate: a random add criterion
         cand_len = _local_search(dist, prize, service, req, budget, alpha, beta, speed, cand, cand_len, inr,
                                  buf, cheap_t, cheap_c, noise, gamma)
         c = _cost(dist, prize, cand, cand_len, alpha, beta, total)
         threshold = _ACCEPT * best_cost * max(0.0, 1.0 - (it0 + it) / max(total_rounds, 1))
-        if c <= cur_cost + _EPS or c <= best_cost + threshold:
-            cur[:cand_len] = cand[:cand_len]
-            length, cur_cost = cand_len, c
-        if c < best_cost - _EPS:
-            best_path[:cand_len] = cand[:cand_len]
-            best_len[0] = cand_len
-            best_cost = c
-            stall = 0
-        else:
-            stall += 1
-            if stall >= restart:
-                length = best_len[0]
-                cur[:length] = best_path[:length]
-                cur_cost = best_cost
-                stall = 0
+        length, cur_cost, best_cost, stall = _accept_round(cur, cand, cand_len, c, length, cur_cost,
+                                                           best_path, best_len, best_cost, stall, restart,
+                                                           threshold)
     return iterations
 
 
