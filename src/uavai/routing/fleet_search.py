@@ -29,6 +29,7 @@ from uavai.errors import SolverError
 from uavai.jit import njit
 from uavai.routing.fleet import FleetProblem
 from uavai.routing.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
+from uavai.routing.tour_arrays import _keep_three
 
 _EPS = 1e-9
 #: Record-to-record acceptance: a kicked solution within this fraction of the best makespan becomes the
@@ -157,15 +158,9 @@ def _top3(c, dep, nodes, m, others, mo, cost3, edge3):
             nxt = dep if t == m else nodes[t]
             d = c[prev, v] + c[v, nxt] - c[prev, nxt]
             if d < cost3[u, 2]:
-                if d < cost3[u, 1]:
-                    cost3[u, 2], edge3[u, 2] = cost3[u, 1], edge3[u, 1]
-                    if d < cost3[u, 0]:
-                        cost3[u, 1], edge3[u, 1] = cost3[u, 0], edge3[u, 0]
-                        cost3[u, 0], edge3[u, 0] = d, t
-                    else:
-                        cost3[u, 1], edge3[u, 1] = d, t
-                else:
-                    cost3[u, 2], edge3[u, 2] = d, t
+                (cost3[u, 0], edge3[u, 0], cost3[u, 1], edge3[u, 1], cost3[u, 2],
+                 edge3[u, 2]) = _keep_three(d, t, cost3[u, 0], edge3[u, 0], cost3[u, 1], edge3[u, 1],
+                                            cost3[u, 2], edge3[u, 2])
             prev = nxt
 
 

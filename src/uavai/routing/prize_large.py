@@ -33,6 +33,7 @@ import numpy as np
 
 from uavai.jit import njit
 from uavai.routing.prize_search import _ACCEPT, _accept_round, _randint, _recreate_criterion
+from uavai.routing.tour_arrays import _keep_three
 
 _EPS = 1e-9
 NEIGHBOURS = 12
@@ -122,15 +123,7 @@ def _best_edge(pts, nbr, path, pos, length, u, skip_s) -> tuple:
                 continue
             a, b = path[t], path[t + 1]
             x = _d(pts, a, u) + _d(pts, u, b) - _d(pts, a, b)
-            if x < c1:
-                c3, t3 = c2, t2
-                c2, t2 = c1, t1
-                c1, t1 = x, t
-            elif x < c2:
-                c3, t3 = c2, t2
-                c2, t2 = x, t
-            elif x < c3:
-                c3, t3 = x, t
+            c1, t1, c2, t2, c3, t3 = _keep_three(x, t, c1, t1, c2, t2, c3, t3)
     return c1, t1, c2, t2, c3, t3
 
 

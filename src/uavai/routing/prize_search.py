@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.tour_arrays import _next_random
+from uavai.routing.tour_arrays import _keep_three, _next_random
 
 _EPS = 1e-9
 _GAMMAS = np.array([0.0, 0.5, 1.0, 1.0, 1.5])
@@ -221,15 +221,7 @@ def _prize_move(dist, prize, service, req, budget, alpha, beta, speed, path, len
         for t in range(length - 1):
             a, b = path[t], path[t + 1]
             c = _d(dist, a, v) + _d(dist, v, b) - _d(dist, a, b)
-            if c < c1:
-                c3, t3 = c2, t2
-                c2, t2 = c1, t1
-                c1, t1 = c, t
-            elif c < c2:
-                c3, t3 = c2, t2
-                c2, t2 = c, t
-            elif c < c3:
-                c3, t3 = c, t
+            c1, t1, c2, t2, c3, t3 = _keep_three(c, t, c1, t1, c2, t2, c3, t3)
         cheap_t[m, 0], cheap_t[m, 1], cheap_t[m, 2], cheap_t[m, 3] = v, t1, t2, t3
         cheap_c[m, 0], cheap_c[m, 1], cheap_c[m, 2] = c1, c2, c3
         m += 1

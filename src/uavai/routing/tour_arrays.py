@@ -152,3 +152,17 @@ def _push(queue: np.ndarray, inq: np.ndarray, head_tail: np.ndarray, v: int) -> 
     queue[head_tail[1] % n] = v
     head_tail[1] += 1
     inq[v] = True
+
+
+@njit(cache=True, inline="always")
+def _keep_three(x, t, c1, t1, c2, t2, c3, t3) -> tuple:
+    """The three least costs and their tags, cheapest first (c1 <= c2 <= c3), after cost ``x`` of tag
+    ``t`` is seen; a tie keeps the earlier one. Returns (c1, t1, c2, t2, c3, t3)."""
+    if x < c1:
+        return x, t, c1, t1, c2, t2
+    if x < c2:
+        return c1, t1, x, t, c2, t2
+    if x < c3:
+        return c1, t1, c2, t2, x, t
+    return c1, t1, c2, t2, c3, t3
+
