@@ -79,6 +79,7 @@ nav:
       - Input limits: limits.md
   - Topics:
       - Scenarios and maps: scenario.md
+      - Cities: city.md
       - Channel: channel.md
       - Energy and battery: energy.md
       - Optimizer: optimizer.md

@@ -62,7 +62,7 @@ BROKEN = {
     "depot_outside.json": r"depot\.x: expected a number in \[0, 2000\]" + W + r", got -1$",
     "depot_disagrees.json": r"params\.depot_x: 500 disagrees with depot\.x = 1000; omit it",
     "hotspots_object.json": r"hotspots: expected a list, got an object$",
-    "unknown_top_key.json": r'unknown key "hotspot"; expected some of channel, depot, ',
+    "unknown_top_key.json": r'unknown key "hotspot"; expected some of buildings, channel, depot, ',
     "unknown_hotspot_key.json": r'hotspots\[0\]: unknown key "n_user"; expected some of demand_intensity, '
                                 r'id, n_users, users',
     "negative_n_users.json": r"hotspots\[0\]\.n_users: expected an integer >= 0, got -3$",
@@ -80,7 +80,7 @@ BROKEN = {
     "user_far_outside.json": r"hotspots\[0\]\.users\[0\]\.x: expected a number in \[-100, 2100\] .*got -500$",
     "negative_seed.json": r"seed: expected an integer >= 0, got -1$",
     "string_seed.json": r'seed: expected an integer, got "42"$',
-    "bad_version.json": r"version: expected 1, got 2$",
+    "bad_version.json": r"version: expected one of 1, 2, got 3$",
     "params_negative_width.json": r"params\.width_m: expected a number > 0, got -3$",
     "params_radius.json": r"params\.user_radius_m: expected a finite number in \[0, 1000\), got 5000$",
     "params_unknown.json": r'params: unknown key "users"; expected some of busy_factor, '

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from uavai.errors import ScenarioError
 from uavai.network.channel import check_link_budget, hotspot_sum_rates, service_times_s
 from uavai.network.maps import MAX_MAP_HOTSPOTS, HotspotMap, MapSpec, hotspot_id, make_maps
 from uavai.params import MAX_TIME_S, ChannelParams, ScenarioParams, UAVParams
+
+if TYPE_CHECKING:  # pragma: no cover
+    from uavai.network.city import Building, Zone
 
 DEPOT_ID = "depot"
 
@@ -86,6 +90,11 @@ class Scenario:
     ``intensity`` (N,): each hotspot's persistent demand intensity lambda (docs/model.md §1b), the
     truth about the place that its users were drawn from; None is 1 everywhere (the paper's world).
     Planners never read it: only the oracle of the learning experiments and the scenario file do.
+
+    ``buildings`` and ``zones`` (:mod:`uavai.network.city`, docs/city.md): the city's building prisms and
+    no-fly zones; empty (the default) is the paper's open field. A hotspot centre inside a building or
+    inside a zone that blocks the UAV at its altitude, or the depot inside any zone or building, is
+    refused with one :class:`ScenarioError` naming the feature.
     """
 
     depot: np.ndarray
@@ -97,11 +106,15 @@ class Scenario:
     channel: ChannelParams = field(default_factory=ChannelParams)
     seed: int | None = None
     intensity: np.ndarray | None = None
+    buildings: tuple[Building, ...] = ()
+    zones: tuple[Zone, ...] = ()
 
     def __repr__(self) -> str:
         p = self.params
+        city = (f", {len(self.buildings)} buildings, {len(self.zones)} zones"
+                if self.buildings or self.zones else "")
         return (f"Scenario({self.n} hotspots, {len(self.users.hotspot)} users, area {p.width_m:g} x "
-                f"{p.height_m:g} m, depot ({self.depot[0]:g}, {self.depot[1]:g}), seed {self.seed})")
+                f"{p.height_m:g} m, depot ({self.depot[0]:g}, {self.depot[1]:g}){city}, seed {self.seed})")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
@@ -121,6 +134,15 @@ class Scenario:
             if len(lam) != len(self.ids) or not np.all(np.isfinite(lam) & (lam > 0)):
                 raise ScenarioError(f"demand intensity: expected {len(self.ids)} finite numbers > 0")
             object.__setattr__(self, "intensity", None if np.all(lam == 1.0) else lam)
+        if self.buildings or self.zones:
+            from uavai.network.city import as_features, check_city
+            b, z = as_features(self.buildings, self.zones)
+            object.__setattr__(self, "buildings", b)
+            object.__setattr__(self, "zones", z)
+            check_city(self.depot, self.ids, self.centres, b, z, self.uav.altitude_m)
+        else:
+            object.__setattr__(self, "buildings", ())
+            object.__setattr__(self, "zones", ())
         p = self.params
         check_link_budget(self.uav.altitude_m, self.channel, reach_m(p))
 
@@ -178,7 +200,7 @@ class Scenario:
                       self.users.demand_mbit[mask])
         lam = None if self.intensity is None else self.intensity[keep]
         return Scenario(self.depot, tuple(self.ids[i] for i in keep), self.centres[keep], users,
-                        self.params, self.uav, self.channel, self.seed, lam)
+                        self.params, self.uav, self.channel, self.seed, lam, self.buildings, self.zones)
 
 
 def draw_scenario(hmap: HotspotMap, active: Sequence[int] | np.ndarray, rng: np.random.Generator,

@@ -4,7 +4,8 @@ A file holds the depot and the active hotspots (``id``, ``x``, ``y``); everythin
 and takes a documented default: ``seed`` (of the users drawn for hotspots without explicit users),
 ``params`` (:class:`~uavai.params.ScenarioParams` keys), ``uav``, ``channel``, per hotspot ``users``
 (explicit, as :func:`save_scenario` writes them) or ``n_users``, and ``events`` (reserved for
-time-varying missions, kept raw for :mod:`uavai.network.events`).
+time-varying missions, kept raw for :mod:`uavai.network.events`); version 2 adds a city's
+``buildings`` and ``zones`` (:mod:`uavai.network.city`, docs/city.md).
 
 Loading checks, in order: the file can be read and is UTF-8 JSON (:mod:`uavai.network.scenario_json`);
 no NaN or infinite number anywhere; the shipped JSON Schema (``uavai/network/schemas/scenario.schema.json``;
@@ -45,8 +46,10 @@ from uavai.params import (
     UAVParams,
 )
 
-#: Version written by :func:`save_scenario` (the only one there is).
+#: Version written by :func:`save_scenario` for a scenario without buildings or zones (the open field).
 FORMAT_VERSION = 1
+#: Version written for a city scenario: version 1 plus ``buildings`` and ``zones`` (docs/city.md).
+CITY_FORMAT_VERSION = 2
 #: Seed of the users drawn for hotspots without explicit users when the file gives none.
 DEFAULT_SEED = 0
 
@@ -118,6 +121,31 @@ def _read_parameters(data: dict[str, Any], source: str
     params = params_section(data, "params", source, {"depot_x": x, "depot_y": y})
     return (np.array([x, y]), params, params_section(data, "uav", source, {}),
             params_section(data, "channel", source, {}))
+
+
+def _read_city(data: dict[str, Any], source: str) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+    """The document's ``buildings`` and ``zones`` (version 2, docs/city.md), each polygon checked by
+    :func:`uavai.network.city.polygon_array` (at least 3 vertices, finite, simple) and named by its path."""
+    if "buildings" not in data and "zones" not in data:
+        return (), ()
+    if data.get("version", CITY_FORMAT_VERSION) != CITY_FORMAT_VERSION:
+        raise fail(source, ("version",), f"{show(data['version'])} has no buildings or zones; a city file"
+                    f" is version {CITY_FORMAT_VERSION} (docs/city.md)")
+    from uavai.network.city import Building, Zone, polygon_array
+
+    def where(kind: str, i: int, item: dict[str, Any]) -> str:
+        name = f" ({item['id']!r})" if "id" in item else ""
+        return f"{source}: {kind}[{i}]{name}"
+    buildings = []
+    for i, b in enumerate(data.get("buildings", ())):
+        footprint = polygon_array(b["footprint"], f"{where('buildings', i, b)}.footprint")
+        buildings.append(Building(footprint, float(b["height_m"]), b.get("id")))
+    zones = []
+    for i, z in enumerate(data.get("zones", ())):
+        polygon = polygon_array(z["polygon"], f"{where('zones', i, z)}.polygon")
+        ceiling = z.get("ceiling_m")
+        zones.append(Zone(polygon, None if ceiling is None else float(ceiling), z.get("id")))
+    return tuple(buildings), tuple(zones)
 
 
 def _read_intensity(hotspots: list[dict[str, Any]], source: str) -> np.ndarray | None:
@@ -234,6 +262,7 @@ def _scenario(data: Any, source: str, *, parsed: bool = False) -> Scenario:
     """:func:`scenario_from_dict` (``parsed``: as :func:`_check_document`)."""
     check_document(data, source, parsed=parsed)
     depot, params, uav, channel = _read_parameters(data, source)
+    buildings, zones = _read_city(data, source)
     hotspots = data["hotspots"]
     centres, explicit, fixed_counts = _read_hotspots(hotspots, params, source)
     intensity = _read_intensity(hotspots, source)
@@ -251,7 +280,8 @@ def _scenario(data: Any, source: str, *, parsed: bool = False) -> Scenario:
     try:
         scenario = Scenario(depot=depot, ids=tuple(h["id"] for h in hotspots), centres=centres, users=users,
                             params=params, uav=uav, channel=channel,
-                            seed=seed if ("seed" in data or drew) else None, intensity=intensity)
+                            seed=seed if ("seed" in data or drew) else None, intensity=intensity,
+                            buildings=buildings, zones=zones)
         scenario.check_service()
     except (ParameterError, ScenarioError) as exc:
         raise ScenarioError(f"{source}: {exc}") from None
@@ -265,7 +295,9 @@ def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None,
                      fleet: Fleet | None = None) -> dict[str, Any]:
     """The document :func:`save_scenario` writes: every parameter and every user explicit.
 
-    ``params`` is written without ``depot_x``/``depot_y``: the depot is ``depot``. Users are listed
+    ``params`` is written without ``depot_x``/``depot_y``: the depot is ``depot``. A city scenario
+    (buildings or zones) is written as version 2 with ``buildings`` and ``zones``; any other as version 1,
+    as before. Users are listed
     under their hotspot, in their order in ``scenario.users``. ``events`` (a list), when given, is
     stored as it is; ``fleet``, when it is not the default one UAV at the depot, as ``fleet``.
     """
@@ -287,13 +319,17 @@ def scenario_to_dict(scenario: Scenario, *, events: list[Any] | None = None,
         hotspots.append(entry)
     params = scenario.params.to_dict()
     del params["depot_x"], params["depot_y"]
-    doc: dict[str, Any] = {"version": FORMAT_VERSION}
+    city = bool(scenario.buildings or scenario.zones)
+    doc: dict[str, Any] = {"version": CITY_FORMAT_VERSION if city else FORMAT_VERSION}
     if scenario.seed is not None:
         doc["seed"] = int(scenario.seed)
     doc["depot"] = {"x": float(scenario.depot[0]), "y": float(scenario.depot[1])}
     doc["params"] = params
     doc["uav"] = scenario.uav.to_dict()
     doc["channel"] = scenario.channel.to_dict()
+    if city:
+        doc["buildings"] = [b.to_dict() for b in scenario.buildings]
+        doc["zones"] = [z.to_dict() for z in scenario.zones]
     doc["hotspots"] = hotspots
     if events is not None:
         doc["events"] = list(events)
@@ -327,8 +363,8 @@ def _dumps(doc: dict[str, Any]) -> str:
                              for j, u in enumerate(users))
                 lines.append(f"    ]}}{end}")
             lines.append(f"  ]{comma}")
-        elif key == "events" and value:
-            lines.append('  "events": [')
+        elif key in ("events", "buildings", "zones") and value:
+            lines.append(f'  "{key}": [')
             lines.extend(f"    {one(e)}{',' if j + 1 < len(value) else ''}" for j, e in enumerate(value))
             lines.append(f"  ]{comma}")
         else:
@@ -400,6 +436,7 @@ def save_scenario(path: str | os.PathLike, scenario: Scenario, *, events: list[A
 
 
 __all__ = [
+    "CITY_FORMAT_VERSION",
     "DEFAULT_SEED",
     "FORMAT_VERSION",
     "fleet_of",
