@@ -1,0 +1,378 @@
+"""Shortest flights around no-fly zones: the visibility graph of the obstacles' corners (docs/city.md,
+"Routes around zones").
+
+In the plane with polygonal obstacles the shortest path between two free points is a polyline whose
+inner vertices are convex corners of the obstacles (Lozano-Perez and Wesley, CACM 22(10), 1979; de Berg
+et al., *Computational Geometry*, 3rd ed., ch. 15): the shortest path in the *visibility graph* of the
+two points and the corners, whose edges are the segments that enter no obstacle. This module builds
+that graph with shapely's predicates and runs Dijkstra on it (``scipy.sparse.csgraph``):
+
+* every corner is moved outward by :data:`CLEARANCE_M` (shapely's mitre buffer of the polygon: each
+  corner's two edges offset by that much), so that a path that rounds a corner stays strictly outside
+  the zone and shapely's ``intersects`` (the closed polygon, boundary included) passes it; a flight is
+  then longer than the ideal one by at most about 2 x clearance per corner rounded (a numerical margin,
+  not a safety distance: inflate the zones themselves for that);
+* a segment is free when it intersects no obstacle polygon (closed: touching the boundary counts as
+  entering); corners that lie inside another obstacle are left out;
+* :class:`Airspace` holds the obstacles and the corner-to-corner graph; :meth:`Airspace.flights`
+  adds a set of points (the depot and the hotspots) and returns :class:`Flights`, their (P, P)
+  matrix of shortest distances (m), the polylines on demand, and distances and polylines from any
+  free point (a UAV replanning mid-flight).
+
+Limits: at most :data:`MAX_FLIGHT_POINTS` points per table (dense (P, P + V) arrays); a point inside
+an obstacle, or walled in so that some point cannot be reached, is one :class:`AirspaceError`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uavai.errors import ScenarioError
+
+CLEARANCE_M = 0.05
+"""How far (m) each corner of an obstacle is moved outward before it becomes a node of the visibility
+graph: paths round the corners at this distance (a numerical margin for shapely's closed-polygon test,
+5 cm; not a safety buffer)."""
+
+MAX_FLIGHT_POINTS = 3000
+"""Most points (depot + hotspots, or a fleet's depots + hotspots) of one table of flights: its
+arrays are (P, P + V) floats and int32 (about 180 MB at 3000 points and 3000 corners)."""
+
+_MITRE_LIMIT = 5.0
+"""Shapely's mitre limit of the corner offset: sharper corners are bevelled (two nodes instead of
+one far-away spike)."""
+
+
+class AirspaceError(ScenarioError):
+    """A point inside an obstacle, a point that cannot be reached, or a table too large."""
+
+
+def _seg_len(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Lengths of the segments a -> b ((k, 2) each), sqrt(dx dx + dy dy) as Problem.dist_m computes."""
+    d = a - b
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+def polyline_length_m(poly: np.ndarray) -> float:
+    """Length (m) of a polyline (k, 2)."""
+    poly = np.asarray(poly, dtype=float).reshape(-1, 2)
+    if len(poly) < 2:
+        return 0.0
+    return float(_seg_len(poly[:-1], poly[1:]).sum())
+
+
+def _digest(polygons: Sequence[np.ndarray], clearance: float) -> str:
+    h = hashlib.sha1(np.float64(clearance).tobytes())
+    for p in polygons:
+        a = np.ascontiguousarray(p, dtype=np.float64)
+        h.update(np.int64(len(a)).tobytes())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+@dataclass(eq=False)
+class Airspace:
+    """Polygonal obstacles (each (k, 2), metres) and the visibility graph of their offset corners.
+
+    Build it with :func:`airspace_of` (cached by the polygons' digest). ``nodes`` (V, 2): the corners
+    kept; ``corner_free`` the pairs of corners joined by a free segment (i < j)."""
+
+    polygons: tuple[np.ndarray, ...]
+    clearance_m: float = CLEARANCE_M
+    nodes: np.ndarray = field(init=False)
+    _cache: OrderedDict = field(init=False, default_factory=OrderedDict, repr=False)
+
+    def __post_init__(self) -> None:
+        import shapely
+
+        polys = []
+        for i, p in enumerate(self.polygons):
+            a = np.asarray(p, dtype=float).reshape(-1, 2)
+            if len(a) < 3 or not np.isfinite(a).all():
+                raise AirspaceError(f"obstacle {i}: expected at least 3 finite (x, y) corners")
+            g = shapely.Polygon(a)
+            if not g.is_valid or g.area <= 0:
+                raise AirspaceError(f"obstacle {i}: not a simple polygon of positive area")
+            polys.append(g)
+        self._polys = np.array(polys, dtype=object)
+        self._tree = shapely.STRtree(self._polys)
+        shapely.prepare(self._polys)
+        corners = []
+        for g in polys:
+            off = g.buffer(self.clearance_m, join_style="mitre", mitre_limit=_MITRE_LIMIT)
+            ring = np.asarray(off.exterior.coords)[:-1]
+            corners.append(ring[_convex(ring)])
+        nodes = np.vstack(corners) if corners else np.zeros((0, 2))
+        if len(nodes):
+            inside = self._tree.query(shapely.points(nodes), predicate="intersects")[0]
+            keep = np.ones(len(nodes), dtype=bool)
+            keep[inside] = False
+            nodes = nodes[keep]
+        self.nodes = np.ascontiguousarray(nodes)
+        v = len(self.nodes)
+        iu, ju = np.triu_indices(v, 1)
+        free = self.free_segments(self.nodes[iu], self.nodes[ju])
+        self._corner_edges = (iu[free], ju[free])
+
+    # ---- predicates
+    def free_segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """bool (k,): whether each segment a[k] -> b[k] intersects no obstacle (closed polygons)."""
+        import shapely
+
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        free = np.ones(len(a), dtype=bool)
+        if len(a) == 0 or len(self._polys) == 0:
+            return free
+        same = np.all(a == b, axis=1)
+        lines = np.empty(len(a), dtype=object)
+        if (~same).any():
+            lines[~same] = shapely.linestrings(np.stack([a[~same], b[~same]], axis=1))
+        if same.any():
+            lines[same] = shapely.points(a[same])
+        li, pi = self._tree.query(lines)      # bounding boxes, then the exact test on prepared polygons
+        hit = shapely.intersects(lines[li], self._polys[pi])
+        free[li[hit]] = False
+        return free
+
+    def inside(self, xy: np.ndarray) -> np.ndarray:
+        """int (k,): the obstacle each point lies in or on (-1: free)."""
+        import shapely
+
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        out = np.full(len(xy), -1, dtype=np.int64)
+        if len(xy) and len(self._polys):
+            pi, oi = self._tree.query(shapely.points(xy), predicate="intersects")
+            out[pi[::-1]] = oi[::-1]            # the lowest obstacle index of each point
+        return out
+
+    def polyline_clear(self, poly: np.ndarray) -> bool:
+        """Whether the polyline (k, 2) enters no obstacle (shapely's closed-polygon test)."""
+        poly = np.asarray(poly, dtype=float).reshape(-1, 2)
+        if len(poly) < 2:
+            return bool((self.inside(poly) < 0).all())
+        return bool(self.free_segments(poly[:-1], poly[1:]).all())
+
+    # ---- tables
+    def flights(self, points: np.ndarray, names: Sequence[str] | None = None) -> Flights:
+        """The shortest flights between ``points`` (P, 2) (cached for the last few point sets).
+        ``names`` (optional, P) name the points in errors (e.g. the depot and the hotspot ids)."""
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+        key = hashlib.sha1(points.tobytes()).hexdigest()
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        out = Flights._build(self, points, names)
+        self._cache[key] = out
+        while len(self._cache) > 16:
+            self._cache.popitem(last=False)
+        return out
+
+
+def _convex(ring: np.ndarray) -> np.ndarray:
+    """bool mask of the convex corners of a closed ring (k, 2) without its repeated last point: only
+    they can be inner vertices of a shortest path (collinear corners dropped too)."""
+    prev = np.roll(ring, 1, axis=0)
+    nxt = np.roll(ring, -1, axis=0)
+    a, b = ring - prev, nxt - ring
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    area2 = np.sum(prev[:, 0] * ring[:, 1] - ring[:, 0] * prev[:, 1])
+    return cross * np.sign(area2) > 1e-12
+
+
+_AIRSPACES: OrderedDict[str, Airspace] = OrderedDict()
+
+
+def airspace_of(polygons: Sequence[np.ndarray], clearance_m: float = CLEARANCE_M) -> Airspace:
+    """The :class:`Airspace` of ``polygons`` (cached by their digest: the scenarios of one mission, each
+    new one after an event, share it)."""
+    polys = tuple(np.ascontiguousarray(p, dtype=np.float64).reshape(-1, 2) for p in polygons)
+    key = _digest(polys, clearance_m)
+    hit = _AIRSPACES.get(key)
+    if hit is None:
+        hit = Airspace(polys, float(clearance_m))
+        _AIRSPACES[key] = hit
+        while len(_AIRSPACES) > 8:
+            _AIRSPACES.popitem(last=False)
+    else:
+        _AIRSPACES.move_to_end(key)
+    return hit
+
+
+@dataclass(eq=False)
+class Flights:
+    """Shortest flights between P points around an :class:`Airspace`'s obstacles.
+
+    ``matrix`` (P, P): the flight distances (m), symmetric, zero diagonal; equal to the Euclidean
+    distance (the same floating-point value as ``Problem.dist_m``) wherever the straight segment is
+    free. :meth:`polyline` gives the path of an entry, :meth:`from_point` the distances from any free
+    point, :meth:`take` the table of a subset of the points (no new search)."""
+
+    airspace: Airspace
+    points: np.ndarray
+    matrix: np.ndarray
+    _dist: np.ndarray = field(repr=False)        # (P, M) distances from each point to every graph node
+    _pred: np.ndarray = field(repr=False)        # (P, M) Dijkstra predecessors (-9999: none)
+    _graph: np.ndarray = field(repr=False)       # (M, 2) graph nodes: the unique points, then corners
+    _node: np.ndarray = field(repr=False)        # (P,) graph node of each point
+    _src: np.ndarray = field(repr=False)         # (P,) row of _dist/_pred of each point
+
+    @classmethod
+    def _build(cls, space: Airspace, points: np.ndarray, names: Sequence[str] | None) -> Flights:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        p = len(points)
+        if p > MAX_FLIGHT_POINTS:
+            raise AirspaceError(f"flights around zones: {p:,} points; at most {MAX_FLIGHT_POINTS:,} (the"
+                                f" dense tables of docs/city.md, 'Routes around zones')")
+
+        def name(i: int) -> str:
+            return repr(names[i]) if names is not None else f"point {i}"
+
+        bad = space.inside(points)
+        if (bad >= 0).any():
+            i = int(np.flatnonzero(bad >= 0)[0])
+            raise AirspaceError(f"{name(i)} at ({points[i, 0]:g}, {points[i, 1]:g}) lies inside no-fly"
+                                f" obstacle {int(bad[i])}")
+        uniq, node = np.unique(points, axis=0, return_inverse=True)
+        node = node.reshape(-1)
+        u = len(uniq)
+        graph = np.vstack([uniq, space.nodes])
+        m = len(graph)
+        # edges: corner-corner (precomputed), point-point and point-corner (tested now)
+        iu, ju = np.triu_indices(u, 1)
+        pc_i = np.repeat(np.arange(u), len(space.nodes))
+        pc_j = np.tile(np.arange(len(space.nodes)), u) + u
+        ai = np.concatenate([iu, pc_i])
+        aj = np.concatenate([ju, pc_j])
+        free = space.free_segments(graph[ai], graph[aj])
+        ci, cj = space._corner_edges
+        ei = np.concatenate([ai[free], ci + u])
+        ej = np.concatenate([aj[free], cj + u])
+        w = _seg_len(graph[ei], graph[ej])
+        g = coo_matrix((w, (ei, ej)), shape=(m, m)).tocsr()
+        src = np.arange(u)
+        dist, pred = dijkstra(g, directed=False, indices=src, return_predecessors=True)
+        unreach = ~np.isfinite(dist[:, :u])
+        if unreach.any():
+            a, b = (int(x) for x in np.argwhere(unreach)[0])
+            ia, ib = int(np.flatnonzero(node == a)[0]), int(np.flatnonzero(node == b)[0])
+            raise AirspaceError(f"{name(ib)} cannot be reached from {name(ia)} around the no-fly obstacles"
+                                " (walled in)")
+        sub = dist[:, :u]
+        sub = np.minimum(sub, sub.T)                  # symmetric: the shorter of the two sums
+        direct = free[: len(iu)]                      # a free straight segment: exactly its length
+        di, dj = iu[direct], ju[direct]
+        sub[di, dj] = sub[dj, di] = _seg_len(uniq[di], uniq[dj])
+        np.fill_diagonal(sub, 0.0)
+        matrix = np.ascontiguousarray(sub[np.ix_(node, node)])
+        return cls(space, points, matrix, dist, pred.astype(np.int32), graph, node, node.copy())
+
+    @property
+    def n_points(self) -> int:
+        return len(self.points)
+
+    def _path_nodes(self, s: int, t: int) -> list[int]:
+        """Graph nodes from node ``t`` back to the source row ``s``'s node, then reversed (s -> t)."""
+        pred = self._pred[s]
+        out = [t]
+        while out[-1] != s:
+            out.append(int(pred[out[-1]]))
+            if out[-1] < 0:                       # pragma: no cover - a finite distance has a path
+                raise AirspaceError("no path between the points")
+        return out[::-1]
+
+    def polyline(self, i: int, j: int) -> np.ndarray:
+        """(k, 2) polyline of the shortest flight from point ``i`` to point ``j`` (k >= 2; its length is
+        ``matrix[i, j]``)."""
+        a, b = int(self._node[i]), int(self._node[j])
+        if a == b:
+            return np.array([self.points[i], self.points[j]])
+        sa, sb = int(self._src[i]), int(self._src[j])
+        if self._dist[sa, b] <= self._dist[sb, a]:
+            nodes = self._path_nodes(sa, b)
+        else:
+            nodes = self._path_nodes(sb, a)[::-1]
+        poly = self._graph[nodes].copy()
+        poly[0], poly[-1] = self.points[i], self.points[j]
+        return poly
+
+    def _visible(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Graph nodes visible from ``xy`` and the straight distances to them."""
+        xy = np.asarray(xy, dtype=float).reshape(2)
+        if self.airspace.inside(xy)[0] >= 0:
+            raise AirspaceError(f"start ({xy[0]:g}, {xy[1]:g}) lies inside a no-fly obstacle")
+        rep = np.broadcast_to(xy, self._graph.shape)
+        vis = np.flatnonzero(self.airspace.free_segments(rep, self._graph))
+        return vis, _seg_len(rep[vis], self._graph[vis])
+
+    def from_point(self, xy: np.ndarray) -> np.ndarray:
+        """(P,) shortest flight distances (m) from the free point ``xy`` to every point (Euclidean where
+        the straight segment is free)."""
+        vis, d = self._visible(xy)
+        if len(vis) == 0:
+            raise AirspaceError(f"start ({xy[0]:g}, {xy[1]:g}) sees no point or corner")
+        via = d[None, :] + self._dist[np.ix_(self._src, vis)]       # (P, visible)
+        out = via.min(axis=1)
+        direct = np.isin(self._node, vis)
+        if direct.any():       # a free straight segment: its own value, as Problem.start_dist_m has it
+            out[direct] = _seg_len(np.broadcast_to(np.asarray(xy, float), (int(direct.sum()), 2)),
+                                   self.points[direct])
+        if not np.isfinite(out).all():
+            raise AirspaceError(f"start ({xy[0]:g}, {xy[1]:g}) cannot reach every point around the zones")
+        return out
+
+    def polyline_from(self, xy: np.ndarray, j: int) -> np.ndarray:
+        """(k, 2) shortest flight from the free point ``xy`` to point ``j``."""
+        xy = np.asarray(xy, dtype=float).reshape(2)
+        vis, d = self._visible(xy)
+        b = int(self._node[j])
+        if b in set(vis.tolist()):
+            return np.array([xy, self.points[j]])
+        s = int(self._src[j])
+        k = int(np.argmin(d + self._dist[s, vis]))
+        nodes = self._path_nodes(s, int(vis[k]))[::-1]           # vis[k] -> ... -> point j
+        poly = np.vstack([xy[None, :], self._graph[nodes]])
+        poly[-1] = self.points[j]
+        return poly
+
+    def route_polyline(self, route: np.ndarray, start: np.ndarray | None = None,
+                       closed: bool = True) -> np.ndarray:
+        """The flown polyline of ``route`` (indices into the points) from point 0 (or ``start``) back to
+        point 0: the shortest flights joined (``closed=False``: not back)."""
+        route = np.asarray(route, dtype=np.int64)
+        parts: list[np.ndarray] = []
+        order = list(route) + ([0] if closed else [])
+        if start is None:
+            here = 0
+            if not order:
+                return self.points[[0]].copy()
+        else:
+            if not order:
+                return np.asarray(start, float).reshape(1, 2)
+            parts.append(self.polyline_from(start, order[0]))
+            here = order[0]
+            order = order[1:]
+        for j in order:
+            leg = self.polyline(here, int(j))
+            parts.append(leg if not parts else leg[1:])
+            here = int(j)
+        return np.vstack(parts) if parts else self.points[[0]].copy()
+
+    def take(self, keep: np.ndarray) -> Flights:
+        """The table of the points ``keep`` (indices, in that order): the same flights, no new search."""
+        keep = np.asarray(keep, dtype=np.int64)
+        sub = np.ascontiguousarray(self.matrix[np.ix_(keep, keep)])
+        return Flights(self.airspace, self.points[keep], sub, self._dist, self._pred, self._graph,
+                       self._node[keep], self._src[keep])
+
+
+__all__ = ["CLEARANCE_M", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
+           "polyline_length_m"]
