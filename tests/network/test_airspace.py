@@ -151,3 +151,16 @@ def test_route_polyline_is_the_joined_flights():
     open_poly = f.route_polyline(route, start=start)
     want = f.from_point(start)[3] + f.matrix[3, 1] + f.matrix[1, 5] + f.matrix[5, 2] + f.matrix[2, 0]
     assert polyline_length_m(open_poly) == pytest.approx(want, rel=1e-9)
+
+
+def test_path_between_any_two_points_is_the_table_s():
+    rng = np.random.default_rng(5)
+    polys = random_obstacles(rng, 7)
+    pts = free_points(rng, polys, 10)
+    space = airspace_of(polys)
+    f = space.flights(pts)
+    for i in range(10):
+        for j in range(10):
+            path = space.path(pts[i], pts[j])
+            assert space.polyline_clear(path)
+            assert polyline_length_m(path) == pytest.approx(f.matrix[i, j], rel=1e-9, abs=1e-9)

@@ -118,6 +118,54 @@ class Airspace:
         iu, ju = np.triu_indices(v, 1)
         free = self.free_segments(self.nodes[iu], self.nodes[ju])
         self._corner_edges = (iu[free], ju[free])
+        self._corner_table: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _corners(self) -> tuple[np.ndarray, np.ndarray]:
+        """(V, V) shortest distances between the corners and Dijkstra's predecessors (once, lazily)."""
+        if self._corner_table is None:
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import dijkstra
+
+            v = len(self.nodes)
+            ei, ej = self._corner_edges
+            g = coo_matrix((_seg_len(self.nodes[ei], self.nodes[ej]), (ei, ej)), shape=(v, v)).tocsr()
+            d, pred = dijkstra(g, directed=False, return_predecessors=True)
+            self._corner_table = (d, pred.astype(np.int32))
+        return self._corner_table
+
+    def path(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(k, 2) shortest flight from the free point ``a`` to the free point ``b`` (the straight segment
+        when it is free): the UAV's path to its next goal, from wherever it is."""
+        a = np.asarray(a, dtype=float).reshape(2)
+        b = np.asarray(b, dtype=float).reshape(2)
+        if self.free_segments(a, b)[0]:
+            return np.array([a, b])
+        for q in (a, b):
+            if self.inside(q)[0] >= 0:
+                raise AirspaceError(f"point ({q[0]:g}, {q[1]:g}) lies inside a no-fly obstacle")
+        d, pred = self._corners()
+        nodes = self.nodes
+        va = np.flatnonzero(self.free_segments(np.broadcast_to(a, nodes.shape), nodes))
+        vb = np.flatnonzero(self.free_segments(np.broadcast_to(b, nodes.shape), nodes))
+        if len(va) == 0 or len(vb) == 0:
+            raise AirspaceError(f"no flight from ({a[0]:g}, {a[1]:g}) to ({b[0]:g}, {b[1]:g}) around the"
+                                " no-fly obstacles")
+        da = _seg_len(np.broadcast_to(a, (len(va), 2)), nodes[va])
+        db = _seg_len(np.broadcast_to(b, (len(vb), 2)), nodes[vb])
+        total = da[:, None] + d[np.ix_(va, vb)] + db[None, :]
+        k = int(np.argmin(total))
+        u, w = int(va[k // len(vb)]), int(vb[k % len(vb)])
+        if not np.isfinite(total.flat[k]):
+            raise AirspaceError(f"no flight from ({a[0]:g}, {a[1]:g}) to ({b[0]:g}, {b[1]:g}) around the"
+                                " no-fly obstacles (walled in)")
+        chain = [w]
+        while chain[-1] != u:
+            chain.append(int(pred[u, chain[-1]]))
+        return np.vstack([a[None, :], nodes[chain[::-1]], b[None, :]])
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Length (m) of :meth:`path`: the Euclidean distance when the straight segment is free."""
+        return polyline_length_m(self.path(a, b))
 
     # ---- predicates
     def free_segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -374,5 +422,28 @@ class Flights:
                        self._node[keep], self._src[keep])
 
 
+def scenario_airspace(scenario) -> Airspace | None:
+    """The :class:`Airspace` of a scenario's blocking polygons (its no-fly zones, and its buildings
+    taller than the flight altitude: :func:`uavai.network.city.blocking_polygons`); None without any
+    (the open field: straight lines, the fast path)."""
+    if not (getattr(scenario, "zones", ()) or getattr(scenario, "buildings", ())):
+        return None
+    from uavai.network.city import blocking_polygons
+
+    polys = blocking_polygons(scenario)
+    return airspace_of(polys) if len(polys) else None
+
+
+def scenario_flights(scenario, depots: np.ndarray | None = None) -> Flights | None:
+    """The flights between a scenario's depot (or ``depots`` (K, 2), a fleet's) and its hotspots:
+    points ``[depot(s)..., hotspots...]``; None without blocking polygons."""
+    space = scenario_airspace(scenario)
+    if space is None:
+        return None
+    dep = np.asarray(scenario.depot if depots is None else depots, dtype=float).reshape(-1, 2)
+    names = (["depot"] if len(dep) == 1 else [f"depot {k}" for k in range(len(dep))]) + list(scenario.ids)
+    return space.flights(np.vstack([dep, scenario.centres]), names=names)
+
+
 __all__ = ["CLEARANCE_M", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
-           "polyline_length_m"]
+           "polyline_length_m", "scenario_airspace", "scenario_flights"]
