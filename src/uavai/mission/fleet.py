@@ -44,8 +44,8 @@ from uavai.mission.simulator import (
     MissionEvent,
     MissionParams,
     MissionResult,
-    _distance,
     _Mission,
+    city_of,
     mission_result,
 )
 from uavai.network.events import APPEAR, EventSchedule
@@ -95,7 +95,7 @@ class _FleetUAV(_Mission):
             return self.hover_end
         if self.target is None:
             return math.inf
-        return self.t + _distance(self.pos, self.target_xy()) / self.v
+        return self.t + self.to_go_m() / self.v
 
     def pending(self) -> list[str]:
         return ([self.target] if self.target is not None else []) + self.route
@@ -256,7 +256,7 @@ def _fleet_scenario(missions: list[_Mission], e: Any = None) -> Scenario:
     b = missions[0].base
     scn = Scenario(missions[0].depot, tuple(ids), np.array(centres).reshape(-1, 2),
                    Users(np.concatenate(xy).reshape(-1, 2), np.concatenate(owner_of_user),
-                         np.concatenate(demand)), b.params, b.uav, b.channel, b.seed)
+                         np.concatenate(demand)), b.params, b.uav, b.channel, b.seed, **city_of(b))
     scn.sum_rate_mbps, scn.service_s  # noqa: B018 - the channel model runs here, not in assign_ms
     return scn
 

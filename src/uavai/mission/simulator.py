@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uavai.errors import ParameterError, RouteError
+from uavai.network.airspace import scenario_airspace
 from uavai.network.channel import hotspot_sum_rates, service_times_s
 from uavai.network.energy import battery_j, energy_per_metre_j, hover_power_w, usable_j
 from uavai.network.events import APPEAR, DISAPPEAR, Event, EventSchedule
@@ -239,6 +240,11 @@ class _Hotspot:
         self.rate, self.service = rate, service
 
 
+def city_of(scenario: Scenario) -> dict[str, Any]:
+    """The city features of ``scenario`` (buildings, zones) as keywords of a derived Scenario."""
+    return {k: getattr(scenario, k) for k in ("buildings", "zones") if getattr(scenario, k, ())}
+
+
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
     """Euclidean distance computed as in :attr:`uavai.routing.tspwp.Problem.dist_m`."""
     d = a - b
@@ -257,6 +263,8 @@ class _Mission:
             inflight.know(scenario.ids, scenario.centres)
             inflight.deadline_s = params.deadline_s
         self.v = scenario.uav.speed_mps
+        self.space = scenario_airspace(scenario)     # no-fly obstacles (None: straight lines)
+        self.leg_path: list[np.ndarray] | None = None  # corners still to round on the way to the goal
         uav = scenario.uav
         self.j_per_m, self.hover_w = energy_per_metre_j(uav), hover_power_w(uav)
         usable = usable_j(uav)                      # the battery less its reserve, with a margin of
@@ -315,7 +323,7 @@ class _Mission:
                       np.concatenate([h.demand for h in hs]) if hs else np.zeros(0))
         b = self.base
         scn = Scenario(self.depot, tuple(self.alive), np.array([h.centre for h in hs]).reshape(-1, 2),
-                       users, b.params, b.uav, b.channel, b.seed)
+                       users, b.params, b.uav, b.channel, b.seed, **city_of(b))
         scn.sum_rate_mbps, scn.service_s  # noqa: B018 - the channel model runs here, not in replan_ms
         return scn
 
@@ -390,6 +398,25 @@ class _Mission:
         return ms
 
     # --- motion --------------------------------------------------------------------------------
+    def flight_m(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Flight distance (m) from ``a`` to ``b``: straight, or around the no-fly obstacles."""
+        return _distance(a, b) if self.space is None else self.space.distance(a, b)
+
+    def to_go_m(self) -> float:
+        """What is left (m) of the flight to the current goal (target or depot)."""
+        goal = self.target_xy()
+        if self.space is None:
+            return _distance(self.pos, goal)
+        path = self._leg(goal)
+        return sum(_distance(a, b) for a, b in zip([self.pos, *path[:-1]], path, strict=True))
+
+    def _leg(self, goal: np.ndarray) -> list[np.ndarray]:
+        """The corners (then ``goal``) still to fly to on the shortest flight to ``goal``."""
+        if self.leg_path is None or not np.array_equal(self.leg_path[-1], goal):
+            self.leg_path = list(self.space.path(self.pos, goal)[1:])
+            self.leg_path[-1] = np.asarray(goal, dtype=float).copy()
+        return self.leg_path
+
     def target_xy(self) -> np.ndarray:
         return self.depot if self.target is None else self.known[self.target].centre
 
@@ -407,14 +434,15 @@ class _Mission:
         crossing the reserve (always, without a battery): the deadline's decision in joules."""
         if self.usable_j is None:
             return True
-        need = (self.used_j() + self.j_per_m * (_distance(here, h.centre) + _distance(h.centre, self.depot))
-                + self.hover_w * service_s)
+        there = self.flight_m(here, h.centre) + self.flight_m(h.centre, self.depot)
+        need = self.used_j() + self.j_per_m * there + self.hover_w * service_s
         return need <= self.usable_j
 
     def next_target(self) -> None:
         """Head for the next pending hotspot that fits the deadline and the battery, else for the depot."""
         deadline = self.params.deadline_s
         self.target = None
+        self.leg_path = None
         while self.route:
             h = self.known[self.route.pop(0)]
             if self.usable_j is not None:
@@ -426,8 +454,8 @@ class _Mission:
                 now, service = self.t, h.service
                 if self.inflight is not None:      # decided on the belief (hidden demand, open loop)
                     now, service = self.inflight.clock_s(self.t), self.inflight.service_s(h.id, h.service)
-                need = (now + _distance(self.pos, h.centre) / self.v + service
-                        + _distance(h.centre, self.depot) / self.v)
+                need = (now + self.flight_m(self.pos, h.centre) / self.v + service
+                        + self.flight_m(h.centre, self.depot) / self.v)
                 if need > deadline + _EPS:
                     self.missed[h.id] = DEADLINE
                     continue
@@ -450,19 +478,17 @@ class _Mission:
                 self.finish_service()
                 continue
             goal = self.target_xy()
-            leg = _distance(self.pos, goal)
-            arrive = self.t + leg / self.v
-            if arrive > until:
-                if until > self.t:
-                    step = (until - self.t) * self.v
-                    self.pos = self.pos + (goal - self.pos) * (step / leg)
-                    self.legs.append(step)
-                    self.t = until
-                    self.waypoints.append((self.t, *self.pos))
+            if self.space is not None:           # around the zones: corner by corner, then the goal
+                path = self._leg(goal)
+                corner = path[0]
+                if len(path) > 1:
+                    if not self.fly_to(corner, until):
+                        return
+                    path.pop(0)
+                    continue
+            if not self.fly_to(goal, until):
                 return
-            self.legs.append(leg)
-            self.t, self.pos = arrive, goal.copy()
-            self.waypoints.append((self.t, *self.pos))
+            self.leg_path = None
             if self.target is None:
                 self.done = True
                 self.log.append(MissionEvent(self.t, RETURN, None))
@@ -476,6 +502,24 @@ class _Mission:
                 if self.hovering == h.id and not self.battery_allows(h, h.service, h.centre):
                     self.refuse_service(h)
 
+    def fly_to(self, goal: np.ndarray, until: float) -> bool:
+        """Fly straight towards ``goal``: True on arrival, False when ``until`` comes first (the UAV
+        then stops on the way)."""
+        leg = _distance(self.pos, goal)
+        arrive = self.t + leg / self.v
+        if arrive > until:
+            if until > self.t:
+                step = (until - self.t) * self.v
+                self.pos = self.pos + (goal - self.pos) * (step / leg)
+                self.legs.append(step)
+                self.t = until
+                self.waypoints.append((self.t, *self.pos))
+            return False
+        self.legs.append(leg)
+        self.t, self.pos = arrive, goal.copy()
+        self.waypoints.append((self.t, *self.pos))
+        return True
+
     def observe(self, h: _Hotspot) -> None:
         """In-flight belief at an arrival: the users are seen; filter event (surprise, abnormality); the
         service is not started if the UAV believes it could not finish it and be back by the deadline
@@ -486,7 +530,7 @@ class _Mission:
         self.observations.append(event)
         deadline = self.params.deadline_s
         fits = (not inf.hidden_demand or deadline is None
-                or inf.clock_s(self.t) + _distance(h.centre, self.depot) / self.v <= deadline + _EPS)
+                or inf.clock_s(self.t) + self.flight_m(h.centre, self.depot) / self.v <= deadline + _EPS)
         if not fits:
             inf.skip_service(self.t, h.rate, h.service)
             self.hovering = None
