@@ -213,8 +213,8 @@ class WorldModel:
         return self._node_points(centres, depot_xy, start_xy), lm, lc
 
     def node_tables(self, ids: Sequence[str], centres: np.ndarray, depot_xy: np.ndarray, *,
-                    mode: str = "generalized", start_xy: np.ndarray | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    mode: str = "generalized", start_xy: np.ndarray | None = None,
+                    flight_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Predicted increment mean (n, n, 2) and covariance (n, n, 2, 2) of every edge of a scenario.
 
         Nodes: 0 the depot, 1..N the hotspots ``ids`` at ``centres``, and N + 1 the UAV's current
@@ -228,14 +228,20 @@ class WorldModel:
         novel letter) plus the geometric flight time. ``mode="pooled"``: every edge gets its letter's
         [R, tau] pooled over all its occurrences plus the flight time (the flight part of a learned
         edge equals c_ab / v exactly, so only the service part is estimated, from many more samples).
+
+        ``flight_m`` (n, n), same nodes: the flight distances c_ab (m) when they are not straight lines
+        (around no-fly zones, :func:`uavai.network.airspace.flight_table`); None: Euclidean.
         """
         if mode not in MODES:
             raise ParameterError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
         node_letter = self._node_letters(ids, centres, depot_xy, start_xy)
         pts_arr = self._node_points(centres, depot_xy, start_xy)
         n = len(pts_arr)
-        x, y = pts_arr[:, 0], pts_arr[:, 1]
-        flight = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) / self.flight_unit
+        if flight_m is None:
+            x, y = pts_arr[:, 0], pts_arr[:, 1]
+            flight = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :]) / self.flight_unit
+        else:
+            flight = np.asarray(flight_m, dtype=float).reshape(n, n) / self.flight_unit
         # per-node letter part [R, tau] and its covariance
         lm, lc = self._letter_parts(node_letter)
         known = node_letter >= 0

@@ -445,5 +445,43 @@ def scenario_flights(scenario, depots: np.ndarray | None = None) -> Flights | No
     return space.flights(np.vstack([dep, scenario.centres]), names=names)
 
 
+def flight_table(scenario, *, depot: np.ndarray | None = None, start_xy: np.ndarray | None = None,
+                 keep: np.ndarray | None = None) -> np.ndarray | None:
+    """(n, n) flight distances (m) over the nodes 0 the depot (or ``depot``), 1.. the hotspots (or those
+    of ``keep``, indices), then ``start_xy`` when given: the tables the planners score edges with; None
+    without blocking polygons (straight lines)."""
+    space = scenario_airspace(scenario)
+    if space is None:
+        return None
+    dep = np.asarray(scenario.depot if depot is None else depot, dtype=float).reshape(1, 2)
+    centres = scenario.centres if keep is None else scenario.centres[np.asarray(keep, dtype=np.int64)]
+    f = space.flights(np.vstack([dep, centres]))
+    if start_xy is None:
+        return f.matrix.copy()
+    return with_start(f, start_xy)
+
+
+def with_start(f: Flights, start_xy: np.ndarray) -> np.ndarray:
+    """(P + 1, P + 1): ``f.matrix`` with the free point ``start_xy`` as a last node."""
+    p = f.n_points
+    out = np.zeros((p + 1, p + 1))
+    out[:p, :p] = f.matrix
+    out[p, :p] = out[:p, p] = f.from_point(start_xy)
+    return out
+
+
+def leg_lengths_m(space: Airspace | None, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) flight distances a[k] -> b[k]: straight (as ``Problem.dist_m``) without ``space`` or where
+    the segment is free, else around the obstacles."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    out = _seg_len(a, b)
+    if space is not None and len(a):
+        for k in np.flatnonzero(~space.free_segments(a, b)):
+            out[k] = space.distance(a[k], b[k])
+    return out
+
+
 __all__ = ["CLEARANCE_M", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
-           "polyline_length_m", "scenario_airspace", "scenario_flights"]
+           "flight_table", "leg_lengths_m", "polyline_length_m", "scenario_airspace", "scenario_flights",
+           "with_start"]

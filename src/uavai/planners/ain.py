@@ -16,7 +16,8 @@ Same world model, same steps, each one sharpened (the measured effect of each is
    kicks) scored by the same predictions, i.e. the predicted completion time of the word: pooled, the
    predicted edge times are the flight times plus a per-node constant, so
    :func:`uavai.routing.local_search.optimise_points` runs on the coordinates; generalized,
-   :func:`uavai.routing.local_search.improve_tour` on the matrix of predicted edge times;
+   :func:`uavai.routing.local_search.improve_tour` on the matrix of predicted edge times (and so,
+   pooled too, on a city map with no-fly zones, whose flights are not straight lines);
 6. online: the letters that appear are inserted by least surprise into the remaining route from the
    UAV's position, then the open path is refined by local search only (no kicks); the planner keeps
    each hotspot's prediction between replans (:class:`HotspotParts`).
@@ -31,6 +32,7 @@ import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.learning.world_model import MODES, WorldModel
+from uavai.network.airspace import flight_table, scenario_airspace
 from uavai.network.scenario import Scenario
 from uavai.params import check_int
 from uavai.planners.active_inference import (
@@ -116,13 +118,15 @@ class AInPlanner:
 
     def plan(self, scenario: Scenario) -> np.ndarray:
         rng = np.random.default_rng(self.seed)
-        pooled = self.mode == "pooled"
+        flight = flight_table(scenario)        # around no-fly zones: the tables (not the coordinates)
+        pooled = self.mode == "pooled" and flight is None
         if pooled:
             pts, lm, lc = self._parts(scenario)
             unit = self.world.flight_unit
             seq = self._reference_seq(scenario, lambda s: predicted_word_time(pts, lm, unit, s), rng)
         else:
-            mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode)
+            mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,
+                                               flight_m=flight)
             seq = self._reference_seq(scenario, lambda s: expected_free_energy(mean, cov, s), rng)
         present = set(seq.tolist())
         novel = np.array([v for v in range(1, scenario.n + 1) if v not in present], dtype=np.int64)
@@ -133,7 +137,7 @@ class AInPlanner:
         else:
             if pooled:
                 mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot,
-                                                   mode=self.mode)
+                                                   mode=self.mode, flight_m=flight)
             seq = insert_by_surprise(mean, cov, seq, novel, self.world.obs_var)
         if self.refine and scenario.n >= 3:
             kicks = self.kicks(len(seq) - 1)
@@ -151,7 +155,7 @@ class AInPlanner:
         start_xy, route, added = replan_inputs(self.name, scenario.n, start_xy, route, added)
         if len(added) == 0:
             return route.copy()
-        if self.mode != "pooled":
+        if self.mode != "pooled" or scenario_airspace(scenario) is not None:
             return self._replan_tables(scenario, start_xy, route, added)
         # local nodes: 0 the depot, 1..r the route, r + 1..r + k the added hotspots, r + k + 1 the start
         lm, lc = self._cache.hotspots(scenario.ids, scenario.centres)
@@ -175,9 +179,11 @@ class AInPlanner:
 
     def _replan_tables(self, scenario: Scenario, start_xy: np.ndarray, route: np.ndarray,
                        added: np.ndarray) -> np.ndarray:
-        """:meth:`replan` on the generalized tables ((N + 2)^2, rebuilt at every call)."""
+        """:meth:`replan` on the tables ((N + 2)^2, rebuilt at every call): generalized, or around
+        no-fly zones (flight distances from :func:`uavai.network.airspace.flight_table`)."""
         mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,
-                                           start_xy=start_xy)
+                                           start_xy=start_xy,
+                                           flight_m=flight_table(scenario, start_xy=start_xy))
         start = scenario.n + 1
         seq = np.concatenate([[start], route + 1, [0]]).astype(np.int64)
         seq = insert_least_surprise(mean, cov, seq, added + 1, self.world.obs_var)

@@ -20,6 +20,7 @@ import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.learning.world_model import MODES, WorldModel
+from uavai.network.airspace import flight_table
 from uavai.network.scenario import Scenario
 from uavai.params import check_int
 from uavai.planners.active_inference import N_WORDS, insert_by_surprise, known_reference, world_of
@@ -59,7 +60,8 @@ class AInPaperPlanner:
         rng = np.random.default_rng(self.seed)
         ref = self.reference(scenario, rng)
         pos = {h: i for i, h in enumerate(scenario.ids)}
-        mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode)
+        mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,
+                                           flight_m=flight_table(scenario))
         seq = np.array([0, *(pos[h] + 1 for h in ref), 0], dtype=np.int64)
         in_ref = set(ref)
         novel = [i + 1 for i, h in enumerate(scenario.ids) if h not in in_ref]
@@ -74,7 +76,8 @@ class AInPaperPlanner:
         if not added:
             return route.copy()
         mean, cov = self.world.node_tables(scenario.ids, scenario.centres, scenario.depot, mode=self.mode,
-                                           start_xy=start_xy)
+                                           start_xy=start_xy,
+                                           flight_m=flight_table(scenario, start_xy=start_xy))
         start = scenario.n + 1
         seq = np.concatenate([[start], route + 1, [0]]).astype(np.int64)
         seq = insert_by_surprise(mean, cov, seq, [a + 1 for a in added], self.world.obs_var)

@@ -34,6 +34,7 @@ import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.learning.world_model import MODES
+from uavai.network.airspace import flight_table
 from uavai.network.scenario import Scenario
 from uavai.params import check_int
 from uavai.planners.active_inference import insertion_surprise, predicted_time_cost, word_prediction, world_of
@@ -75,7 +76,8 @@ class FleetAInPlanner(FleetComposite):
         for d in depots:
             key = (float(d[0]), float(d[1]))
             if key not in seen:
-                seen[key] = self.world.node_tables(scenario.ids, scenario.centres, d, mode=self.mode)
+                seen[key] = self.world.node_tables(scenario.ids, scenario.centres, d, mode=self.mode,
+                                                   flight_m=flight_table(scenario, depot=d))
             out.append(seen[key])
         return out
 
@@ -152,7 +154,9 @@ class FleetAInPlanner(FleetComposite):
             r = np.asarray(routes[j], dtype=np.int64)
             nodes = np.concatenate([r, [int(added)]])
             mean, cv = self.world.node_tables([scenario.ids[i] for i in nodes], scenario.centres[nodes],
-                                              depots[j], mode=self.mode, start_xy=starts[j])
+                                              depots[j], mode=self.mode, start_xy=starts[j],
+                                              flight_m=flight_table(scenario, depot=depots[j], keep=nodes,
+                                                                    start_xy=starts[j]))
             m = len(r)
             seq = np.concatenate([[m + 2], np.arange(1, m + 1), [0]]).astype(np.int64)
             mu, p = word_prediction(mean, cv, seq)

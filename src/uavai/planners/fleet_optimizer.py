@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from uavai.network.airspace import leg_lengths_m, scenario_airspace
 from uavai.network.scenario import Scenario
 from uavai.planners.base import check_seed
 from uavai.planners.fleet import FleetComposite, check_assign, check_depots
@@ -26,7 +27,9 @@ from uavai.routing.tspwp import Problem
 def remaining_time_s(scenario: Scenario, start: np.ndarray, route: np.ndarray, depot: np.ndarray) -> float:
     """Flight start -> route -> depot over v plus the hover times of ``route`` (s)."""
     pts = np.vstack([start, scenario.centres[route], depot])
-    legs = np.hypot(*np.diff(pts, axis=0).T).sum()
+    space = scenario_airspace(scenario)
+    legs = np.hypot(*np.diff(pts, axis=0).T).sum() if space is None else \
+        leg_lengths_m(space, pts[:-1], pts[1:]).sum()
     return float(legs / scenario.uav.speed_mps + scenario.service_s[route].sum())
 
 
@@ -36,7 +39,12 @@ def cheapest_insertion_s(scenario: Scenario, start: np.ndarray, route: np.ndarra
     pts = np.vstack([start, scenario.centres[route], depot])
     c = scenario.centres[v]
     a, b = pts[:-1], pts[1:]
-    detour = np.hypot(*(a - c).T) + np.hypot(*(b - c).T) - np.hypot(*(b - a).T)
+    space = scenario_airspace(scenario)
+    if space is None:
+        detour = np.hypot(*(a - c).T) + np.hypot(*(b - c).T) - np.hypot(*(b - a).T)
+    else:                                       # around the no-fly zones
+        cc = np.broadcast_to(c, a.shape)
+        detour = leg_lengths_m(space, a, cc) + leg_lengths_m(space, cc, b) - leg_lengths_m(space, a, b)
     return float(detour.min() / scenario.uav.speed_mps)
 
 

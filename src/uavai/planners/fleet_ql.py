@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from uavai.network.airspace import leg_lengths_m, scenario_airspace
 from uavai.network.scenario import Scenario
 from uavai.planners.base import check_seed
 from uavai.planners.fleet import FleetComposite, check_assign
@@ -44,17 +45,23 @@ class FleetQLPlanner(FleetComposite):
         k = len(depots)
         if np.all(depots == depots[0]):
             return sweep_split(scenario.centres, depots[0], k)
-        dist = np.hypot(*(scenario.centres[:, None, :] - depots[None, :, :]).transpose(2, 0, 1))
+        space = scenario_airspace(scenario)
+        if space is None:
+            dist = np.hypot(*(scenario.centres[:, None, :] - depots[None, :, :]).transpose(2, 0, 1))
+        else:                                   # around the no-fly zones
+            dist = np.column_stack([leg_lengths_m(space, scenario.centres,
+                                                  np.broadcast_to(d, (scenario.n, 2))) for d in depots])
         owner = np.argmin(dist, axis=1)
         return [np.flatnonzero(owner == j) for j in range(k)]
 
     def assign(self, scenario: Scenario, depots: np.ndarray, starts: np.ndarray,
                routes: list[np.ndarray], added: int, active: np.ndarray,
                ready_s: np.ndarray | None = None) -> int:
-        """The nearest active UAV (geometric: ``ready_s`` is not used)."""
+        """The nearest active UAV (by flight distance; ``ready_s`` is not used)."""
         del ready_s
         _, starts, active = check_assign(self.name, depots, starts, routes, active)
-        dist = np.hypot(*(starts - scenario.centres[added][None, :]).T)
+        dist = leg_lengths_m(scenario_airspace(scenario), starts,
+                             np.broadcast_to(scenario.centres[added], starts.shape))
         dist[~active] = np.inf
         return int(np.argmin(dist))
 
