@@ -13,14 +13,22 @@ MAX_MAP_HOTSPOTS = 100_000
 DEFAULT_CLUSTERS = 8
 DEMAND_LAWS = ("lognormal", "clusters")
 MAX_DEMAND_SIGMA = 3.0
+# Restated from uavai.network.city_maps (a test checks they agree).
+CITY_ENVIRONMENTS = ("suburban", "urban", "dense-urban", "high-rise")
 
 
-def map_options(fn):
-    """The map options shared by ``uavai scenario`` and ``uavai train`` (docs/scenario.md)."""
+def map_options(fn=None, *, city: bool = False):
+    """The map options shared by ``uavai scenario`` and ``uavai train`` (docs/scenario.md); ``city``:
+    the ``city`` kind among them (docs/city.md)."""
+    if fn is None:
+        return lambda f: map_options(f, city=city)
+    kinds = (*MAP_KINDS, "city") if city else MAP_KINDS
     options = [
-        click.option("--map", "which", type=click.Choice(MAP_KINDS), default="test", show_default=True,
+        click.option("--map", "which", type=click.Choice(kinds), default="test", show_default=True,
                      help="Map kind: the paper's test map (100 hotspots, grows beyond), its train map"
-                          " (50), uniform or clustered (Gaussian clusters)."),
+                          " (50), uniform or clustered (Gaussian clusters)"
+                          + (", or a generated city (a grid of buildings and streets, docs/city.md)."
+                             if city else ".")),
         click.option("--map-size", "map_size", type=int, default=None,
                      help="Hotspots on the map (default: test 100, train 50, uniform/clustered: as many"
                           " as asked for).", metavar="M"),
@@ -73,7 +81,25 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
               help=f"Number of active hotspots (1..{MAX_MAP_HOTSPOTS:,}; at most 50 on the train map).")
 @click.option("--seed", type=SEED, default=0, show_default=True,
               help="Seed of the hotspot choice and of the users.")
-@map_options
+@map_options(city=True)
+@click.option("--city-env", "city_env", type=click.Choice(CITY_ENVIRONMENTS), default="urban", show_default=True,
+              help="--map city: the built-up area (ITU-R P.1410 alpha, beta, gamma of Al-Hourani et al."
+                   " 2014; docs/city.md).")
+@click.option("--zones", "n_zones", type=click.IntRange(min=0), default=0, show_default=True,
+              help="--map city: no-fly zones over 1 to 3 x 1 to 3 blocks each.")
+@click.option("--zone-ceiling", "zone_ceiling", type=click.FloatRange(0.0, 10000.0, min_open=True), default=None,
+              metavar="M", help="--map city: the zones' ceiling, m (default: none, unbounded).")
+@click.option("--city", "city_file", default=None, metavar="FILE.geojson",
+              help="Your own city: buildings and no-fly zones of a GeoJSON file (docs/city.md); the hotspots"
+                   " are drawn in its streets.")
+@click.option("--city-units", "city_units", type=click.Choice(["lonlat", "m"]), default="lonlat",
+              show_default=True, help="--city: coordinates in degrees of longitude/latitude (GeoJSON's) or in"
+                                      " metres.")
+@click.option("--building-height", "building_height", type=click.FloatRange(0.0, 10000.0, min_open=True),
+              default=10.0, show_default=True, metavar="M",
+              help="--city: the height of a building without a height or building:levels property.")
+@click.option("--altitude", "altitude", type=click.FloatRange(0.0, 1e6, min_open=True), default=None, metavar="M",
+              help="The UAV's flight altitude, m (default 200; written as uav.altitude_m).")
 @click.option("--out", "out", required=True, metavar="FILE", help="Scenario file to write (JSON).")
 @click.option("--appear", "n_appear", type=click.IntRange(min=0), default=0, show_default=True,
               help="Hotspots that appear during the mission (inactive map ones, then fresh ones).")
@@ -95,7 +121,8 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
               help="Busy windows start in [0, S - window] s after take-off.")
 def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
                      clusters: int, cluster_sigma: float | None, demand_sigma: float, demand_law: str,
-                     out: str, n_appear: int, n_disappear: int, n_users: int, uavs: int,
+                     city_env: str, n_zones: int, zone_ceiling: float | None, city_file: str | None,
+                     city_units: str, building_height: float, altitude: float | None, out: str, n_appear: int, n_disappear: int, n_users: int, uavs: int,
                      busy_share: float, busy_factor: float, busy_window_s: float,
                      busy_horizon_s: float) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
@@ -104,7 +131,18 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
     from uavai.network.scenario import random_scenario
     from uavai.network.scenario_io import save_scenario
 
-    check_outputs({"--out": out})
+    check_outputs({"--out": out}, inputs={"--city": city_file})
+    if city_file is not None:
+        _geojson_command(n_hotspots, seed, which, area, city_file, city_units, building_height, altitude, out,
+                         {"--map-size": map_size, "--demand-sigma": demand_sigma, "--zones": n_zones,
+                          "--zone-ceiling": zone_ceiling, "--appear": n_appear, "--disappear": n_disappear,
+                          "--users-change": n_users, "--busy-share": busy_share}, uavs)
+        return
+    if which == "city" or n_zones or zone_ceiling is not None:
+        _city_command(n_hotspots, seed, which, map_size, area, demand_sigma, city_env, n_zones, zone_ceiling,
+                      altitude, out, {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users,
+                                      "--busy-share": busy_share}, uavs)
+        return
     spec, params = map_from_options(which, map_size, area, clusters, cluster_sigma, demand_sigma, demand_law)
     if busy_share > 0:
         import dataclasses
@@ -124,6 +162,8 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         if str(exc).startswith("hotspots:"):   # name the option the user typed
             raise ScenarioError(f"--{exc}") from None
         raise
+    if altitude is not None:
+        scenario = _at_altitude(scenario, altitude)
     events = None
     if n_appear or n_disappear or n_users:
         from uavai.network.events import generate_events_for
@@ -154,3 +194,86 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
                f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
                + (f", {len(events)} events" if events else "")
                + (f", {uavs} UAVs" if uavs > 1 else ""))
+
+
+def _at_altitude(scenario, altitude: float):
+    """The scenario with the UAV at ``altitude`` (--altitude); a bad value is one error naming it."""
+    import dataclasses
+
+    from uavai.errors import ParameterError, ScenarioError
+
+    try:
+        return dataclasses.replace(scenario, uav=dataclasses.replace(scenario.uav, altitude_m=float(altitude)))
+    except (ParameterError, ScenarioError) as exc:
+        raise ScenarioError(f"--altitude {altitude:g}: {exc}") from None
+
+
+def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
+                  demand_sigma: float, city_env: str, n_zones: int, zone_ceiling: float | None,
+                  altitude: float | None, out: str, dynamics: dict[str, float], uavs: int) -> None:
+    """``uavai scenario --map city``: a generated city (uavai.network.city_maps, docs/city.md)."""
+    from uavai.errors import ScenarioError
+    from uavai.network.city_maps import CitySpec, city_scenario
+    from uavai.network.fleet import Fleet
+    from uavai.network.maps import area_params
+    from uavai.network.scenario_io import save_scenario
+    from uavai.params import UAVParams
+
+    if which != "city":
+        raise ScenarioError("--zones and --zone-ceiling: a generated city's (add --map city)")
+    given = [name for name, value in (("--map-size", map_size), ("--demand-sigma", demand_sigma or None),
+                                      *dynamics.items()) if value]
+    if given:
+        raise ScenarioError(f"{given[0]}: not available with --map city (docs/city.md)")
+    if not 1 <= n_hotspots <= MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"--hotspots: expected 1..{MAX_MAP_HOTSPOTS:,}, got {n_hotspots:,}")
+    params = area_params(area)
+    uav = UAVParams() if altitude is None else UAVParams(altitude_m=float(altitude))
+    spec = CitySpec(environment=city_env, zones=n_zones, zone_ceiling_m=zone_ceiling)
+    scenario = city_scenario(n_hotspots, seed, spec=spec, params=params, uav=uav)
+    save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
+    click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of a generated {city_env} city (seed"
+               f" {seed}), {len(scenario.buildings)} buildings, {len(scenario.zones)} zones,"
+               f" {len(scenario.users.hotspot)} users, total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
+               + (f", {uavs} UAVs" if uavs > 1 else ""))
+
+
+def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,
+                     building_height: float, altitude: float | None, out: str, others: dict[str, float | None],
+                     uavs: int) -> None:
+    """``uavai scenario --city FILE.geojson``: buildings and zones of a GeoJSON file, hotspots in its
+    streets (uavai.network.city_geojson, docs/city.md)."""
+    import numpy as np
+
+    from uavai.errors import ParameterError, ScenarioError
+    from uavai.network.city_geojson import free_point_near, read_geojson
+    from uavai.network.city_maps import people_in_city
+    from uavai.network.fleet import Fleet
+    from uavai.network.scenario_io import save_scenario
+    from uavai.params import ScenarioParams, UAVParams
+
+    given = [name for name, value in others.items() if value]
+    if which != "test" or area is not None:
+        given.insert(0, "--map" if which != "test" else "--area")
+    if given:
+        raise ScenarioError(f"{given[0]}: not available with --city (the city is the file's; docs/city.md)")
+    if not 1 <= n_hotspots <= MAX_MAP_HOTSPOTS:
+        raise ScenarioError(f"--hotspots: expected 1..{MAX_MAP_HOTSPOTS:,}, got {n_hotspots:,}")
+    city = read_geojson(city_file, units=units, default_height_m=building_height,
+                        margin_m=ScenarioParams().user_radius_m)
+    depot = free_point_near(np.array([city.width_m / 2, city.height_m / 2]), city.buildings, city.zones,
+                            city.width_m, city.height_m)
+    try:
+        params = ScenarioParams(width_m=city.width_m, height_m=city.height_m, depot_x=float(depot[0]),
+                                depot_y=float(depot[1]))
+    except ParameterError as exc:
+        raise ScenarioError(f"{city_file}: the features span {city.width_m:g} x {city.height_m:g} m: {exc}") from None
+    uav = UAVParams() if altitude is None else UAVParams(altitude_m=float(altitude))
+    scenario = people_in_city(n_hotspots, seed, city.buildings, city.zones, params=params, uav=uav)
+    save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
+    click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of {city_file} ({city.width_m:,.0f} x"
+               f" {city.height_m:,.0f} m, seed {seed}), {len(scenario.buildings)} buildings,"
+               f" {len(scenario.zones)} zones" + (f", {city.skipped} other features skipped" if city.skipped
+                                                   else "")
+               + f", {len(scenario.users.hotspot)} users, total sum-rate"
+               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""))
