@@ -82,13 +82,14 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
 @click.option("--seed", type=SEED, default=0, show_default=True,
               help="Seed of the hotspot choice and of the users.")
 @map_options(city=True)
-@click.option("--city-env", "city_env", type=click.Choice(CITY_ENVIRONMENTS), default="urban", show_default=True,
+@click.option("--city-env", "city_env", type=click.Choice(CITY_ENVIRONMENTS), default="urban",
+              show_default=True,
               help="--map city: the built-up area (ITU-R P.1410 alpha, beta, gamma of Al-Hourani et al."
                    " 2014; docs/city.md).")
 @click.option("--zones", "n_zones", type=click.IntRange(min=0), default=0, show_default=True,
               help="--map city: no-fly zones over 1 to 3 x 1 to 3 blocks each.")
-@click.option("--zone-ceiling", "zone_ceiling", type=click.FloatRange(0.0, 10000.0, min_open=True), default=None,
-              metavar="M", help="--map city: the zones' ceiling, m (default: none, unbounded).")
+@click.option("--zone-ceiling", "zone_ceiling", type=click.FloatRange(0.0, 10000.0, min_open=True),
+              default=None, metavar="M", help="--map city: the zones' ceiling, m (default: none, unbounded).")
 @click.option("--city", "city_file", default=None, metavar="FILE.geojson",
               help="Your own city: buildings and no-fly zones of a GeoJSON file (docs/city.md); the hotspots"
                    " are drawn in its streets.")
@@ -98,7 +99,8 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
 @click.option("--building-height", "building_height", type=click.FloatRange(0.0, 10000.0, min_open=True),
               default=10.0, show_default=True, metavar="M",
               help="--city: the height of a building without a height or building:levels property.")
-@click.option("--altitude", "altitude", type=click.FloatRange(0.0, 1e6, min_open=True), default=None, metavar="M",
+@click.option("--altitude", "altitude", type=click.FloatRange(0.0, 1e6, min_open=True), default=None,
+              metavar="M",
               help="The UAV's flight altitude, m (default 200; written as uav.altitude_m).")
 @click.option("--out", "out", required=True, metavar="FILE", help="Scenario file to write (JSON).")
 @click.option("--appear", "n_appear", type=click.IntRange(min=0), default=0, show_default=True,
@@ -122,7 +124,8 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
 def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
                      clusters: int, cluster_sigma: float | None, demand_sigma: float, demand_law: str,
                      city_env: str, n_zones: int, zone_ceiling: float | None, city_file: str | None,
-                     city_units: str, building_height: float, altitude: float | None, out: str, n_appear: int, n_disappear: int, n_users: int, uavs: int,
+                     city_units: str, building_height: float, altitude: float | None, out: str,
+                     n_appear: int, n_disappear: int, n_users: int, uavs: int,
                      busy_share: float, busy_factor: float, busy_window_s: float,
                      busy_horizon_s: float) -> None:
     """Draw N hotspots of a map with their users and write them as a scenario file."""
@@ -139,9 +142,10 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
                           "--users-change": n_users, "--busy-share": busy_share}, uavs)
         return
     if which == "city" or n_zones or zone_ceiling is not None:
+        dynamics = {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users,
+                    "--busy-share": busy_share}
         _city_command(n_hotspots, seed, which, map_size, area, demand_sigma, city_env, n_zones, zone_ceiling,
-                      altitude, out, {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users,
-                                      "--busy-share": busy_share}, uavs)
+                      altitude, out, dynamics, uavs)
         return
     spec, params = map_from_options(which, map_size, area, clusters, cluster_sigma, demand_sigma, demand_law)
     if busy_share > 0:
@@ -203,7 +207,8 @@ def _at_altitude(scenario, altitude: float):
     from uavai.errors import ParameterError, ScenarioError
 
     try:
-        return dataclasses.replace(scenario, uav=dataclasses.replace(scenario.uav, altitude_m=float(altitude)))
+        uav = dataclasses.replace(scenario.uav, altitude_m=float(altitude))
+        return dataclasses.replace(scenario, uav=uav)
     except (ParameterError, ScenarioError) as exc:
         raise ScenarioError(f"--altitude {altitude:g}: {exc}") from None
 
@@ -234,13 +239,14 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
     save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of a generated {city_env} city (seed"
                f" {seed}), {len(scenario.buildings)} buildings, {len(scenario.zones)} zones,"
-               f" {len(scenario.users.hotspot)} users, total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
+               f" {len(scenario.users.hotspot)} users,"
+               f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
                + (f", {uavs} UAVs" if uavs > 1 else ""))
 
 
 def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,
-                     building_height: float, altitude: float | None, out: str, others: dict[str, float | None],
-                     uavs: int) -> None:
+                     building_height: float, altitude: float | None, out: str,
+                     others: dict[str, float | None], uavs: int) -> None:
     """``uavai scenario --city FILE.geojson``: buildings and zones of a GeoJSON file, hotspots in its
     streets (uavai.network.city_geojson, docs/city.md)."""
     import numpy as np
@@ -267,7 +273,8 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
         params = ScenarioParams(width_m=city.width_m, height_m=city.height_m, depot_x=float(depot[0]),
                                 depot_y=float(depot[1]))
     except ParameterError as exc:
-        raise ScenarioError(f"{city_file}: the features span {city.width_m:g} x {city.height_m:g} m: {exc}") from None
+        raise ScenarioError(f"{city_file}: the features span {city.width_m:g} x {city.height_m:g} m:"
+                            f" {exc}") from None
     uav = UAVParams() if altitude is None else UAVParams(altitude_m=float(altitude))
     scenario = people_in_city(n_hotspots, seed, city.buildings, city.zones, params=params, uav=uav)
     save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))

@@ -9,13 +9,13 @@ feature with a Polygon or MultiPolygon geometry is read as
   height is ``height`` (metres, a number or a text such as ``"12"`` or ``"12 m"``), else
   ``building:levels`` x :data:`LEVEL_M`, else the default height;
 
-any other feature (roads, points, parks) is skipped and counted. A feature is named in messages and in
-the scenario by its ``id`` (the feature's, else the property ``id``, else ``name``). A MultiPolygon gives one building or
-zone per part; holes (courtyards) are filled. Coordinates are longitude/latitude in degrees (RFC 7946,
-WGS 84) by default, projected to metres with the local equirectangular projection about the centre of
-the features' bounding box (:func:`lonlat_to_metres`), or already in metres (``units="m"``). The area of
-the scenario is the features' bounding box grown by the user radius on every side, shifted to start at
-(0, 0).
+any other feature (roads, points, parks) is skipped and counted. A feature is named in messages and
+in the scenario by its ``id`` (the feature's, else the property ``id``, else ``name``). A
+MultiPolygon gives one building or zone per part; holes (courtyards) are filled. Coordinates are
+longitude/latitude in degrees (RFC 7946, WGS 84) by default, projected to metres with the local
+equirectangular projection about the centre of the features' bounding box
+(:func:`lonlat_to_metres`), or already in metres (``units="m"``). The area of the scenario is the
+features' bounding box grown by the user radius on every side, shifted to start at (0, 0).
 """
 
 from __future__ import annotations
@@ -125,8 +125,8 @@ def _vertices(ring: Any, what: str) -> np.ndarray:
     return arr[:, :2]
 
 
-def read_geojson(path: str | os.PathLike, *, units: str = "lonlat", default_height_m: float = DEFAULT_HEIGHT_M,
-                 margin_m: float = 100.0) -> GeoCity:
+def read_geojson(path: str | os.PathLike, *, units: str = "lonlat",
+                 default_height_m: float = DEFAULT_HEIGHT_M, margin_m: float = 100.0) -> GeoCity:
     """The buildings and zones of a GeoJSON file (module docstring). ``units``: ``"lonlat"`` (RFC 7946)
     or ``"m"``. Every problem is one :class:`ScenarioError` ``<file>: features[i] ('id'): <problem>``."""
     if units not in ("lonlat", "m"):
@@ -135,7 +135,8 @@ def read_geojson(path: str | os.PathLike, *, units: str = "lonlat", default_heig
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+        raise ScenarioError(f"{source}: not valid JSON: {exc.msg} at line {exc.lineno}"
+                            f" column {exc.colno}") from None
     except RecursionError:
         raise ScenarioError(f"{source}: JSON nested too deeply") from None
     if isinstance(data, dict) and data.get("type") == "Feature":
@@ -164,7 +165,8 @@ def read_geojson(path: str | os.PathLike, *, units: str = "lonlat", default_heig
         rings = _rings(f.get("geometry"), what)
         no_fly = props.get("no_fly", False)
         if not isinstance(no_fly, bool):
-            raise ScenarioError(f"{what}: property 'no_fly': expected true or false, got {json.dumps(no_fly)}")
+            raise ScenarioError(f"{what}: property 'no_fly': expected true or false,"
+                                f" got {json.dumps(no_fly)}")
         building = "building" in props or "height" in props
         if rings is None or not (no_fly or building):
             if no_fly:
@@ -227,7 +229,8 @@ def free_point_near(target: np.ndarray, buildings: tuple[Building, ...], zones: 
     for radius in (50.0, 200.0, reach_m):
         g = np.arange(-radius, radius + step_m / 2, step_m)
         cand = t + np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
-        cand = cand[(cand[:, 0] >= 0) & (cand[:, 0] <= width_m) & (cand[:, 1] >= 0) & (cand[:, 1] <= height_m)]
+        inside = (cand[:, 0] >= 0) & (cand[:, 0] <= width_m) & (cand[:, 1] >= 0) & (cand[:, 1] <= height_m)
+        cand = cand[inside]
         free = cand[~shapely.intersects_xy(geom, cand[:, 0], cand[:, 1])]
         if len(free):
             return free[np.argmin(np.hypot(*(free - t).T))]
