@@ -35,6 +35,10 @@ AL_HOURANI_PRESETS: dict[str, AlHourani] = {
 #: 3GPP TR 36.777 aerial-vehicle models (docs/channel.md; uavai.network.channel_3gpp has their formulas).
 THREEGPP_MODELS = ("3gpp-rma-av", "3gpp-uma-av", "3gpp-umi-av")
 LOS_MODELS = ("mozaffari", *AL_HOURANI_PRESETS, *THREEGPP_MODELS)
+#: Where a user's LoS comes from (docs/channel.md, docs/city.md): ``statistical``, the law's probability
+#: of the elevation (or distance); ``buildings``, the segment from the user to the UAV against the
+#: scenario's building prisms, the law's LoS or NLoS loss for each user (uavai.network.los_buildings).
+LOS_SOURCES = ("statistical", "buildings")
 
 #: Upper bounds that keep a drawn scenario within memory (the default means are 25 users and 20 requests):
 #: users of one hotspot (``ScenarioParams.users_mean``, a file's ``n_users``) and mean requests per user.
@@ -236,9 +240,13 @@ class ChannelParams(_Params):
     power_w: float = 1.0
     rb_hz: float = 180e3
     noise_dbm: float = -104.0
+    los_source: str = "statistical"
 
     def __post_init__(self) -> None:
         own = "ChannelParams"
+        if self.los_source not in LOS_SOURCES:
+            raise ParameterError(f"{own}.los_source: expected one of {', '.join(LOS_SOURCES)}, got"
+                                 f" {self.los_source!r}")
         check_range(own, "carrier_hz", self.carrier_hz, 0.0, None, lo_open=True)
         check_range(own, "light_mps", self.light_mps, 0.0, None, lo_open=True)
         check_range(own, "path_loss_exp", self.path_loss_exp, 0.0, 10.0, lo_open=True)
@@ -273,6 +281,14 @@ class ChannelParams(_Params):
                 f"{own}.carrier_hz and light_mps: K0 = (4 pi f_c / c)^2 = {k0:g} with f_c ="
                 f" {self.carrier_hz:g}, c = {self.light_mps:g}; expected {K0_RANGE[0]:g} <= K0 <="
                 f" {K0_RANGE[1]:g}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields; ``los_source`` only when it is not ``statistical`` (files and cache keys of the
+        paper's world are those of before)."""
+        out = super().to_dict()
+        if self.los_source == "statistical":
+            del out["los_source"]
+        return out
 
 
 @dataclass(frozen=True)

@@ -7,13 +7,18 @@ The UAV hovers at altitude h over the hotspot centre while it serves the hotspot
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from uavai.errors import ParameterError
 from uavai.network import channel_3gpp
 from uavai.params import AL_HOURANI_PRESETS, THREEGPP_MODELS, ChannelParams
+
+if TYPE_CHECKING:  # pragma: no cover
+    from uavai.network.city import Building
 
 
 def db_to_linear(x_db: np.ndarray | float) -> np.ndarray:
@@ -88,6 +93,28 @@ def path_loss_db(horizontal_m: np.ndarray, altitude_m: float, params: ChannelPar
         return free + 10.0 * np.log10(mu)
     env = AL_HOURANI_PRESETS[params.los_model]
     return free + p_los * env.eta_los_db + (1.0 - p_los) * env.eta_nlos_db
+
+
+def path_loss_given_db(horizontal_m: np.ndarray, altitude_m: float, los: np.ndarray,
+                       params: ChannelParams) -> np.ndarray:
+    """Path loss (dB) of each user given its LoS state ``los`` (bool, as the buildings decide it,
+    :mod:`uavai.network.los_buildings`): the selected law's LoS or NLoS loss instead of their mean.
+
+    ``mozaffari``: 10 log10(K0 d^a) + mu_LoS or mu_NLoS (dB); Al-Hourani environments: the same free-space
+    term + eta_LoS or eta_NLoS (Al-Hourani et al. 2014, eq. 6 with P_LoS 1 or 0); 3GPP aerial models:
+    TR 36.777's LoS or NLoS path loss (Table B-2)."""
+    r = np.asarray(horizontal_m, dtype=float)
+    los = np.broadcast_to(np.asarray(los, dtype=bool), r.shape)
+    d = np.hypot(r, altitude_m)
+    if params.los_model in THREEGPP_MODELS:
+        fc = params.carrier_hz / 1e9
+        return np.where(los, channel_3gpp.path_loss_los_db(params.los_model, d, altitude_m, fc),
+                        channel_3gpp.path_loss_nlos_db(params.los_model, d, altitude_m, fc))
+    free = 10.0 * params.path_loss_exp * np.log10(d) + 10.0 * np.log10(_k0(params))
+    if params.los_model == "mozaffari":
+        return free + np.where(los, params.mu_los_db, params.mu_nlos_db)
+    env = AL_HOURANI_PRESETS[params.los_model]
+    return free + np.where(los, env.eta_los_db, env.eta_nlos_db)
 
 
 def coverage_radius_m(altitude_m: float, max_path_loss_db: float, params: ChannelParams) -> float:
@@ -174,20 +201,41 @@ def user_rate_mbps(horizontal_m: np.ndarray, altitude_m: float, params: ChannelP
     return params.rb_hz * np.log1p(snr) / np.log(2.0) / 1e6
 
 
+def user_rate_given_mbps(horizontal_m: np.ndarray, altitude_m: float, los: np.ndarray,
+                         params: ChannelParams) -> np.ndarray:
+    """One user's rate (a term of eq. 1) given its LoS state (:func:`path_loss_given_db`), Mbit/s."""
+    g = np.power(10.0, -path_loss_given_db(horizontal_m, altitude_m, los, params) / 10.0)
+    snr = params.power_w * g / noise_power_w(params)
+    return params.rb_hz * np.log1p(snr) / np.log(2.0) / 1e6
+
+
 def hotspot_sum_rates(
     user_xy: np.ndarray,
     user_hotspot: np.ndarray,
     centres: np.ndarray,
     altitude_m: float,
     params: ChannelParams,
+    buildings: Sequence[Building] | None = None,
 ) -> np.ndarray:
     """Sum-rate R_n of every hotspot (eq. 1), Mbit/s, with the UAV over each hotspot centre.
 
     ``user_xy`` (U, 2), ``user_hotspot`` (U,) the hotspot index of each user, ``centres`` (N, 2).
-    A hotspot without users has R_n = 0.
+    A hotspot without users has R_n = 0. With ``params.los_source == "buildings"`` each user's LoS is
+    decided by the segment to the UAV against ``buildings`` (required then; :mod:`uavai.network.
+    los_buildings`) and its rate uses the law's LoS or NLoS loss (:func:`user_rate_given_mbps`).
     """
     offsets = user_xy - centres[user_hotspot]
-    rates = user_rate_mbps(np.hypot(offsets[:, 0], offsets[:, 1]), altitude_m, params)
+    r = np.hypot(offsets[:, 0], offsets[:, 1])
+    if params.los_source == "buildings":
+        if buildings is None:
+            raise ParameterError("channel.los_source = 'buildings': the sum-rates need the scenario's"
+                                 " buildings (hotspot_sum_rates(..., buildings=scenario.buildings))")
+        from uavai.network.los_buildings import los_of_hotspots
+
+        los = los_of_hotspots(user_xy, user_hotspot, centres, altitude_m, buildings)
+        rates = user_rate_given_mbps(r, altitude_m, los, params)
+    else:
+        rates = user_rate_mbps(r, altitude_m, params)
     return np.bincount(user_hotspot, weights=rates, minlength=len(centres))
 
 
@@ -206,6 +254,10 @@ def check_link_budget(altitude_m: float, params: ChannelParams, max_range_m: flo
     r = np.concatenate([[0.0], np.geomspace(1.0, max(float(max_range_m), 1.0), _BUDGET_POINTS - 1)])
     with np.errstate(all="ignore"):
         rate = user_rate_mbps(r, altitude_m, params)
+        if params.los_source == "buildings":      # every user may be in LoS or not: both must work
+            rate = np.concatenate([user_rate_given_mbps(r, altitude_m, np.ones(len(r), bool), params),
+                                   user_rate_given_mbps(r, altitude_m, np.zeros(len(r), bool), params)])
+            r = np.concatenate([r, r])
     bad = ~(np.isfinite(rate) & (rate > 0))
     if bad.any():
         k = int(np.flatnonzero(bad)[0])

@@ -174,7 +174,7 @@ class Scenario:
     def sum_rate_mbps(self) -> np.ndarray:
         """R_n of each hotspot (eq. 1), Mbit/s."""
         return hotspot_sum_rates(self.users.xy, self.users.hotspot, self.centres,
-                                 self.uav.altitude_m, self.channel)
+                                 self.uav.altitude_m, self.channel, self.buildings)
 
     @cached_property
     def demand_mbit(self) -> np.ndarray:
