@@ -99,6 +99,9 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
 @click.option("--building-height", "building_height", type=click.FloatRange(0.0, 10000.0, min_open=True),
               default=10.0, show_default=True, metavar="M",
               help="--city: the height of a building without a height or building:levels property.")
+@click.option("--los-source", "los_source", type=click.Choice(["statistical", "buildings"]), default=None,
+              help="Where a user's LoS comes from: the law's probability, or the segment to the UAV against"
+                   " the buildings (default: buildings on a city, --map city or --city; docs/city.md).")
 @click.option("--altitude", "altitude", type=click.FloatRange(0.0, 1e6, min_open=True), default=None,
               metavar="M",
               help="The UAV's flight altitude, m (default 200; written as uav.altitude_m).")
@@ -124,7 +127,8 @@ def map_from_options(which: str, map_size: int | None, area: str | None, cluster
 def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
                      clusters: int, cluster_sigma: float | None, demand_sigma: float, demand_law: str,
                      city_env: str, n_zones: int, zone_ceiling: float | None, city_file: str | None,
-                     city_units: str, building_height: float, altitude: float | None, out: str,
+                     city_units: str, building_height: float, los_source: str | None,
+                     altitude: float | None, out: str,
                      n_appear: int, n_disappear: int, n_users: int, uavs: int,
                      busy_share: float, busy_factor: float, busy_window_s: float,
                      busy_horizon_s: float) -> None:
@@ -136,7 +140,8 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
 
     check_outputs({"--out": out}, inputs={"--city": city_file})
     if city_file is not None:
-        _geojson_command(n_hotspots, seed, which, area, city_file, city_units, building_height, altitude, out,
+        _geojson_command(n_hotspots, seed, which, area, city_file, city_units, building_height, los_source,
+                         altitude, out,
                          {"--map-size": map_size, "--demand-sigma": demand_sigma, "--zones": n_zones,
                           "--zone-ceiling": zone_ceiling, "--appear": n_appear, "--disappear": n_disappear,
                           "--users-change": n_users, "--busy-share": busy_share}, uavs)
@@ -145,8 +150,10 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         dynamics = {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users,
                     "--busy-share": busy_share}
         _city_command(n_hotspots, seed, which, map_size, area, demand_sigma, city_env, n_zones, zone_ceiling,
-                      altitude, out, dynamics, uavs)
+                      los_source, altitude, out, dynamics, uavs)
         return
+    if los_source == "buildings":
+        raise ScenarioError("--los-source buildings: a city's (add --map city or --city FILE.geojson)")
     spec, params = map_from_options(which, map_size, area, clusters, cluster_sigma, demand_sigma, demand_law)
     if busy_share > 0:
         import dataclasses
@@ -215,14 +222,15 @@ def _at_altitude(scenario, altitude: float):
 
 def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, area: str | None,
                   demand_sigma: float, city_env: str, n_zones: int, zone_ceiling: float | None,
-                  altitude: float | None, out: str, dynamics: dict[str, float], uavs: int) -> None:
+                  los_source: str | None, altitude: float | None, out: str, dynamics: dict[str, float],
+                  uavs: int) -> None:
     """``uavai scenario --map city``: a generated city (uavai.network.city_maps, docs/city.md)."""
     from uavai.errors import ScenarioError
     from uavai.network.city_maps import CitySpec, city_scenario
     from uavai.network.fleet import Fleet
     from uavai.network.maps import area_params
     from uavai.network.scenario_io import save_scenario
-    from uavai.params import UAVParams
+    from uavai.params import ChannelParams, UAVParams
 
     if which != "city":
         raise ScenarioError("--zones and --zone-ceiling: a generated city's (add --map city)")
@@ -235,7 +243,8 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
     params = area_params(area)
     uav = UAVParams() if altitude is None else UAVParams(altitude_m=float(altitude))
     spec = CitySpec(environment=city_env, zones=n_zones, zone_ceiling_m=zone_ceiling)
-    scenario = city_scenario(n_hotspots, seed, spec=spec, params=params, uav=uav)
+    channel = ChannelParams(los_source=los_source or "buildings")
+    scenario = city_scenario(n_hotspots, seed, spec=spec, params=params, uav=uav, channel=channel)
     save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of a generated {city_env} city (seed"
                f" {seed}), {len(scenario.buildings)} buildings, {len(scenario.zones)} zones,"
@@ -245,7 +254,7 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
 
 
 def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,
-                     building_height: float, altitude: float | None, out: str,
+                     building_height: float, los_source: str | None, altitude: float | None, out: str,
                      others: dict[str, float | None], uavs: int) -> None:
     """``uavai scenario --city FILE.geojson``: buildings and zones of a GeoJSON file, hotspots in its
     streets (uavai.network.city_geojson, docs/city.md)."""
@@ -256,7 +265,7 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
     from uavai.network.city_maps import people_in_city
     from uavai.network.fleet import Fleet
     from uavai.network.scenario_io import save_scenario
-    from uavai.params import ScenarioParams, UAVParams
+    from uavai.params import ChannelParams, ScenarioParams, UAVParams
 
     given = [name for name, value in others.items() if value]
     if which != "test" or area is not None:
@@ -276,7 +285,9 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
         raise ScenarioError(f"{city_file}: the features span {city.width_m:g} x {city.height_m:g} m:"
                             f" {exc}") from None
     uav = UAVParams() if altitude is None else UAVParams(altitude_m=float(altitude))
-    scenario = people_in_city(n_hotspots, seed, city.buildings, city.zones, params=params, uav=uav)
+    channel = ChannelParams(los_source=los_source or "buildings")
+    scenario = people_in_city(n_hotspots, seed, city.buildings, city.zones, params=params, uav=uav,
+                              channel=channel)
     save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of {city_file} ({city.width_m:,.0f} x"
                f" {city.height_m:,.0f} m, seed {seed}), {len(scenario.buildings)} buildings,"

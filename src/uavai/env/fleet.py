@@ -226,7 +226,7 @@ class FleetTourParallelEnv(ParallelEnv):
                 continue
             rate = hotspot_sum_rates(e.user_xy, np.zeros(len(e.user_xy), dtype=np.int64),
                                      np.asarray(centre[e.hotspot], dtype=float)[None, :], s.uav.altitude_m,
-                                     s.channel)
+                                     s.channel, s.buildings)
             service = service_times_s(np.array([e.user_demand_mbit.sum()]), rate)
             if not (np.isfinite(rate[0]) and np.isfinite(service[0]) and rate[0] <= VALUE_LIMIT
                     and service[0] <= VALUE_LIMIT and np.all(np.abs(centre[e.hotspot]) <= COORD_LIMIT)):

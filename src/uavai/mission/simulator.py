@@ -638,7 +638,7 @@ class _Mission:
     def _hotspot(self, hid: str, centre: np.ndarray, xy: np.ndarray, demand: np.ndarray) -> _Hotspot:
         b = self.base
         rate = hotspot_sum_rates(xy, np.zeros(len(xy), dtype=np.int64), centre[None, :],
-                                 b.uav.altitude_m, b.channel)
+                                 b.uav.altitude_m, b.channel, b.buildings)
         service = service_times_s(np.array([demand.sum()]), rate)
         return _Hotspot(hid, np.asarray(centre, dtype=float).copy(), xy, demand,
                         float(rate[0]), float(service[0]))

@@ -228,7 +228,7 @@ class EventSchedule:
                                 f" [{-r:g}, {p.height_m + r:g}])")
         users = Users(e.user_xy, np.zeros(len(e.user_xy), dtype=np.int64), e.user_demand_mbit)
         one = Scenario(scenario.depot, (e.hotspot,), np.asarray(centre).reshape(1, 2), users, p, scenario.uav,
-                       scenario.channel)
+                       scenario.channel, buildings=scenario.buildings, zones=scenario.zones)
         try:
             one.check_service()
         except ScenarioError as exc:

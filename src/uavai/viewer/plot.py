@@ -103,7 +103,8 @@ def with_appearing(scenario: Scenario, schedule) -> Scenario:
     return Scenario(scenario.depot, (*scenario.ids, *(e.hotspot for e in extra)),
                     np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in extra)]),
                     Users(np.vstack(xy), np.concatenate(which), np.concatenate(demand)),
-                    scenario.params, scenario.uav, scenario.channel, scenario.seed)
+                    scenario.params, scenario.uav, scenario.channel, scenario.seed,
+                    buildings=scenario.buildings, zones=scenario.zones)
 
 
 def _check(scenario: Scenario, trajectories: Sequence[Trajectory]) -> list[np.ndarray]:

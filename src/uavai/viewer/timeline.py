@@ -99,7 +99,7 @@ def _rate(scenario: Scenario, e) -> float:
     if not len(xy):
         return 0.0
     rate = hotspot_sum_rates(xy, np.zeros(len(xy), dtype=np.int64), np.reshape(e.centre, (1, 2)),
-                             scenario.uav.altitude_m, scenario.channel)
+                             scenario.uav.altitude_m, scenario.channel, scenario.buildings)
     return float(rate[0])
 
 
