@@ -56,7 +56,7 @@ def import_split(env: dict[str, str], scenario: str) -> str:
         parts = line.split("|")
         cum[parts[2].strip()] = int(parts[1])
     names = ["site", "click", "numpy", "jsonschema", "fastjsonschema", "numba", "scipy.spatial",
-             "uavai.routing.solvers", "uavai.network.scenario_io"]
+             "uavai.routing.solvers.registry", "uavai.network.scenario_io"]
     return ", ".join(f"{n} {cum[n] / 1e3:.0f} ms" for n in names if n in cum)
 
 

@@ -137,8 +137,7 @@ def fleet_main(args: argparse.Namespace, bundle) -> None:
     from uavai.mission.simulator import MissionParams
     from uavai.network.fleet import Fleet
     from uavai.planners.fleet import make_fleet_planner
-    from uavai.routing.fleet import FleetProblem
-    from uavai.routing.fleet_solvers import solve_fleet
+    from uavai.routing import FleetProblem, solve_fleet
 
     k, n = args.fleet, args.n
     cfg = DeadlineConfig(hotspots=(n,), instances=args.instances)

@@ -22,8 +22,7 @@ import numpy as np
 
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.fleet_solvers import fleet_solvers, solve_fleet
+from uavai.routing import FleetProblem, fleet_solvers, solve_fleet
 
 
 def _instances(n: int, count: int) -> list[int]:

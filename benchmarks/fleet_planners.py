@@ -38,7 +38,7 @@ from uavai.network.events import generate_events_for
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.planners.fleet import make_fleet_planner
-from uavai.routing.fleet import FleetProblem, fleet_metrics
+from uavai.routing import FleetProblem, fleet_metrics
 
 METHODS = ("fleet-optimizer", "fleet-ain", "fleet-ql")
 

@@ -8,8 +8,8 @@ prizes large enough that every hotspot is visited (a TSP). Reported per solver: 
 the best tour of the run, CPU seconds of the solve (``time.process_time``, the setup of the inputs
 included: a reference's distance matrix counts) and the process's peak resident memory (MB).
 
-- ``ils``: ``uavai.routing.solvers.solve(problem, "ils", seed=s)`` with its defaults (the kernels
-  loaded and, above ``local_search.KD_TREE_FROM`` points, ``scipy.spatial`` imported before the
+- ``ils``: ``uavai.routing.solvers.registry.solve(problem, "ils", seed=s)`` with its defaults (the kernels
+  loaded and, above ``kernels.local_search.KD_TREE_FROM`` points, ``scipy.spatial`` imported before the
   clock, as the references' packages are); above the
   routing limit (``uavai.params.MAX_ROUTED_HOTSPOTS``, docs/limits.md) a ``Problem`` cannot be built,
   and the figure is that of ils' tour stage, ``optimise_points`` with the options ``ils`` passes
@@ -17,7 +17,7 @@ included: a reference's distance matrix counts) and the process's peak resident 
   ``LK_FROM`` nodes, the LK step and double-bridge kicks): with prizes this
   large the prize step after it keeps every hotspot;
 - ``ils-alpha`` / ``ils-nearest``: ``ils`` with ``candidates="alpha"`` / ``"nearest"`` (the
-  alpha-nearness lists of :mod:`uavai.routing.candidates`, or the k-d tree's nearest points);
+  alpha-nearness lists of :mod:`uavai.routing.kernels.candidates`, or the k-d tree's nearest points);
 - ``before``: the same call on another source tree (``--before DIR``, e.g. a checkout of the previous
   version's ``src``), for before/after figures;
 - ``elkai``: LKH-3 through elkai's core on the coordinates in millimetres (TSPLIB's EUC_2D rounds
@@ -60,11 +60,11 @@ def length(order):
 if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
     opts = {"candidates": solver[4:]} if solver.startswith("ils-") else {}
     from uavai.params import MAX_ROUTED_HOTSPOTS
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import solve
+    from uavai.routing import Problem
     warm = Problem(depot, xy[:30], np.full(30, 1e4), np.zeros(30))
     solve(warm, "ils", **opts)
-    from uavai.routing.local_search import KD_TREE_FROM
+    from uavai.routing.kernels.local_search import KD_TREE_FROM
     if len(pts) > KD_TREE_FROM:     # SciPy's k-d tree: its import (0.3-0.4 s CPU once per process) is
         import scipy.spatial        # outside the clock, as the kernels' loading and the references' imports
     if n <= MAX_ROUTED_HOTSPOTS:
@@ -73,8 +73,9 @@ if solver in ("ils", "before", "ils-alpha", "ils-nearest"):
         cpu = time.process_time() - t
         order = np.r_[0, sol.route + 1]
     else:                                   # beyond the routing limit: ils' tour stage on the points
-        from uavai.routing.heuristics import ACCEPT, OR3OPT_FROM, _lk_options, default_kicks, default_stall
-        from uavai.routing.local_search import optimise_points
+        from uavai.routing.solvers.heuristics import ACCEPT
+        from uavai.routing.tsp.tour import OR3OPT_FROM, _lk_options, default_kicks, default_stall
+        from uavai.routing import optimise_points
         t = time.process_time()
         order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n),
                                 seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM,

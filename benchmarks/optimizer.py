@@ -33,8 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from uavai.fileio import write_with
-from uavai.routing.solvers import available_solvers, solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, available_solvers, solve
 
 SIZES = (10, 20, 50, 100, 200, 500, 1000)
 #: ``shared/`` lies beside the clone (``../shared`` from the repository root).

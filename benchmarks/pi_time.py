@@ -22,8 +22,7 @@ from uavai.experiments.runner import ExperimentConfig, instance_scenario, instan
 from uavai.learning.model_io import load_model
 from uavai.learning.training import train_model
 from uavai.planners import make_planner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics, solve
 
 
 def main() -> None:

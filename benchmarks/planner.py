@@ -27,8 +27,7 @@ from uavai.learning.demonstrations import make_demonstrations
 from uavai.learning.world_model import learn_world_model
 from uavai.network.scenario import random_scenario
 from uavai.planners import make_planner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics, solve
 
 #: The literal method expressed with ain's switches (gives the same routes as ``ain-paper``).
 LITERAL = {"reference": "levenshtein", "n_words": 50, "mode": "generalized", "insertion": "ordered",

@@ -43,8 +43,7 @@ import time
 import numpy as np
 
 from uavai.params import TSPWPParams, UAVParams
-from uavai.routing.solvers import available_solvers, solve
-from uavai.routing.tspwp import EnergyModel, Problem
+from uavai.routing import EnergyModel, Problem, available_solvers, solve
 
 #: Set by ``--battery``: the budget is the energy (J) instead of the completion time.
 BATTERY = False

@@ -31,8 +31,7 @@ from uavai.learning.world_model import learn_world_model
 from uavai.network.scenario import random_scenario
 from uavai.planners.ain_paper import AInPaperPlanner
 from uavai.planners.ql import QLPlanner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics, solve
 
 
 def training_table(demos, world) -> None:

@@ -75,8 +75,7 @@ def main() -> None:
     model.learn(total_timesteps=args.steps, callback=Budget(c0))
     cpu, wall, steps = time.process_time() - c0, time.perf_counter() - w0, model.num_timesteps
 
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
 
     flown = HotspotTourEnv(max_hotspots=n)
     rng = np.random.default_rng(args.seed)

@@ -39,8 +39,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from optimizer import TSPLIB_DEFAULT, read_tsplib, tsplib_length
 from uavai.params import MAX_ROUTED_HOTSPOTS
-from uavai.routing.solvers import available_solvers, solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, available_solvers, solve
 
 DEPOT = np.array([1000.0, 1000.0])
 
@@ -64,8 +63,9 @@ def run_ils(pts: np.ndarray, seed: int) -> tuple[np.ndarray, float]:
         t = time.process_time()
         sol = solve(problem, "ils", seed=seed)
         return np.r_[0, sol.route + 1], time.process_time() - t
-    from uavai.routing.heuristics import ACCEPT, OR3OPT_FROM, _lk_options, default_kicks, default_stall
-    from uavai.routing.local_search import optimise_points
+    from uavai.routing import optimise_points
+    from uavai.routing.solvers.heuristics import ACCEPT
+    from uavai.routing.tsp.tour import OR3OPT_FROM, _lk_options, default_kicks, default_stall
     t = time.process_time()
     order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n), seed=seed,
                             accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **_lk_options(None, len(pts)))

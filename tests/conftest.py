@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from uavai.network.scenario import Scenario, random_scenario
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem
 
 
 @pytest.fixture

@@ -18,14 +18,13 @@ SRC = str(Path(__file__).resolve().parents[1] / "src")
 RUN = """
 import json, sys
 import numpy as np
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
 n = int(sys.argv[1])                    # up to 12: exact (Held-Karp); above: ils (the local search)
 rng = np.random.default_rng(3)
 p = Problem([500.0, 500.0], rng.uniform(0, 1000, (n, 2)), rng.uniform(1, 60, n), rng.uniform(0, 50, n))
 route = solve(p, "default", seed=1).route.tolist()
-from uavai.routing import exact, local_search
-kernel = exact._held_karp if n <= 12 else local_search._kicks
+from uavai.routing.kernels import held_karp, local_search
+kernel = held_karp._held_karp if n <= 12 else local_search._kicks
 print(json.dumps({"route": route, "hits": sum(kernel.stats.cache_hits.values()),
                   "refreshed": "numba.np.arraymath" in sys.modules}))
 """

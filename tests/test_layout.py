@@ -93,3 +93,26 @@ def test_no_import_circle_between_modules() -> None:
         if state.get(m) is None and visit(m, [m]):
             break
     assert cycle == []
+
+
+#: The layers of ``uavai.routing``, lowest first: the TSPWP problem and the shared kernels, then one
+#: package a problem (the tour, prize collecting, the fleet), then the solvers that compose them.
+ROUTING_LAYERS = [{"problem", "kernels"}, {"tsp", "prize", "fleet"}, {"solvers"}]
+
+
+def test_routing_packages_are_layered_by_problem() -> None:
+    layer = {p: i for i, ps in enumerate(ROUTING_LAYERS) for p in ps}
+    wrong = []
+    for module, imported in _graph().items():
+        if not module.startswith("uavai.routing."):
+            continue
+        own = module.split(".")[2]
+        assert own in layer, f"{module}: add its package to ROUTING_LAYERS"
+        for other in imported:
+            if other == "uavai.routing":             # the face is for users, not for routing itself
+                wrong.append(f"{module} -> {other}")
+            elif other.startswith("uavai.routing."):
+                theirs = other.split(".")[2]
+                if theirs != own and layer[theirs] >= layer[own]:
+                    wrong.append(f"{module} -> {other}")
+    assert wrong == []

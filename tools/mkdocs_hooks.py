@@ -46,9 +46,9 @@ API_SECTIONS = [
     ("Parameters: `uavai.params`", "uavai.params",
      "The validated parameters of the world; [the model](../model.md) gives each one's source.",
      ["ScenarioParams", "UAVParams", "ChannelParams", "TSPWPParams"]),
-    ("Fleets", "uavai.routing.fleet_solvers",
+    ("Fleets", "uavai.routing",
      "K UAVs: the fleet, its problem, its solvers and its missions ([fleets](../guide/fleets.md)).",
-     ["uavai.network.fleet.Fleet", "uavai.routing.fleet.FleetProblem", "solve_fleet", "FleetSolution",
+     ["uavai.network.fleet.Fleet", "FleetProblem", "solve_fleet", "FleetSolution",
       "uavai.mission.fleet.simulate_fleet"]),
     ("Reinforcement learning: `uavai.env`", "uavai.env",
      "Importing `uavai.env` registers the Gymnasium environments; `PolicyPlanner` makes a policy a "

@@ -147,7 +147,7 @@ def test_undecodable_names_and_text_are_escaped_not_a_traceback(tmp_path):
 def test_dense_solvers_past_their_limit_are_one_error_line(capsys, monkeypatch, scenario_file):
     import dataclasses
 
-    from uavai.routing import solvers
+    from uavai.routing.solvers import registry as solvers
 
     spec = dataclasses.replace(solvers.solvers()["two-opt"], max_n=3)
     monkeypatch.setitem(solvers._REGISTRY, "two-opt", spec)

@@ -14,8 +14,7 @@ from uavai.cli import main
 from uavai.network.events import events_rng, generate_events
 from uavai.network.scenario import make_maps, random_scenario
 from uavai.network.scenario_io import save_scenario
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
 
 KEYS = {"served", "missed", "events", "distance_m", "completion_time_s", "sum_rate_mbps", "plan_ms",
         "replan_ms_p50", "replan_ms_max", "deadline_s", "deadline_met", "method", "slot_s", "visits",

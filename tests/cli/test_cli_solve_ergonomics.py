@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-import uavai.routing.solvers as solvers_module
+import uavai.routing.solvers.registry as solvers_module
 from uavai.cli import main
 
 
@@ -98,7 +98,7 @@ def test_first_solve_excludes_kernel_loading(big: Path) -> None:
     """In a fresh interpreter, the first solve's time is close to the second's: the numba kernels are
     loaded before the timer (a first solve used to report ~930 ms for a 9 ms plan)."""
     code = ("import json, sys; from uavai.network.scenario_io import load_scenario;"
-            "from uavai.routing.solvers import solve; from uavai.routing.tspwp import Problem;"
+            "from uavai.routing.solvers.registry import solve; from uavai.routing.problem import Problem;"
             f"p = Problem.from_scenario(load_scenario({str(big)!r}).subset(range(60)));"
             "print(json.dumps([solve(p, 'default').time_s, solve(p, 'default').time_s]))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,

@@ -64,15 +64,15 @@ def test_solve_imports_only_what_it_needs_and_loads_the_local_search(scenarios) 
     assert got["rc"] == 0
     assert [m for m in NOT_FOR_SOLVE if _has(got["modules"], m)] == []
     kernels = got["kernels"]
-    assert any(k.startswith("uavai.routing.local_search.") for k in kernels)
-    assert not any(k.startswith(("uavai.planners.", "uavai.learning.", "uavai.routing.prize_search."))
+    assert any(k.startswith("uavai.routing.kernels.local_search.") for k in kernels)
+    assert not any(k.startswith(("uavai.planners.", "uavai.learning.", "uavai.routing.prize.search."))
                    for k in kernels)                          # no budget: no prize search
 
 
 def test_an_exact_solve_loads_only_the_held_karp_kernel(scenarios) -> None:
     got = probe("solve", scenarios[10], "--quiet")           # 10 hotspots: the default is exact
     assert got["rc"] == 0
-    assert got["kernels"] == ["uavai.routing.exact._held_karp"]
+    assert got["kernels"] == ["uavai.routing.kernels.held_karp._held_karp"]
     assert not _has(got["modules"], "scipy.spatial")          # the k-d tree is the local search's
 
 
@@ -81,15 +81,15 @@ def test_warm_up_loads_the_prize_search_for_a_budget_only(budget: bool) -> None:
     code = """
 import gc, json, sys
 from numba.core.registry import CPUDispatcher
-from uavai.routing.solvers import warm_up
+from uavai.routing import warm_up
 warm_up("default", 20, budget=sys.argv[1] == "1")
 print(json.dumps({"kernels": sorted({d.py_func.__module__ for d in gc.get_objects()
                                      if isinstance(d, CPUDispatcher) and d.overloads})}))
 """
     got = probe("1" if budget else "0", code=code)
-    assert "uavai.routing.local_search" in got["kernels"]
-    assert ("uavai.routing.prize_search" in got["kernels"]) == budget
-    assert "uavai.routing.exact" not in got["kernels"]         # 20 hotspots: not the exact solver
+    assert "uavai.routing.kernels.local_search" in got["kernels"]
+    assert ("uavai.routing.prize.search" in got["kernels"]) == budget
+    assert "uavai.routing.solvers.exact" not in got["kernels"]         # 20 hotspots: not the exact solver
 
 
 @pytest.mark.parametrize("candidates", [None, "alpha"])
@@ -97,14 +97,14 @@ def test_warm_up_loads_the_alpha_candidates_when_asked(candidates) -> None:
     code = """
 import gc, json, sys
 from numba.core.registry import CPUDispatcher
-from uavai.routing.solvers import warm_up
+from uavai.routing import warm_up
 warm_up("ils", 200, candidates=None if sys.argv[1] == "-" else sys.argv[1])
 print(json.dumps({"kernels": sorted({d.py_func.__module__ for d in gc.get_objects()
                                      if isinstance(d, CPUDispatcher) and d.overloads})}))
 """
     got = probe(candidates or "-", code=code)
-    assert "uavai.routing.local_search" in got["kernels"]
-    assert ("uavai.routing.candidates" in got["kernels"]) == (candidates == "alpha")
+    assert "uavai.routing.kernels.local_search" in got["kernels"]
+    assert ("uavai.routing.kernels.candidates" in got["kernels"]) == (candidates == "alpha")
 
 
 @pytest.mark.parametrize("args", [["--help"], ["solve", "--help"], ["mission", "--help"],
@@ -187,10 +187,10 @@ INTERPRETED = """
 import json, sys
 import numpy as np
 from uavai.params import TSPWPParams
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.fleet_solvers import solve_fleet
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import FleetProblem
+from uavai.routing import solve_fleet
+from uavai.routing import solve
+from uavai.routing import Problem
 rows = []
 cases = [(13, None, False), (30, None, True), (45, None, False), (100, None, False), (16, 2500.0, False),
          (11, 1500.0, True)]

@@ -17,7 +17,7 @@ from uavai.mission.simulator import simulate_mission
 from uavai.network.events import generate_events_for
 from uavai.network.scenario import random_scenario
 from uavai.network.scenario_io import save_scenario
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics
 
 
 def first_valid(info) -> int:

@@ -16,7 +16,7 @@ from uavai.network.events import generate_events_for
 from uavai.network.scenario import random_scenario
 from uavai.network.scenario_io import save_scenario
 from uavai.planners import PlannerError, make_planner
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = "examples/cem_agent.py:factory"

@@ -9,8 +9,7 @@ from uavai.experiments.energy import energy_figure, energy_rows, energy_section
 from uavai.network.energy import hover_power_w
 from uavai.network.scenario import random_scenario
 from uavai.params import UAVParams
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
 
 
 def _rows():

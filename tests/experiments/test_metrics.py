@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uavai.experiments.metrics import score_route, similarity
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem
 
 
 def levenshtein_dp(a: list, b: list) -> int:

@@ -13,8 +13,7 @@ from uavai.experiments.metrics import similarity
 from uavai.experiments.runner import COLUMNS, TIMING_COLUMNS, ExperimentConfig, read_results, run_experiment
 from uavai.network.scenario import random_scenario
 from uavai.planners import PLANNERS, make_planner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics, solve
 
 
 class NearestNeighbour:

@@ -9,9 +9,7 @@ from uavai.errors import ParameterError
 from uavai.learning.demonstrations import FLEET_DEMONSTRATOR, _key_dict, make_demonstrations
 from uavai.learning.world_model import learn_world_model
 from uavai.params import ChannelParams, ScenarioParams, TSPWPParams, UAVParams
-from uavai.routing.fleet import FleetProblem, fleet_metrics
-from uavai.routing.fleet_solvers import solve_fleet
-from uavai.routing.tspwp import Problem
+from uavai.routing import FleetProblem, Problem, fleet_metrics, solve_fleet
 
 
 @pytest.fixture(scope="module")

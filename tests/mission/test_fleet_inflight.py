@@ -18,8 +18,7 @@ from uavai.network.fleet import Fleet
 from uavai.network.scenario import Scenario, Users, random_scenario
 from uavai.planners import make_planner
 from uavai.planners.fleet import make_fleet_planner
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.fleet_solvers import solve_fleet
+from uavai.routing import FleetProblem, solve_fleet
 
 TIMING = ("plan_ms", "replan_ms_p50", "replan_ms_max", "method")
 

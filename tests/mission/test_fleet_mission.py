@@ -17,7 +17,7 @@ from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.planners import make_planner
 from uavai.planners.fleet import make_fleet_planner
-from uavai.routing.fleet import FleetProblem, fleet_metrics
+from uavai.routing import FleetProblem, fleet_metrics
 from uavai.viewer.fleet import animate_fleet_mission, plot_fleet_mission
 
 TIMING = ("plan_ms", "replan_ms_p50", "replan_ms_max", "method")

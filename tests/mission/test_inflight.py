@@ -13,8 +13,7 @@ from uavai.mission.belief import DeadlineOptimizer, InFlight, data_before_s
 from uavai.mission.simulator import MissionParams, simulate_mission
 from uavai.network.scenario import Scenario, Users, random_scenario
 from uavai.planners import make_planner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ from uavai.network.channel import hotspot_sum_rates
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, Event, EventSchedule, events_rng, generate_events
 from uavai.network.scenario import Scenario, Users, make_maps, random_scenario
 from uavai.planners import make_planner
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics
 
 
 class Recording(CheapestInsertion):

@@ -17,8 +17,7 @@ from uavai.network.energy import energy_per_metre_j, hover_power_w, usable_j
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, Event, EventSchedule
 from uavai.network.scenario import Scenario, Users, random_scenario
 from uavai.params import TSPWPParams, UAVParams
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_energy_j, route_metrics
+from uavai.routing import Problem, route_energy_j, route_metrics, solve
 
 
 class InOrder:
@@ -156,8 +155,7 @@ def test_fleet_plans_and_flies_under_a_battery_per_uav() -> None:
     from uavai.mission.fleet import simulate_fleet
     from uavai.network.fleet import Fleet
     from uavai.planners.fleet_optimizer import FleetOptimizerPlanner
-    from uavai.routing.fleet import FleetProblem, fleet_metrics
-    from uavai.routing.fleet_solvers import solve_fleet
+    from uavai.routing import FleetProblem, fleet_metrics, solve_fleet
 
     uav = UAVParams(battery_wh=50.0, reserve_frac=0.1)
     s = _scenario(24, 6, uav)

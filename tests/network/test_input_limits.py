@@ -128,7 +128,7 @@ def test_event_hotspots_are_checked_against_the_area(event, match):
 
 def test_routes_are_planned_over_a_bounded_number_of_hotspots(monkeypatch):
     from uavai.errors import RouteError
-    from uavai.routing import tspwp
+    from uavai.routing import problem as tspwp
 
     monkeypatch.setattr(tspwp, "MAX_ROUTED_HOTSPOTS", 3)
     with pytest.raises(RouteError, match="at most 3"):

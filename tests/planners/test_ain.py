@@ -25,8 +25,7 @@ from uavai.planners.active_inference import (
     word_prediction,
 )
 from uavai.planners.ain import AInPlanner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, route_metrics, validate_route
+from uavai.routing import Problem, route_metrics, solve, validate_route
 
 
 @pytest.fixture(scope="module")

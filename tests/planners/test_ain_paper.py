@@ -20,7 +20,7 @@ from uavai.planners.active_inference import (
     reference_word,
     split_letters,
 )
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 
 def tiny_world(words: list[tuple[str, ...]], ids=("a", "b", "c", "d", "e")):

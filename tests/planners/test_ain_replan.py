@@ -11,7 +11,7 @@ from uavai.mission.simulator import simulate_mission
 from uavai.network.events import APPEAR, generate_events_for
 from uavai.network.scenario import random_scenario
 from uavai.planners.ain import AInPlanner, HotspotParts
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 
 @pytest.fixture(scope="module")

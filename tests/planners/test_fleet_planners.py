@@ -17,8 +17,7 @@ from uavai.planners import PlannerError, make_planner
 from uavai.planners.base import FleetPlanner
 from uavai.planners.fleet import make_fleet_planner, uav_view
 from uavai.planners.fleet_ql import sweep_split
-from uavai.routing.fleet import FleetProblem, fleet_metrics, validate_routes
-from uavai.routing.fleet_solvers import solve_fleet
+from uavai.routing import FleetProblem, fleet_metrics, solve_fleet, validate_routes
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,7 @@ import pytest
 
 from uavai.network.scenario import random_scenario
 from uavai.planners import PlannerError, make_planner
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
 
 
 def open_path_objective(problem: Problem, start: np.ndarray, route: tuple[int, ...]) -> float:

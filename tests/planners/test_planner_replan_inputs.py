@@ -13,7 +13,7 @@ from uavai.learning.qlearning import qlearning_generator, train_qtable
 from uavai.learning.world_model import learn_world_model
 from uavai.network.scenario import random_scenario
 from uavai.planners import PlannerError, make_planner
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 METHODS = ("ain", "ain-paper", "ql")
 

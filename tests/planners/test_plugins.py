@@ -17,7 +17,7 @@ from uavai.experiments.runner import ExperimentConfig, read_results, run_experim
 from uavai.network.scenario import random_scenario
 from uavai.network.scenario_io import save_scenario
 from uavai.planners import PlannerError, list_planners, make_planner, planner_info, planner_names
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = str(ROOT / "examples" / "nearest_neighbour.py") + ":factory"

@@ -19,7 +19,7 @@ from uavai.network.scenario import Scenario, Users, draw_users, random_scenario
 from uavai.planners import PLANNERS, PlannerError, make_planner
 from uavai.planners.ain_paper import AInPaperPlanner
 from uavai.planners.ql import QLPlanner, factory, insert_letters, mission_log_policy, nearest_letters
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from uavai.errors import SolverError
-from uavai.routing.candidates import alpha_candidates, sparse_graph
-from uavai.routing.local_search import neighbour_lists_xy, optimise_points, search_candidates, tour_length_xy
+from uavai.routing import optimise_points, tour_length_xy
+from uavai.routing.kernels.candidates import alpha_candidates, sparse_graph
+from uavai.routing.kernels.local_search import neighbour_lists_xy, search_candidates
 
 
 def _mst_length(c: np.ndarray, nodes: list[int], forced: tuple[int, int] | None = None) -> float:
@@ -137,8 +138,9 @@ def test_interpreted_candidates_and_search_match_the_compiled() -> None:
 
     code = """
 import json, numpy as np
-from uavai.routing.candidates import alpha_candidates
-from uavai.routing.local_search import neighbour_lists_xy, optimise_points
+from uavai.routing.kernels.candidates import alpha_candidates
+from uavai.routing import optimise_points
+from uavai.routing.kernels.local_search import neighbour_lists_xy
 xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
 res = alpha_candidates(xy, neighbour_lists_xy(xy, 30))
 tour = optimise_points(xy, None, max_kicks=200, seed=3, candidates="alpha")

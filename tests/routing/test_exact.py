@@ -9,8 +9,7 @@ import pytest
 
 from uavai.errors import SolverError
 from uavai.params import TSPWPParams
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, objective
+from uavai.routing import Problem, objective, solve
 
 
 def brute_force(problem: Problem) -> float:
@@ -129,7 +128,7 @@ def held_karp_numpy(dist_m: np.ndarray, first_m: np.ndarray | None = None) -> tu
 @pytest.mark.parametrize("grid", [False, True])
 def test_held_karp_kernel_equals_numpy_reference(n: int, grid: bool) -> None:
     # on a grid many paths have the same length: the ties must be broken the same way
-    from uavai.routing.exact import held_karp
+    from uavai.routing.kernels.held_karp import held_karp
 
     rng = np.random.default_rng(n)
     xy = rng.integers(0, 4, (n + 2, 2)).astype(float) * 100 if grid else rng.uniform(0, 2000, (n + 2, 2))
@@ -143,7 +142,7 @@ def test_held_karp_kernel_equals_numpy_reference(n: int, grid: bool) -> None:
 
 
 def test_held_karp_takes_any_layout_and_dtype() -> None:
-    from uavai.routing.exact import held_karp
+    from uavai.routing.kernels.held_karp import held_karp
 
     rng = np.random.default_rng(5)
     dist = rng.integers(1, 9, (6, 6)).astype(np.float32)

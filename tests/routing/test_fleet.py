@@ -11,12 +11,18 @@ from uavai.errors import RouteError, SolverError
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.params import TSPWPParams
-from uavai.routing.fleet import FleetProblem, fleet_metrics, route_times_s, validate_routes
-from uavai.routing.fleet_exact import solve_fleet_exact
-from uavai.routing.fleet_search import construct, default_fleet_kicks, default_fleet_stall, improve_fleet
-from uavai.routing.fleet_solvers import solve_fleet
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import (
+    FleetProblem,
+    Problem,
+    fleet_metrics,
+    improve_fleet,
+    route_times_s,
+    solve,
+    solve_fleet,
+    validate_routes,
+)
+from uavai.routing.fleet.exact import solve_fleet_exact
+from uavai.routing.fleet.search import construct, default_fleet_kicks, default_fleet_stall
 
 
 def _problem(n: int, k: int, seed: int, own_depots: bool = False) -> FleetProblem:
@@ -179,7 +185,7 @@ def test_references_serve_every_hotspot(name):
 
 def test_remembered_route_orders_are_the_searched_ones() -> None:
     """The fleet local search's memory of improved routes gives the orders the search gives."""
-    from uavai.routing import fleet_search
+    from uavai.routing.fleet import search as fleet_search
 
     rng = np.random.default_rng(5)
     pts = rng.uniform(0, 2000, (40, 2))

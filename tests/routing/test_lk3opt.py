@@ -15,11 +15,9 @@ import numpy as np
 import pytest
 
 from uavai.errors import SolverError
-from uavai.routing import heuristics
-from uavai.routing import local_search as core
-from uavai.routing.local_search import optimise_points, tour_length_xy
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, optimise_points, solve, tour_length_xy
+from uavai.routing.kernels import local_search as core
+from uavai.routing.tsp import tour as rules
 
 
 def points(n: int, seed: int) -> np.ndarray:
@@ -142,12 +140,12 @@ def test_open_path_with_lk_keeps_its_ends() -> None:
 
 
 def test_first_tour_uses_lk_from_tour_lk_from_nodes() -> None:
-    assert heuristics.TOUR_LK_FROM == 8
-    assert heuristics.default_lk(8, tour=True) and not heuristics.default_lk(7, tour=True)
-    assert not heuristics.default_lk(100) and heuristics.default_lk(100, tour=True)
-    assert heuristics.default_stall(100, lk=True) == 150
-    assert heuristics.default_stall(100, lk=False) == 300
-    assert heuristics.default_stall(1000, lk=True) > heuristics.default_kicks(1000, lk=True)
+    assert rules.TOUR_LK_FROM == 8
+    assert rules.default_lk(8, tour=True) and not rules.default_lk(7, tour=True)
+    assert not rules.default_lk(100) and rules.default_lk(100, tour=True)
+    assert rules.default_stall(100, lk=True) == 150
+    assert rules.default_stall(100, lk=False) == 300
+    assert rules.default_stall(1000, lk=True) > rules.default_kicks(1000, lk=True)
 
 
 def test_first_tour_search_leaves_a_deep_local_optimum() -> None:
@@ -162,18 +160,18 @@ def test_first_tour_search_leaves_a_deep_local_optimum() -> None:
 
 
 def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
-    assert heuristics.LK_FROM == 500
-    assert not heuristics.default_lk(499) and heuristics.default_lk(500)
-    assert heuristics.default_kicks(498) == heuristics.KICKS_PER_NODE * 498
-    assert heuristics.default_kicks(499) == 5 * 499
-    assert heuristics.default_kicks(1000) == 5000
-    assert heuristics.default_kicks(10_000) == 75_000
-    assert heuristics.default_kicks(100, lk=True) == 500
-    assert heuristics._lk_options(None, 499) == {}
-    assert heuristics._lk_options(None, 500)["greedy_tail"] == heuristics.GREEDY_TAIL == 0.3
+    assert rules.LK_FROM == 500
+    assert not rules.default_lk(499) and rules.default_lk(500)
+    assert rules.default_kicks(498) == rules.KICKS_PER_NODE * 498
+    assert rules.default_kicks(499) == 5 * 499
+    assert rules.default_kicks(1000) == 5000
+    assert rules.default_kicks(10_000) == 75_000
+    assert rules.default_kicks(100, lk=True) == 500
+    assert rules._lk_options(None, 499) == {}
+    assert rules._lk_options(None, 500)["greedy_tail"] == rules.GREEDY_TAIL == 0.3
     # blocks of 50 up to 1000 hotspots (the tours of the fifth round), growing to 100 at 10,000
-    assert heuristics._lk_options(None, 1001)["kick_block"] == 50 == core.KICK_BLOCK
-    assert [heuristics.lk_kick_block(m) for m in (500, 1001, 5001, 10_001, 100_001)] == [50, 50, 81, 100, 100]
+    assert rules._lk_options(None, 1001)["kick_block"] == 50 == core.KICK_BLOCK
+    assert [rules.lk_kick_block(m) for m in (500, 1001, 5001, 10_001, 100_001)] == [50, 50, 81, 100, 100]
 
 
 def test_kick_block_sets_the_largest_block_of_a_kick() -> None:
@@ -210,7 +208,7 @@ def test_bad_options() -> None:
 def test_interpreted_lk_matches_the_compiled() -> None:
     code = """
 import json, numpy as np
-from uavai.routing.local_search import optimise_points
+from uavai.routing import optimise_points
 xy = np.random.default_rng(8).uniform(0, 1000, (40, 2))
 tour = optimise_points(xy, None, max_kicks=150, seed=3, accept=0.3, lk_depth=25, kick="bridge")
 print(json.dumps(tour.tolist()))

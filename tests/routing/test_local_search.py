@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 
 from uavai.errors import SolverError
-from uavai.routing.local_search import (
+from uavai.routing import (
     improve_path,
     improve_tour,
     nearest_neighbour_tour,
-    neighbour_lists,
-    neighbour_lists_xy,
     optimise_points,
     tour_length,
     tour_length_xy,
 )
+from uavai.routing.kernels.local_search import neighbour_lists, neighbour_lists_xy
 
 
 def euclidean(n: int, seed: int) -> np.ndarray:
@@ -122,7 +121,7 @@ def test_neighbour_lists_are_nearest_first() -> None:
 def test_neighbour_lists_both_ways_agree_and_small_tables_break_ties_by_index(n: int) -> None:
     """Full sort (up to FULL_SORT_TO nodes) and partial selection give the same lists without ties;
     with ties, small tables list the lower index first."""
-    from uavai.routing import local_search as ls
+    from uavai.routing.kernels import local_search as ls
 
     cost = euclidean(n, n)
     got = neighbour_lists(cost, 10)
@@ -137,7 +136,7 @@ def test_neighbour_lists_both_ways_agree_and_small_tables_break_ties_by_index(n:
 
 @pytest.mark.parametrize("n", [2, 3, 4, 9, 30, 70])
 def test_descend_from_order_is_improve_tour_from_the_identity(n: int) -> None:
-    from uavai.routing.local_search import descend_from_order
+    from uavai.routing.kernels.local_search import descend_from_order
 
     cost = euclidean(n, 40 + n)
     got = descend_from_order(cost)
@@ -237,7 +236,7 @@ def test_points_bad_input() -> None:
 def test_points_renumbering_makes_the_same_moves() -> None:
     """optimise_points renumbers the nodes in start-tour order for memory locality; the search must
     make the same moves as on the original numbering (same tour), with and without a fixed edge."""
-    from uavai.routing import local_search as core
+    from uavai.routing.kernels import local_search as core
 
     xy = points(600, 8)
     neigh = neighbour_lists_xy(xy, 10)
@@ -255,7 +254,7 @@ def test_small_instances_table_gives_the_tours_of_the_points(n: int, monkeypatch
     """Up to KD_TREE_FROM points the kernels read a distance table made as they compute each distance:
     the same numbers bit for bit, so the same tour as the kernels computing the distances from the
     points (greedy start, kicks of both kinds, Or-3opt, LK chains, a fixed edge, acceptance)."""
-    from uavai.routing import local_search as core
+    from uavai.routing.kernels import local_search as core
 
     assert n <= core.KD_TREE_FROM
     xy = points(n, n)
@@ -272,7 +271,7 @@ def test_descend_from_order_of_small_tables_in_one_compiled_call() -> None:
     """Up to FULL_SORT_TO nodes descend_from_order runs as one compiled call; its tours are those of the
     general path (neighbour_lists, then the search without kicks, rotated to node 0), ties in the
     candidate lists included (points on a grid: many equal distances)."""
-    from uavai.routing import local_search as core
+    from uavai.routing.kernels import local_search as core
 
     rng = np.random.default_rng(3)
     for trial in range(300):

@@ -1,4 +1,4 @@
-"""The prize search at large N (neighbour lists, uavai.routing.prize_large): feasible, never worse than
+"""The prize search at large N (neighbour lists, uavai.routing.prize.large): feasible, never worse than
 where it starts, required hotspots kept, deterministic, the exact optimum on small instances; ``ils``
 uses it from prize.LARGE_FROM hotspots (and the full-scan search below)."""
 
@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from uavai.params import TSPWPParams
-from uavai.routing import prize
-from uavai.routing.prize import extended_points
-from uavai.routing.prize_large import neighbour_lists, search_route_large
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, objective, within_budget
+from uavai.routing import Problem, objective, solve, within_budget
+from uavai.routing.prize import step as prize
+from uavai.routing.prize.large import neighbour_lists, search_route_large
+from uavai.routing.prize.step import extended_points
 
 
 def _problem(n: int, seed: int, fraction: float, *, start=None, required=None) -> Problem:

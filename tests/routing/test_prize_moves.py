@@ -1,5 +1,5 @@
-"""The compiled greedy moves of the prize-collecting step (uavai.routing.prize_moves) give the same
-routes as the vectorised NumPy moves (uavai.routing.prize, run when the kernels are interpreted), move
+"""The compiled greedy moves of the prize-collecting step (uavai.routing.prize.moves) give the same
+routes as the vectorised NumPy moves (uavai.routing.prize.step, run when the kernels are interpreted), move
 by move and over whole prize_collect runs, with and without a budget, a start and required hotspots."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import pytest
 
 from uavai.errors import SolverError
 from uavai.params import TSPWPParams
-from uavai.routing import prize
-from uavai.routing.prize_moves import pairwise_sum
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem
+from uavai.routing.prize import step as prize
+from uavai.routing.prize.moves import pairwise_sum
 
 
 def reference_collect(problem: Problem, route: np.ndarray, max_rounds: int = 10) -> np.ndarray:

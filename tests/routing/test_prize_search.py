@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from uavai.params import TSPWPParams
-from uavai.routing.prize import extended_dist_m
-from uavai.routing.prize_search import search_route
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, objective, within_budget
+from uavai.routing import Problem, objective, solve, within_budget
+from uavai.routing.prize.search import search_route
+from uavai.routing.prize.step import extended_dist_m
 
 
 def _problem(n: int, seed: int, fraction: float, *, start=None, required=None) -> Problem:

@@ -7,8 +7,7 @@ import pytest
 
 from uavai.errors import SolverError
 from uavai.params import TSPWPParams
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem, validate_route
+from uavai.routing import Problem, solve, validate_route
 
 REFERENCES = {"ortools": "ortools", "elkai": "elkai", "pyvrp": "pyvrp", "fast-tsp": "fast_tsp"}
 FAST = {"ortools": {"time_limit_s": 0.2}, "fast-tsp": {"time_limit_s": 0.1}, "pyvrp": {"iterations": 300},

@@ -9,10 +9,17 @@ import pytest
 from uavai.errors import SolverError
 from uavai.network.scenario import random_scenario
 from uavai.params import TSPWPParams
-from uavai.routing.heuristics import nearest_neighbour_route
-from uavai.routing.prize import prize_collect
-from uavai.routing.solvers import available_solvers, register, solve, solvers
-from uavai.routing.tspwp import Problem, objective, validate_route
+from uavai.routing import (
+    Problem,
+    available_solvers,
+    objective,
+    prize_collect,
+    register,
+    solve,
+    validate_route,
+)
+from uavai.routing.solvers.heuristics import nearest_neighbour_route
+from uavai.routing.solvers.registry import solvers
 
 HEURISTICS = ["two-opt", "ils", "default"]
 
@@ -183,7 +190,7 @@ def test_unknown_and_unavailable_solvers(monkeypatch) -> None:
     p = uniform_problem(5, 0)
     with pytest.raises(SolverError, match="unknown solver 'nope'"):
         solve(p, "nope")
-    monkeypatch.setattr("uavai.routing.solvers._REGISTRY", dict(solvers()))
+    monkeypatch.setattr("uavai.routing.solvers.registry._REGISTRY", dict(solvers()))
     register("ghost", lambda problem, seed: np.zeros(0, dtype=np.int64), "never here",
              available=lambda: False, requires="ghostpkg")
     assert "ghost" not in available_solvers()
@@ -244,7 +251,7 @@ def test_budgeted_prize_collecting_is_near_the_exact_optimum() -> None:
 def test_routing_limit_per_solver(monkeypatch) -> None:
     from uavai.errors import RouteError
     from uavai.params import MAX_DENSE_HOTSPOTS
-    from uavai.routing import tspwp
+    from uavai.routing import problem as tspwp
 
     rng = np.random.default_rng(1)
     n = MAX_DENSE_HOTSPOTS + 1
@@ -269,8 +276,8 @@ def test_paths_that_were_bounded_by_the_routing_limit_still_are(monkeypatch) -> 
     from uavai import params
     from uavai.errors import RouteError
     from uavai.planners import PlannerError, check_planner_size
-    from uavai.routing import tspwp
-    from uavai.routing.fleet import FleetProblem
+    from uavai.routing import FleetProblem
+    from uavai.routing import problem as tspwp
 
     n = params.MAX_DENSE_HOTSPOTS + 1
     for method in ("optimizer", "ql", "ain-paper", "fleet-optimizer"):

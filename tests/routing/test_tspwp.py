@@ -7,15 +7,8 @@ import pytest
 
 from uavai.errors import ParameterError, RouteError
 from uavai.params import TSPWPParams, UAVParams
-from uavai.routing.tspwp import (
-    Problem,
-    not_in,
-    objective,
-    route_length_m,
-    route_metrics,
-    validate_route,
-    within_budget,
-)
+from uavai.routing import Problem, objective, route_length_m, route_metrics, validate_route, within_budget
+from uavai.routing.problem import not_in
 
 
 def square(start=None, budget=None) -> Problem:

@@ -13,7 +13,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from uavai.network.fleet import Fleet
     from uavai.network.scenario import Scenario
-    from uavai.routing.fleet import FleetProblem
+    from uavai.routing import FleetProblem
 
 UAVS_HELP = ("Number of UAVs (1..64), all at the depot; default: the file's fleet section, else 1 "
              "(docs/fleet.md).")
@@ -32,7 +32,7 @@ def fleet_result(scenario: Scenario, fp: FleetProblem, routes: list[np.ndarray],
     ``completion_time_s`` = ``makespan_s`` (the last UAV's return), total distance and sum-rate, the sum
     of the objectives, skipped ids, planning time; then ``extra``."""
     from uavai.cli._output import _plain, kernel_mode
-    from uavai.routing.fleet import fleet_metrics
+    from uavai.routing import fleet_metrics
 
     m = fleet_metrics(fp, routes)
     visited = {int(i) for r in routes for i in r}

@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
     from uavai.network.scenario import Scenario
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem
 
 #: The type of every ``--seed`` option: [0, 2^63 - 1] (``uavai.params.MAX_SEED``; kept here so that the
 #: CLI imports no numpy at start-up; tested equal).
@@ -44,9 +44,9 @@ def route_result(scenario: Scenario, problem: Problem, route: np.ndarray | list[
     scenario order), distance (m), completion time (s), total sum-rate (Mbit/s), eq. 2 objective,
     planning time (ms), the number of hotspots, then ``extra`` (e.g. ``solver=`` or ``method=``).
 
-    The route is checked by :func:`uavai.routing.tspwp.validate_route` (through ``route_metrics``).
+    The route is checked by :func:`uavai.routing.problem.validate_route` (through ``route_metrics``).
     """
-    from uavai.routing.tspwp import route_metrics, validate_route
+    from uavai.routing import route_metrics, validate_route
 
     r = validate_route(route, problem.n, problem.required)
     metrics = route_metrics(problem, r)

@@ -249,7 +249,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
         centres = np.vstack([scenario.centres, *(np.reshape(e.centre, (1, 2)) for e in appear)])
         novel_share = model_novelty(model, scenario, [*scenario.ids, *(e.hotspot for e in appear)], centres)
     if method == "optimizer":
-        from uavai.routing.solvers import warm_up
+        from uavai.routing import warm_up
 
         warm_up("default", budget=deadline_s is not None)   # loaded once, never inside plan_ms
     result = simulate_mission(scenario, planner, schedule, params, inflight=inflight)

@@ -45,7 +45,7 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     from uavai.jit import interpreting
     from uavai.learning.model_io import load_model
     from uavai.planners import check_planner_size, check_plugin_timeout, make_planner
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem
 
     check_planner_size(method, scenario.n)
     check_plugin_timeout(plugin_timeout)
@@ -53,7 +53,7 @@ def plan_command(scenario_file: str, model_file: str | None, method: str, seed: 
     if is_fleet(scenario, fleet):
         from uavai.cli._fleet import fleet_result, print_fleet_result
         from uavai.planners.fleet import make_fleet_planner
-        from uavai.routing.fleet import FleetProblem
+        from uavai.routing import FleetProblem
 
         planner = make_fleet_planner(method, bundle, seed=seed, plugin_timeout_s=plugin_timeout)
         if scenario.n:

@@ -65,7 +65,7 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
     if method is not None:
         from uavai.cli._output import route_result
         from uavai.planners import make_planner
-        from uavai.routing.tspwp import Problem
+        from uavai.routing import Problem
 
         bundle = None
         if model_file is not None:

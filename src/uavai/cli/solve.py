@@ -46,8 +46,8 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
         interpret_if_small(scenario.n, budget_s is not None or scenario.uav.battery_wh is not None,
                            limit=INTERPRET_MAX_FLEET if is_fleet(scenario, fleet) else INTERPRET_MAX_HOTSPOTS)
     from uavai.cli._output import print_result, route_result
-    from uavai.routing.solvers import solve, solvers
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
+    from uavai.routing.solvers.registry import solvers
 
     options = {}
     if time_limit_s is not None:
@@ -59,8 +59,7 @@ def solve_command(scenario_file: str, solver: str, seed: int, budget_s: float | 
         options["time_limit_s"] = float(time_limit_s)
     if is_fleet(scenario, fleet):
         from uavai.cli._fleet import fleet_result, print_fleet_result
-        from uavai.routing.fleet import FleetProblem
-        from uavai.routing.fleet_solvers import solve_fleet
+        from uavai.routing import FleetProblem, solve_fleet
 
         fp = FleetProblem.from_scenario(scenario, fleet, TSPWPParams(budget_s=budget_s))
         sol = solve_fleet(fp, solver, seed=seed, **options)
@@ -78,7 +77,7 @@ def solvers_command(as_json: bool) -> None:
     """List the TSPWP solvers: installed or not (and the package they need), time limit, description."""
     import json
 
-    from uavai.routing.solvers import solvers
+    from uavai.routing.solvers.registry import solvers
 
     rows = []
     for name, spec in solvers().items():

@@ -20,7 +20,7 @@ import numpy as np
 from uavai.experiments.figures import label
 from uavai.experiments.metrics import random_order_similarity, similarities, similarity
 from uavai.experiments.runner import REFERENCE, instance_scenario
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics
 
 Row = dict[str, Any]
 

@@ -63,8 +63,7 @@ def run_busy(config: BusyConfig, learned: Any, threshold: float) -> list[Row]:
     from uavai.network.events import EventSchedule, busy_events
     from uavai.network.maps import make_maps
     from uavai.network.scenario import draw_scenario
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
 
     world = config.scenario
     flown = run_campaign(CampaignConfig(missions=config.flights, hotspots=config.hotspots, checkpoints=(),

@@ -83,8 +83,7 @@ def campaign_instance(config: CampaignConfig, stream: int, k: int) -> tuple[Scen
 
 
 def _deadline(scenario: Scenario, factor: float, seed: int) -> float:
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
 
     return factor * solve(Problem.from_scenario(scenario), "default", seed=seed).metrics.completion_time_s
 

@@ -222,8 +222,7 @@ def fly_rows(scenario: Scenario, factor: np.ndarray, planner_seed: int, factors:
     deadline T = f x the optimizer's completion time on the true instance, each method flown by
     :func:`fly_deadline` (``alias``: method name -> the name it flies as), the data before T against
     the upper bound's (the first method), and the abnormality flags against the perturbed hotspots."""
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
 
     alias = alias or {}
     full_time = solve(Problem.from_scenario(scenario), "default", seed=planner_seed).metrics.completion_time_s

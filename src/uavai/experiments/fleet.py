@@ -26,7 +26,7 @@ from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.params import ChannelParams, ScenarioParams, UAVParams
 from uavai.planners.fleet import FLEET_METHODS, make_fleet_planner
-from uavai.routing.fleet import FleetProblem, fleet_metrics
+from uavai.routing import FleetProblem, fleet_metrics
 
 #: Sizes, fleet sizes and instances per N of the fleet experiment.
 FLEET_HOTSPOTS = (20, 50, 100)

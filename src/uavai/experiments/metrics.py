@@ -1,7 +1,7 @@
 """Evaluation metrics of a planned route (paper §4, Figs. 5-6; docs/model.md §6).
 
 Per route: total sum-rate (Mbit/s), completion time (s), flight distance (m), from
-:func:`uavai.routing.tspwp.route_metrics`; and the similarity of its word to the optimizer's word,
+:func:`uavai.routing.problem.route_metrics`; and the similarity of its word to the optimizer's word,
 
 .. math:: S(w, w_{opt}) = 100 \\left(1 - \\frac{D_{lev}(w, w_{opt})}{\\max(|w|, |w_{opt}|)}\\right)
 
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from rapidfuzz.distance import Levenshtein
 
-from uavai.routing.tspwp import Problem, route_metrics
+from uavai.routing import Problem, route_metrics
 
 
 def _letters(word: Sequence[Hashable] | np.ndarray) -> list[Hashable]:

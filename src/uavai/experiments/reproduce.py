@@ -152,8 +152,9 @@ def config_from_run(path: str | os.PathLike) -> ReproduceConfig:
 # --------------------------------------------------------------------------- the model
 
 #: Modules whose code shapes a trained model: a change in any of them makes a new cache entry.
-TRAINING_MODULES = ("uavai.network.channel", "uavai.network.scenario", "uavai.routing.tspwp",
-                    "uavai.routing.exact", "uavai.learning.demonstrations", "uavai.learning.dictionary",
+TRAINING_MODULES = ("uavai.network.channel", "uavai.network.scenario", "uavai.routing.problem",
+                    "uavai.routing.solvers.exact", "uavai.routing.kernels.held_karp",
+                    "uavai.learning.demonstrations", "uavai.learning.dictionary",
                     "uavai.learning.world_model", "uavai.learning.kalman", "uavai.learning.qlearning",
                     "uavai.learning.filtering", "uavai.learning.surprise", "uavai.network.maps",
                     "uavai.learning.posterior",
@@ -550,7 +551,7 @@ def load_kernels(config: ReproduceConfig) -> None:
     """Load (or compile) in this process the numba kernels that every stage uses: the optimizer's (it
     is the reference of every instance) and, when a method needs the world model, the active-inference
     insertion and local search. This process needs them too (the ablation and the fleet run here)."""
-    from uavai.routing.solvers import warm_up
+    from uavai.routing import warm_up
 
     warm_up("default", budget=True)             # budgets: the deadline experiment's optimizer
     if config.needs_model:
@@ -585,8 +586,7 @@ def _warm_fleet() -> None:
     experiment's warm-up, :func:`uavai.experiments.fleet._warm_up`, would in every worker)."""
     from uavai.network.fleet import Fleet
     from uavai.network.scenario import random_scenario
-    from uavai.routing.fleet import FleetProblem
-    from uavai.routing.fleet_solvers import solve_fleet
+    from uavai.routing import FleetProblem, solve_fleet
 
     for n, k in ((8, 2), (14, 3)):
         s = random_scenario(n, 0, which="test")

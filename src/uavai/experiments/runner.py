@@ -51,7 +51,7 @@ from uavai.params import (
     check_int,
 )
 from uavai.planners import PlannerError, make_planner, planner_info
-from uavai.routing.tspwp import Problem, validate_route
+from uavai.routing import Problem, validate_route
 
 #: The method every other one is compared with (similarity, ratios).
 REFERENCE = "optimizer"

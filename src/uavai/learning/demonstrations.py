@@ -1,7 +1,7 @@
 """Demonstrations: training examples solved offline by the TSPWP optimizer (paper §3.1; docs/model.md §3).
 
 The training set D holds M examples; each is ``hotspots`` (5) hotspots drawn from the training map
-with their users drawn anew, solved by ``uavai.routing.solvers.solve(problem, solver)`` (the
+with their users drawn anew, solved by ``uavai.routing.solvers.registry.solve(problem, solver)`` (the
 demonstrator: ``"exact"`` by default, or the paper's ``"two-opt"``). The solution's
 visit sequence is a *word* (hotspot ids, depot excluded; the depot is the letter ``"depot"`` at both
 ends when the world model builds its matrices).
@@ -12,7 +12,7 @@ whose first hotspot has a smaller training-map index than its last one (``h003 .
 
 Fleet demonstrations (``uavs`` K > 1; docs/fleet.md): each example is ``hotspots`` (default 5 per UAV)
 hotspots of the training map flown by K UAVs from the depot, solved by the fleet optimizer
-(:func:`uavai.routing.fleet_solvers.solve_fleet`, ``default``: least makespan, then each UAV's prize
+(:func:`uavai.routing.solvers.fleet.solve_fleet`, ``default``: least makespan, then each UAV's prize
 step); every UAV's route is one word (a row of the arrays below; a UAV left without hotspots writes
 no word), so the world model learns from them with the same functions as from single-UAV words.
 
@@ -164,8 +164,7 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     """Draw and solve ``count`` examples from one chunk seed (runs in a worker process): one row per
     example, or with ``uavs`` K > 1 one row per UAV (its word; empty rows are dropped by the caller)."""
     from uavai.network.scenario import draw_scenario
-    from uavai.routing.solvers import solve
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
 
     seed_seq, count, hotspots, scenario, uav, channel, weights, train, solver, uavs = args
     rng = np.random.default_rng(seed_seq)
@@ -181,8 +180,7 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
             words = [solve(Problem.from_scenario(sc, weights), solver).route]
         else:
             from uavai.network.fleet import Fleet
-            from uavai.routing.fleet import FleetProblem
-            from uavai.routing.fleet_solvers import solve_fleet
+            from uavai.routing import FleetProblem, solve_fleet
 
             fp = FleetProblem.from_scenario(sc, Fleet.shared(sc.depot, uavs), weights)
             words = list(solve_fleet(fp, "default", seed=int(rng.integers(2 ** 31))).routes)

@@ -14,7 +14,7 @@ simulator always uses the truth (users, R_n, tau_n) for what happens; the UAV's 
   the planner then replans the remaining route (``replan="abnormal"``; ``"every"`` replans at every
   hotspot, ``"never"`` not at all) with the hotspots it had dropped for the deadline added back;
 - **the deadline** T: a plan (and every replan) is cut to fit T on the belief by the prize-collecting
-  budget step (:func:`uavai.routing.prize.prize_collect`, prize = the predicted data of a hotspot in
+  budget step (:func:`uavai.routing.prize.step.prize_collect`, prize = the predicted data of a hotspot in
   Mbit); the UAV never leaves for a hotspot it believes it could not reach, serve and return from by
   T, and (hidden demand) never starts a service it believes it could not finish and return by T.
 
@@ -40,9 +40,8 @@ from uavai.learning.filtering import (
 from uavai.learning.world_model import WorldModel
 from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
-from uavai.routing.prize import prize_collect, prize_rounds
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, prize_collect, solve
+from uavai.routing.prize.step import prize_rounds
 
 #: Kicks per hotspot of the optimizer's re-solve in flight (:class:`DeadlineOptimizer`).
 REPLAN_KICKS = 10

@@ -53,7 +53,7 @@ from uavai.network.scenario import Scenario, Users
 from uavai.planners.base import PlannerError
 from uavai.planners.fleet import uav_view
 from uavai.planners.registry import PluginPlanner
-from uavai.routing.fleet import validate_routes
+from uavai.routing import validate_routes
 
 if TYPE_CHECKING:
     from uavai.mission.belief import InFlight

@@ -46,7 +46,7 @@ from uavai.network.events import APPEAR, DISAPPEAR, Event, EventSchedule
 from uavai.network.scenario import Scenario, Users
 from uavai.params import MAX_TIME_S, check_range
 from uavai.planners.base import Planner
-from uavai.routing.tspwp import validate_route
+from uavai.routing import validate_route
 
 if TYPE_CHECKING:
     from uavai.mission.belief import InFlight
@@ -246,7 +246,7 @@ def city_of(scenario: Scenario) -> dict[str, Any]:
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Euclidean distance computed as in :attr:`uavai.routing.tspwp.Problem.dist_m`."""
+    """Euclidean distance computed as in :attr:`uavai.routing.problem.Problem.dist_m`."""
     d = a - b
     return float(np.sqrt(d[0] * d[0] + d[1] * d[1]))
 
@@ -649,7 +649,7 @@ def simulate_mission(scenario: Scenario, planner: Planner, schedule: EventSchedu
                      inflight: InFlight | None = None) -> MissionResult:
     """Fly ``planner``'s plan for ``scenario``, replanning at every event of ``schedule``.
 
-    Without events the figures are those of :func:`uavai.routing.tspwp.route_metrics` for the plan.
+    Without events the figures are those of :func:`uavai.routing.problem.route_metrics` for the plan.
     ``inflight`` (:class:`uavai.mission.belief.InFlight`): the UAV's in-flight belief (hidden demand,
     Kalman filtering, abnormality replanning, deadline decisions on the belief; docs/mission.md).
     """

@@ -29,7 +29,7 @@ from uavai.learning.word_distance import warm_up as warm_up_word_distance
 from uavai.learning.world_model import WorldModel
 from uavai.network.scenario import Scenario
 from uavai.planners.base import PlannerError
-from uavai.routing.local_search import improve_path, improve_tour, optimise_points
+from uavai.routing import improve_path, improve_tour, optimise_points
 
 #: Default number n of probable words generated (paper eq. 5 leaves n open).
 N_WORDS = 50

@@ -15,8 +15,8 @@ Same world model, same steps, each one sharpened (the measured effect of each is
 5. the word is refined by surprise-reducing local edits: 2-opt and Or-opt moves (and double-bridge
    kicks) scored by the same predictions, i.e. the predicted completion time of the word: pooled, the
    predicted edge times are the flight times plus a per-node constant, so
-   :func:`uavai.routing.local_search.optimise_points` runs on the coordinates; generalized,
-   :func:`uavai.routing.local_search.improve_tour` on the matrix of predicted edge times (and so,
+   :func:`uavai.routing.kernels.local_search.optimise_points` runs on the coordinates; generalized,
+   :func:`uavai.routing.kernels.local_search.improve_tour` on the matrix of predicted edge times (and so,
    pooled too, on a city map with no-fly zones, whose flights are not straight lines);
 6. online: the letters that appear are inserted by least surprise into the remaining route from the
    UAV's position, then the open path is refined by local search only (no kicks); the planner keeps
@@ -50,7 +50,7 @@ from uavai.planners.active_inference import (
 )
 from uavai.planners.base import check_seed, replan_inputs
 from uavai.planners.registry import planner_factory
-from uavai.routing.local_search import improve_path, improve_tour, optimise_points
+from uavai.routing import improve_path, improve_tour, optimise_points
 
 REFERENCES = ("efe", "levenshtein", "none")
 INSERTIONS = ("global", "ordered")

@@ -2,7 +2,7 @@
 simulator know only this.
 
 Routes are hotspot indices into the scenario given (depot implied at both ends, see
-:mod:`uavai.routing.tspwp`).
+:mod:`uavai.routing.problem`).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@
    completion time stays least, so the allocation balances the predicted times.
 2. **Each UAV's word** is planned by the AIn core: ``ain`` on the UAV's view (its letters, its depot).
 3. **Fleet refinement** by surprise-reducing edits between words: the fleet local search of
-   :func:`uavai.routing.fleet_search.improve_fleet` (relocate, swap*, 2-opt*, ruin and recreate) on
+   :func:`uavai.routing.fleet.search.improve_fleet` (relocate, swap*, 2-opt*, ruin and recreate) on
    the world model's predicted edge times, i.e. on the predicted completion times of the words, whose
    largest is the predicted makespan (``kicks``, default N).
 4. **Online**: a letter that appears goes to the UAV whose plan's expected surprise (its predicted
@@ -41,7 +41,7 @@ from uavai.planners.active_inference import insertion_surprise, predicted_time_c
 from uavai.planners.base import check_seed
 from uavai.planners.fleet import FleetComposite, check_assign, check_depots
 from uavai.planners.registry import planner_factory
-from uavai.routing.fleet_search import improve_fleet
+from uavai.routing import improve_fleet
 
 
 def surprise_1d(mu: float, var: float, pref_var: float) -> float:

@@ -1,6 +1,6 @@
 """``fleet-optimizer``: the fleet TSPWP optimizer as a fleet planner (docs/fleet.md).
 
-``plan_fleet`` solves the fleet problem (:func:`uavai.routing.fleet.solve_fleet`, ``default``: exact for
+``plan_fleet`` solves the fleet problem (:func:`uavai.routing.solve_fleet`, ``default``: exact for
 N <= 10 and K <= 3, else our heuristic): least makespan, then the per-UAV prize step. ``assign`` gives a
 hotspot that appears to the UAV whose remaining mission would end earliest with it (its completion
 time after the cheapest insertion, flight plus hover, plus ``ready_s`` in flight: the makespan grows
@@ -19,9 +19,7 @@ from uavai.network.scenario import Scenario
 from uavai.planners.base import check_seed
 from uavai.planners.fleet import FleetComposite, check_assign, check_depots
 from uavai.planners.registry import planner_factory
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.fleet_solvers import solve_fleet
-from uavai.routing.tspwp import Problem
+from uavai.routing import FleetProblem, Problem, solve_fleet
 
 
 def remaining_time_s(scenario: Scenario, start: np.ndarray, route: np.ndarray, depot: np.ndarray) -> float:

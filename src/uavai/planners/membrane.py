@@ -188,7 +188,7 @@ def guarded_call(method: str, what: str, fn: Callable, *args: Any, timeout_s: fl
 def route_of(method: str, what: str, value: Any) -> np.ndarray:
     """A plug-in's returned route as uavai's own int64 array; anything but a 1-D sequence of integer
     hotspot indices is one :class:`PlannerError` naming the plug-in (the indices themselves are
-    checked by :func:`uavai.routing.tspwp.validate_route`)."""
+    checked by :func:`uavai.routing.problem.validate_route`)."""
     def bad(why: str) -> PlannerError:
         shown = type(value).__name__ if value is None or isinstance(value, str | bytes | dict) else \
             f"{type(value).__name__} {repr(value)[:60]}"

@@ -16,8 +16,8 @@ import numpy as np
 from uavai.network.scenario import Scenario
 from uavai.planners.base import PlannerError
 from uavai.planners.registry import planner_factory
-from uavai.routing.solvers import solve, solvers
-from uavai.routing.tspwp import Problem
+from uavai.routing import Problem, solve
+from uavai.routing.solvers.registry import solvers
 
 
 def _has_start() -> bool:
@@ -53,7 +53,7 @@ class OptimizerPlanner:
             return np.zeros(0, dtype=np.int64)
         if not _has_start():
             raise PlannerError("optimizer: replanning needs open-path problems (Problem.start), "
-                               "which this version of uavai.routing.tspwp does not have")
+                               "which this version of uavai.routing.problem does not have")
         full = Problem.from_scenario(scenario)
         sub = Problem(full.depot, full.centres[pending], full.prize_mbps[pending],
                       full.service_s[pending], full.speed_mps, full.weights,

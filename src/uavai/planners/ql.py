@@ -7,7 +7,7 @@ from the seed, so both planners start from the same word). It then inserts the n
 probabilistic Q-table instead of the expected surprise:
 
 - *mission nodes*: node 0 is the depot, node ``i + 1`` the scenario's hotspot ``i`` (as in
-  :class:`uavai.routing.tspwp.Problem`); each node takes the Q-values of a *proxy* letter of the table: a
+  :class:`uavai.routing.problem.Problem`); each node takes the Q-values of a *proxy* letter of the table: a
   known letter is its own proxy, a novel letter borrows its nearest known letter by centre distance
   (the depot is never a proxy of a hotspot);
 - *mission Q-matrix*: ``Q_m[i, j] = Q[proxy_i, proxy_j]``; when two different nodes share a proxy

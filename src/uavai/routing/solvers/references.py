@@ -3,7 +3,7 @@
 - ``ortools``: OR-Tools routing; profits as disjunction penalties (a skipped hotspot costs beta * R_j),
   guided local search under a time limit (``time_limit_s``, default 1 s): not repeatable exactly.
 - ``elkai``: LKH-3 through elkai (TSP only: then the prize-collecting step of
-  :mod:`uavai.routing.prize`; an open path from ``Problem.start`` is posed as an asymmetric TSP with
+  :mod:`uavai.routing.prize.step`; an open path from ``Problem.start`` is posed as an asymmetric TSP with
   the start and the depot merged into one node); repeatable (LKH's fixed default seed, ``runs``
   default 1). Its licence is for non-commercial use only.
 - ``pyvrp``: PyVRP's native prize collecting (optional clients with prizes), ``seed`` and an iteration
@@ -15,7 +15,7 @@
 Costs handed to the integer solvers are scaled: 1 unit = 0.001 of the eq. 2 objective (alpha * metres
 for an arc, 1000 beta R_j for a prize); durations in centiseconds, rounded up so that a route they
 accept fits the budget. Every route comes back through the one validator in
-:func:`uavai.routing.solvers.solve`.
+:func:`uavai.routing.solvers.registry.solve`.
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ import math
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing.heuristics import reorder
-from uavai.routing.prize import extended_dist_m, prize_collect
-from uavai.routing.tspwp import Problem
+from uavai.routing.prize.step import extended_dist_m, prize_collect
+from uavai.routing.problem import Problem
+from uavai.routing.tsp.tour import reorder
 
 
 def has_module(name: str) -> bool:
@@ -118,7 +118,7 @@ def solve_elkai(problem: Problem, seed: int = 0, *, runs: int = 1) -> np.ndarray
     n = problem.n
     has_start = problem.start is not None
     if n < 3:
-        from uavai.routing.exact import solve_exact
+        from uavai.routing.solvers.exact import solve_exact
         return solve_exact(problem)
     d = extended_dist_m(problem)
     unit = max(0.01, float(d.max()) / 1e6)       # centimetres; coarser for huge areas (LKH: int costs)
@@ -194,7 +194,7 @@ def solve_fast_tsp(problem: Problem, seed: int = 0, *, time_limit_s: float = 1.0
                           "distances leave no room to force the start edge; use ils or elkai")
     n = problem.n
     if n < 3:
-        from uavai.routing.exact import solve_exact
+        from uavai.routing.solvers.exact import solve_exact
         return solve_exact(problem)
     d = problem.dist_m
     scale = 65535.0 / max(float(d.max()), 1e-9) / 1.001

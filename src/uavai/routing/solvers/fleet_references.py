@@ -7,8 +7,8 @@
   ``shift_duration`` (minimise distance subject to every route within the shift), each solve under an
   equal share of ``time_limit_s`` (default 10 s, ``steps`` default 8); the best feasible routes are kept.
 
-Both serve every hotspot (the fleet problem of :mod:`uavai.routing.fleet`); the per-UAV prize step runs
-after them in :func:`uavai.routing.fleet.solve_fleet` as after ours. Not repeatable exactly (time limits).
+Both serve every hotspot (the fleet problem of :mod:`uavai.routing.fleet.problem`); the per-UAV prize
+step runs after them in :func:`uavai.routing.solve_fleet` as after ours. Not repeatable exactly (time limits).
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ import warnings
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing.fleet import FleetProblem, route_times_s
-from uavai.routing.references import ortools_search_parameters
+from uavai.routing.fleet.problem import FleetProblem, route_times_s
+from uavai.routing.solvers.references import ortools_search_parameters
 
 #: OR-Tools: weight of the span (centiseconds) against the arc cost (alpha * metres).
 SPAN_COEFFICIENT = 1000

@@ -1,11 +1,11 @@
 """Our fleet heuristic ``ils``: least makespan for K UAVs (docs/fleet.md).
 
 Works on any symmetric matrix of edge times over K depots and N hotspots whose sums along a closed route
-are that UAV's completion time (:attr:`uavai.routing.fleet.FleetProblem.time_cost`, or a planner's
+are that UAV's completion time (:attr:`uavai.routing.fleet.problem.FleetProblem.time_cost`, or a planner's
 predicted times), so learned planners reuse it (:func:`improve_fleet`).
 
 1. Construction. Shared depot: route first, cluster second: one tour over every hotspot (our single-UAV
-   local search, :func:`uavai.routing.local_search.improve_tour`), cut into K consecutive pieces by an
+   local search, :func:`uavai.routing.kernels.local_search.improve_tour`), cut into K consecutive pieces by an
    exact split of least makespan, over every rotation and both directions of the tour. Own depots:
    greedy insertion, each hotspot (in tour order) where the resulting makespan is least.
 2. Local search on the makespan: inter-route moves between the critical (last to return) UAV and each
@@ -27,9 +27,8 @@ import numpy as np
 
 from uavai.errors import SolverError
 from uavai.jit import njit
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
-from uavai.routing.tour_arrays import _keep_three
+from uavai.routing.kernels.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
+from uavai.routing.kernels.tour_arrays import _keep_three
 
 _EPS = 1e-9
 #: Record-to-record acceptance: a kicked solution within this fraction of the best makespan becomes the
@@ -510,38 +509,3 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
 
 def _cost_py(c: np.ndarray, dep: int, nodes: np.ndarray, m: int) -> float:
     return float(_cost(c, dep, nodes, m))
-
-
-# -------------------------------------------------------------------------------------------- solvers
-def solve_fleet_ils(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None,
-                    accept: float = ACCEPT, stall: int | None = None) -> list[np.ndarray]:
-    """Our heuristic (module docstring); one UAV: the single-UAV ``default`` solver exactly.
-
-    Default: up to :func:`default_fleet_kicks` kicks, stopped by :func:`default_fleet_stall`; with
-    ``kicks`` given, exactly that many (``stall`` 0) unless ``stall`` is given too."""
-    if fp.k == 1:
-        from uavai.routing.solvers import solve
-
-        return [solve(fp.uav_problem(0), "default", seed=seed).route]
-    if stall is None:
-        stall = default_fleet_stall(fp.n, fp.k) if kicks is None else 0
-    kicks = default_fleet_kicks(fp.n, fp.k) if kicks is None else kicks
-    if isinstance(kicks, bool) or not isinstance(kicks, int | np.integer) or kicks < 0:
-        raise SolverError(f"ils: expected kicks an integer >= 0, got {kicks!r}")
-    if isinstance(stall, bool) or not isinstance(stall, int | np.integer) or stall < 0:
-        raise SolverError(f"ils: expected stall an integer >= 0, got {stall!r}")
-    c = fp.time_cost
-    deps = np.arange(fp.k, dtype=np.int64)
-    routes = construct(c, deps, np.arange(fp.k, fp.k + fp.n, dtype=np.int64))
-    routes = improve_fleet(c, deps, routes, kicks=int(kicks), seed=seed, accept=float(accept),
-                           stall=int(stall))
-    return [r - fp.k for r in routes]
-
-
-def solve_fleet_default(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None) -> list[np.ndarray]:
-    """``exact`` for N <= 10 and K <= 3 (K > 1), else ``ils``; one UAV: the single-UAV default."""
-    from uavai.routing.fleet_exact import MAX_EXACT_K, MAX_EXACT_N, solve_fleet_exact
-
-    if 1 < fp.k <= MAX_EXACT_K and fp.n <= MAX_EXACT_N:
-        return solve_fleet_exact(fp, seed)
-    return solve_fleet_ils(fp, seed, kicks=kicks)

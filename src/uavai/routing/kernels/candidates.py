@@ -2,7 +2,7 @@
 
 ``alpha_candidates(xy, near, k=5, *, special=0, iterations=None) -> Candidates``
     ``xy`` float64[n, 2] points, ``near`` int64[n, m] their nearest other points, nearest first (the
-    k-d tree's lists of :func:`uavai.routing.local_search.neighbour_lists_xy`). Returns the ``k``
+    k-d tree's lists of :func:`uavai.routing.kernels.local_search.neighbour_lists_xy`). Returns the ``k``
     alpha-nearest other nodes of every node (ties: by the pi-transformed distance, then by id), their
     alpha values, the node penalties ``pi`` and the lower bound of the best 1-tree.
 

@@ -1,8 +1,8 @@
 """The LK step of the compiled local search (numba): a Lin-Kernighan chain whose basis move is a
 sequential 3-opt move evaluated from tour positions (docs/optimizer.md, fourth round), with its
 bookkeeping - the edges a chain may not remove again, the application of a 3-opt move and the closing
-of a chain with a gain. Called by :mod:`uavai.routing.local_search` in place of Or-3opt from
-``LK_FROM`` nodes on (:mod:`uavai.routing.heuristics`).
+of a chain with a gain. Called by :mod:`uavai.routing.kernels.local_search` in place of Or-3opt from
+``LK_FROM`` nodes on (:mod:`uavai.routing.solvers.heuristics`).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.tour_arrays import _EPS, _c, _is_fixed, _move2, _push, _wrap
+from uavai.routing.kernels.tour_arrays import _EPS, _c, _is_fixed, _move2, _push, _wrap
 
 
 @njit(cache=True)

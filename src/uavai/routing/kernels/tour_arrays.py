@@ -3,8 +3,9 @@ edge (from a table or from the points), and the moves that change a tour in plac
 reversals, 2-opt and segment moves - each recording the positions it writes in a journal (``jr``, ``jn``)
 so that a rejected kick is undone; the queue of active nodes (don't-look bits).
 
-Shared by :mod:`uavai.routing.local_search` (2-opt, Or-opt, Or-3opt, the kicks) and
-:mod:`uavai.routing.lk` (the LK step); :mod:`uavai.routing.prize_search` draws from the same generator.
+Shared by :mod:`uavai.routing.kernels.local_search` (2-opt, Or-opt, Or-3opt, the kicks) and
+:mod:`uavai.routing.kernels.lk` (the LK step); :mod:`uavai.routing.prize.search` draws from the same
+generator.
 """
 
 from __future__ import annotations

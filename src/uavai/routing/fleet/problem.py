@@ -4,13 +4,13 @@ UAV k flies the closed route depot_k -> its hotspots -> depot_k. The routes are 
 none of them is *skipped*. The mission's completion time is the **makespan**, the return of the last
 UAV: max over k of (length_k / v + hover time of its hotspots). Total flight distance and total
 sum-rate are reported beside it, and each UAV's route keeps the single-UAV figures of paper eq. 2
-(:func:`uavai.routing.tspwp.route_metrics` on that UAV's problem).
+(:func:`uavai.routing.problem.route_metrics` on that UAV's problem).
 
 The fleet solvers minimise the makespan over routes that serve every hotspot (ties: the total
 distance); then each UAV's route goes through the single-UAV prize-collecting step
-(:func:`uavai.routing.prize.prize_collect`: eq. 2's drop rule and, with ``TSPWPParams.budget_s``, the
+(:func:`uavai.routing.prize.step.prize_collect`: eq. 2's drop rule and, with ``TSPWPParams.budget_s``, the
 completion-time budget, a deadline per UAV). With one UAV, ``default`` and ``ils`` are exactly the
-single-UAV ``default`` solver. The solvers: :mod:`uavai.routing.fleet_solvers`.
+single-UAV ``default`` solver. The solvers: :mod:`uavai.routing.solvers.fleet`.
 """
 
 from __future__ import annotations
@@ -25,9 +25,7 @@ from uavai.errors import RouteError
 from uavai.network.fleet import Fleet
 from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
-from uavai.routing.heuristics import reorder
-from uavai.routing.prize import extended_dist_m, prize_collect
-from uavai.routing.tspwp import Problem, RouteMetrics, check_dense, route_metrics, validate_route
+from uavai.routing.problem import Problem, RouteMetrics, check_dense, route_metrics, validate_route
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,24 +156,4 @@ def route_times_s(fp: FleetProblem, routes: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-def prize_step(fp: FleetProblem, routes: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """The single-UAV prize-collecting step on each UAV's route (drop rule of eq. 2; the budget per UAV),
-    re-ordering with local search after each change. Hotspots it drops are skipped."""
-    p = fp.problem
-    out = []
-    for j, r in enumerate(routes):
-        r = np.asarray(r, dtype=np.int64)
-        if len(r) == 0:
-            out.append(r)
-            continue
-        sub = Problem(fp.depots[j], p.centres[r], p.prize_mbps[r], p.service_s[r], p.speed_mps, p.weights)
-        d = extended_dist_m(sub)
-
-        def reoptimise(x: np.ndarray, d: np.ndarray = d, m: int = len(r)) -> np.ndarray:
-            return reorder(d, x, m, kicks=0, seed=0, neighbours=10, or_opt=True, has_start=False)
-
-        out.append(r[prize_collect(sub, np.arange(len(r)), reoptimise)])
-    return out
-
-
-__all__ = ["FleetMetrics", "FleetProblem", "fleet_metrics", "prize_step", "route_times_s", "validate_routes"]
+__all__ = ["FleetMetrics", "FleetProblem", "fleet_metrics", "route_times_s", "validate_routes"]

@@ -13,14 +13,14 @@ A TSP tour over every hotspot is the starting point; then, in turn:
 4. when anything changed, the route is re-optimised by the caller's ``reoptimise`` and the step
    repeats (at most ``max_rounds`` times);
 5. with ``perturbations`` > 0 under a budget: the compiled iterated search of
-   :mod:`uavai.routing.prize_search` (drop / add / swap with 2-opt and Or-opt in between, that many
-   ruin-and-recreate rounds; from :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize_large`, the
+   :mod:`uavai.routing.prize.search` (drop / add / swap with 2-opt and Or-opt in between, that many
+   ruin-and-recreate rounds; from :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize.large`, the
    same search on neighbour lists), then the caller's ``polish``;
 6. the result is never worse on eq. 2 than the empty route (when no hotspot is required) or than the
    starting tour over every hotspot (when that fits the budget): one-at-a-time drops cannot give up a
    far-away cluster of low prizes whose members each cost little detour.
 
-The moves run compiled (:mod:`uavai.routing.prize_moves`) or, when the kernels are interpreted
+The moves run compiled (:mod:`uavai.routing.prize.moves`) or, when the kernels are interpreted
 (:mod:`uavai.jit`, a small one-off command), vectorised with NumPy: the same routes either way.
 Every accepted change lowers the eq. 2 objective, so the step terminates; ``detour_j`` is
 c(prev, j) + c(j, next) - c(prev, next) on the route's open path origin -> route -> depot.
@@ -33,10 +33,10 @@ from collections.abc import Callable
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing import prize_moves
-from uavai.routing.prize_large import search_route_large
-from uavai.routing.prize_search import search_route
-from uavai.routing.tspwp import Problem, not_in, objective, within_budget
+from uavai.routing.prize import moves as prize_moves
+from uavai.routing.prize.large import search_route_large
+from uavai.routing.prize.search import search_route
+from uavai.routing.problem import Problem, not_in, objective, within_budget
 
 _EPS = 1e-12
 
@@ -215,7 +215,7 @@ def _swap_vectorised(problem: Problem, pts: np.ndarray, route: np.ndarray,
     return route
 
 
-# ---- the moves: compiled (uavai.routing.prize_moves, the same routes) ---------------------------
+# ---- the moves: compiled (uavai.routing.prize.moves, the same routes) ---------------------------
 
 def _ints(route: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(route, dtype=np.int64)
@@ -232,7 +232,7 @@ def _arrays(problem: Problem) -> tuple[np.ndarray, np.ndarray, float, bool]:
 def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
     if not prize_moves.COMPILED:
         return _fit_budget_vectorised(problem, pts, route, required)
-    """Step 1 (compiled: :func:`uavai.routing.prize_moves.fit_budget`)."""
+    """Step 1 (compiled: :func:`uavai.routing.prize.moves.fit_budget`)."""
     prize, service, budget, has_budget = _arrays(problem)
     if not has_budget:
         return route
@@ -247,7 +247,7 @@ def _fit_budget(problem: Problem, pts: np.ndarray, route: np.ndarray, required: 
 def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
     if not prize_moves.COMPILED:
         return _drop_vectorised(problem, pts, route, required)
-    """Step 2 (compiled: :func:`uavai.routing.prize_moves.drop`)."""
+    """Step 2 (compiled: :func:`uavai.routing.prize.moves.drop`)."""
     w = problem.weights
     return prize_moves.drop(pts, _ints(route), required, _arrays(problem)[0], float(w.alpha), float(w.beta),
                             problem.n)
@@ -256,7 +256,7 @@ def _drop(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.nda
 def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
     if not prize_moves.COMPILED:
         return _add_vectorised(problem, pts, route)
-    """Step 3, add (compiled: :func:`uavai.routing.prize_moves.add`)."""
+    """Step 3, add (compiled: :func:`uavai.routing.prize.moves.add`)."""
     w = problem.weights
     prize, service, budget, has_budget = _arrays(problem)
     return prize_moves.add(pts, _ints(route), prize, service, budget, has_budget,
@@ -266,7 +266,7 @@ def _add(problem: Problem, pts: np.ndarray, route: np.ndarray) -> np.ndarray:
 def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.ndarray) -> np.ndarray:
     if not prize_moves.COMPILED:
         return _swap_vectorised(problem, pts, route, required)
-    """Step 3, swap (compiled: :func:`uavai.routing.prize_moves.swap`): the R part and the detours
+    """Step 3, swap (compiled: :func:`uavai.routing.prize.moves.swap`): the R part and the detours
     exact for the current order."""
     w = problem.weights
     prize, service, budget, has_budget = _arrays(problem)
@@ -276,11 +276,11 @@ def _swap(problem: Problem, pts: np.ndarray, route: np.ndarray, required: np.nda
 
 def prize_rounds(n: int) -> int:
     """Ruin-and-recreate rounds of the prize search for ``n`` hotspots under a budget. Below
-    :data:`LARGE_FROM` (:func:`uavai.routing.prize_search.search_route`): ROUNDS_BASE +
+    :data:`LARGE_FROM` (:func:`uavai.routing.prize.search.search_route`): ROUNDS_BASE +
     ROUNDS_PER_HOTSPOT n up to ROUNDS_FULL_N hotspots (tuned with benchmarks/prize.py; docs/optimizer.md;
     more rounds found no better route on three instances of 100 hotspots, 100 N neither), then falling
     as 1 / n^2 (a round's local search costs about n^2). From :data:`LARGE_FROM`
-    (:func:`uavai.routing.prize_large.search_route_large`, a round costs about n K):
+    (:func:`uavai.routing.prize.large.search_route_large`, a round costs about n K):
     LARGE_ROUNDS_PER_HOTSPOT n up to LARGE_ROUNDS_FULL_N hotspots, then falling as 1 / n (about
     the same CPU seconds at any n; at 1000 hotspots more rounds found no better route)."""
     if n >= LARGE_FROM:
@@ -297,8 +297,8 @@ ROUNDS_BASE = 200
 ROUNDS_PER_HOTSPOT = 6
 ROUNDS_FULL_N = 100
 LARGE_FROM = 200
-"""From this many hotspots the prize search is :mod:`uavai.routing.prize_large` (neighbour lists, no
-(N + 2)^2 matrix); below it :mod:`uavai.routing.prize_search` (full scans on the matrix, about N^2 per
+"""From this many hotspots the prize search is :mod:`uavai.routing.prize.large` (neighbour lists, no
+(N + 2)^2 matrix); below it :mod:`uavai.routing.prize.search` (full scans on the matrix, about N^2 per
 move), whose routes are unchanged."""
 LARGE_ROUNDS_PER_HOTSPOT = 10
 LARGE_ROUNDS_FULL_N = 500
@@ -308,8 +308,8 @@ def _search(problem: Problem, route: np.ndarray, required: np.ndarray,
             polish: Callable[[np.ndarray], np.ndarray] | None,
             reorder: Callable[[np.ndarray], np.ndarray] | None, rounds: int, seed: int,
             deadline: float | None) -> np.ndarray:
-    """The compiled iterated search under the budget (:mod:`uavai.routing.prize_search`; from
-    :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize_large`), then the
+    """The compiled iterated search under the budget (:mod:`uavai.routing.prize.search`; from
+    :data:`LARGE_FROM` hotspots :mod:`uavai.routing.prize.large`), then the
     caller's ``polish`` (re-order, then add) when it lowers eq. 2 and fits; then ``reorder`` (the
     caller's ILS) on the best route: when its order is shorter, a quarter of the rounds again from it
     (2-opt and Or-opt alone can stop in a longer order, and the budget saved may fit a hotspot more).

@@ -1,8 +1,8 @@
 """Prize collecting under a completion-time budget at large N (paper eq. 2; docs/optimizer.md, "The
 prize-collecting step", "At scale"), compiled with numba, on neighbour lists instead of full scans.
 
-The same search as :mod:`uavai.routing.prize_search` (an open path origin -> hotspots -> depot over the
-extended nodes of :func:`uavai.routing.prize.extended_points`: 0 the depot, 1..N the hotspots, N + 1 the
+The same search as :mod:`uavai.routing.prize.search` (an open path origin -> hotspots -> depot over the
+extended nodes of :func:`uavai.routing.prize.step.extended_points`: 0 the depot, 1..N the hotspots, N + 1 the
 origin; cost = alpha * km + beta * (prizes skipped)), but every move looks only at the K nearest nodes
 of a node (k-d tree, :func:`neighbour_lists`) and distances come from the points: no (N + 2)^2 matrix,
 a move costs about N K instead of N^2.
@@ -22,7 +22,7 @@ consecutive visited non-required hotspots; remove a random visited hotspot and u
 of its visited neighbours (a local region); or put a random skipped hotspot and up to 3 of its skipped
 neighbours in and drop back to the budget (least prize per second saved, the newcomers last). The
 acceptance, restarts and random numbers (splitmix64 from ``seed``) are those of
-:mod:`uavai.routing.prize_search`: the same seed gives the same path.
+:mod:`uavai.routing.prize.search`: the same seed gives the same path.
 """
 
 from __future__ import annotations
@@ -32,8 +32,8 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.prize_search import _ACCEPT, _accept_round, _randint, _recreate_criterion
-from uavai.routing.tour_arrays import _keep_three
+from uavai.routing.kernels.tour_arrays import _keep_three
+from uavai.routing.prize.search import _ACCEPT, _accept_round, _randint, _recreate_criterion
 
 _EPS = 1e-9
 NEIGHBOURS = 12

@@ -1,7 +1,7 @@
-"""The greedy moves of the prize-collecting step, compiled (:func:`uavai.routing.prize.prize_collect`).
+"""The greedy moves of the prize-collecting step, compiled (:func:`uavai.routing.prize.step.prize_collect`).
 
-Budget, drop, add and swap (docs/model.md §2; the rules are in :mod:`uavai.routing.prize`) on the
-open path origin -> route -> depot, nodes numbered as :func:`uavai.routing.prize.extended_points`
+Budget, drop, add and swap (docs/model.md §2; the rules are in :mod:`uavai.routing.prize.step`) on the
+open path origin -> route -> depot, nodes numbered as :func:`uavai.routing.prize.step.extended_points`
 (0 the depot, 1..N the hotspots, N + 1 the origin). Each kernel takes the hotspot indices of a route
 and returns the new route; they do the same floating-point operations in the same order as NumPy
 would on the whole arrays (distances sqrt(dx dx + dy dy), NumPy's pairwise summation of a route's
@@ -17,11 +17,11 @@ import numpy as np
 
 from uavai.jit import interpreting, njit
 
-#: Whether these kernels are compiled (else :mod:`uavai.routing.prize` runs its vectorised moves: the
+#: Whether these kernels are compiled (else :mod:`uavai.routing.prize.step` runs its vectorised moves: the
 #: interpreter is much faster on whole arrays than on these loops).
 COMPILED = not interpreting()
 EPS = 1e-12
-#: Slack of every budget comparison (s), as in :func:`uavai.routing.tspwp.within_budget`.
+#: Slack of every budget comparison (s), as in :func:`uavai.routing.problem.within_budget`.
 BUDGET_TOL = 1e-9
 #: No swap is tried when (skipped hotspots) x (route length) exceeds this (the vectorised version's
 #: memory bound; kept so that the routes stay the same).

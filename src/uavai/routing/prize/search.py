@@ -2,9 +2,9 @@
 "The prize-collecting step"), compiled with numba.
 
 The state is an open path origin -> hotspots -> depot over the extended nodes of
-:func:`uavai.routing.prize.extended_points` (0 the depot, 1..N the hotspots, N + 1 the origin: the start,
+:func:`uavai.routing.prize.step.extended_points` (0 the depot, 1..N the hotspots, N + 1 the origin: the start,
 or the depot again for a closed tour). Cost = alpha * km + beta * (prizes skipped): eq. 2 up to a constant.
-Distances: the (N + 2)^2 matrix of :func:`uavai.routing.prize.extended_dist_m` (the caller bounds N).
+Distances: the (N + 2)^2 matrix of :func:`uavai.routing.prize.step.extended_dist_m` (the caller bounds N).
 
 Local search, until no move improves (each accepted move lowers the cost and keeps the budget):
 
@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from uavai.jit import njit
-from uavai.routing.tour_arrays import _keep_three, _next_random
+from uavai.routing.kernels.tour_arrays import _keep_three, _next_random
 
 _EPS = 1e-9
 _GAMMAS = np.array([0.0, 0.5, 1.0, 1.0, 1.5])

@@ -18,10 +18,10 @@ import numpy as np
 from uavai.errors import SolverError
 from uavai.jit import interpreting
 from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
-from uavai.routing import references as _refs
-from uavai.routing.exact import MAX_EXACT, solve_exact
-from uavai.routing.heuristics import solve_ils, solve_two_opt
-from uavai.routing.tspwp import Problem, RouteMetrics, not_in, route_metrics, validate_route, within_budget
+from uavai.routing.problem import Problem, RouteMetrics, not_in, route_metrics, validate_route, within_budget
+from uavai.routing.solvers import references as _refs
+from uavai.routing.solvers.exact import MAX_EXACT, solve_exact
+from uavai.routing.solvers.heuristics import solve_ils, solve_two_opt
 
 SolverFn = Callable[..., np.ndarray]
 

@@ -1,6 +1,6 @@
 """Exact fleet TSPWP for small cases: least makespan over every partition of the hotspots (docs/fleet.md).
 
-For each UAV k, Held-Karp (:func:`uavai.routing.exact.held_karp`) gives the shortest closed tour
+For each UAV k, Held-Karp (:func:`uavai.routing.kernels.held_karp.held_karp`) gives the shortest closed tour
 depot_k -> S -> depot_k of every subset S, hence its completion time T_k(S) = tour / v + hover(S).
 A DP over subsets then splits the hotspots among the UAVs:
 F_k(M) = min over S subset of M of max(F_{k-1}(M \\ S), T_k(S)), ties broken by the total distance.
@@ -13,8 +13,8 @@ import numpy as np
 
 from uavai.errors import SolverError
 from uavai.jit import njit
-from uavai.routing.exact import held_karp, unwind
-from uavai.routing.fleet import FleetProblem
+from uavai.routing.fleet.problem import FleetProblem
+from uavai.routing.kernels.held_karp import held_karp, unwind
 
 MAX_EXACT_N = 10
 MAX_EXACT_K = 3

@@ -43,9 +43,9 @@ import numpy as np
 
 from uavai.errors import SolverError
 from uavai.jit import njit
-from uavai.routing.candidates import ALPHA_K, POOL, alpha_candidates
-from uavai.routing.lk import _lk3opt
-from uavai.routing.tour_arrays import (
+from uavai.routing.kernels.candidates import ALPHA_K, POOL, alpha_candidates
+from uavai.routing.kernels.lk import _lk3opt
+from uavai.routing.kernels.tour_arrays import (
     _EPS,
     _c,
     _is_fixed,
@@ -63,7 +63,7 @@ __all__ = ["CANDIDATES", "KICKS", "improve_path", "improve_tour", "nearest_neigh
 
 CANDIDATES = ("nearest", "alpha")
 """Candidate lists of :func:`optimise_points`: the K nearest points, or the 5 alpha-nearest
-(:mod:`uavai.routing.candidates`)."""
+(:mod:`uavai.routing.kernels.candidates`)."""
 
 KICKS = ("segment", "bridge")
 """Kicks of :func:`optimise_points`: two adjacent blocks swapped (A B C D -> A C B D, three edges
@@ -771,7 +771,7 @@ def _open(tour: np.ndarray, s: int, t: int) -> np.ndarray:
 
 def search_candidates(xy: np.ndarray, pool: np.ndarray, k: int = ALPHA_K) -> np.ndarray:
     """int64[n, k]: the ``k`` alpha-nearest nodes of every point
-    (:func:`uavai.routing.candidates.alpha_candidates` on the nearest-point lists ``pool``), each row
+    (:func:`uavai.routing.kernels.candidates.alpha_candidates` on the nearest-point lists ``pool``), each row
     ordered nearest first: the kernels stop scanning a list at the first candidate farther than the
     edge a move would remove."""
     cand = alpha_candidates(xy, pool, k).cand

@@ -1,24 +1,86 @@
 """Fleet solvers behind one interface (docs/fleet.md): ``solve_fleet(fleet_problem, solver, seed=...)``.
 
 Every solver is a function ``(fleet_problem, seed, **options) -> K routes``; its routes go through the one
-validator (:func:`uavai.routing.fleet.validate_routes`), then the per-UAV prize step
-(:func:`uavai.routing.fleet.prize_step`) and the budget check. Register more with :func:`register_fleet`.
+validator (:func:`uavai.routing.fleet.problem.validate_routes`), then the per-UAV prize step
+(:func:`prize_step`) and the budget check. Register more with :func:`register_fleet`.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.routing import fleet_exact, fleet_references, fleet_search
-from uavai.routing.fleet import FleetMetrics, FleetProblem, fleet_metrics, prize_step, validate_routes
-from uavai.routing.references import has_module
-from uavai.routing.solvers import checked_spec
-from uavai.routing.tspwp import not_in
+from uavai.routing.fleet import exact as fleet_exact
+from uavai.routing.fleet.problem import FleetMetrics, FleetProblem, fleet_metrics, validate_routes
+from uavai.routing.fleet.search import (
+    ACCEPT,
+    construct,
+    default_fleet_kicks,
+    default_fleet_stall,
+    improve_fleet,
+)
+from uavai.routing.prize.step import extended_dist_m, prize_collect
+from uavai.routing.problem import Problem, not_in
+from uavai.routing.solvers import fleet_references
+from uavai.routing.solvers.references import has_module
+from uavai.routing.solvers.registry import checked_spec, solve
+from uavai.routing.tsp.tour import reorder
+
+
+def prize_step(fp: FleetProblem, routes: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """The single-UAV prize-collecting step on each UAV's route (drop rule of eq. 2; the budget per UAV),
+    re-ordering with local search after each change. Hotspots it drops are skipped."""
+    p = fp.problem
+    out = []
+    for j, r in enumerate(routes):
+        r = np.asarray(r, dtype=np.int64)
+        if len(r) == 0:
+            out.append(r)
+            continue
+        sub = Problem(fp.depots[j], p.centres[r], p.prize_mbps[r], p.service_s[r], p.speed_mps, p.weights)
+        d = extended_dist_m(sub)
+
+        def reoptimise(x: np.ndarray, d: np.ndarray = d, m: int = len(r)) -> np.ndarray:
+            return reorder(d, x, m, kicks=0, seed=0, neighbours=10, or_opt=True, has_start=False)
+
+        out.append(r[prize_collect(sub, np.arange(len(r)), reoptimise)])
+    return out
+
+
+def solve_fleet_ils(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None,
+                    accept: float = ACCEPT, stall: int | None = None) -> list[np.ndarray]:
+    """Our heuristic (module docstring); one UAV: the single-UAV ``default`` solver exactly.
+
+    Default: up to :func:`default_fleet_kicks` kicks, stopped by :func:`default_fleet_stall`; with
+    ``kicks`` given, exactly that many (``stall`` 0) unless ``stall`` is given too."""
+    if fp.k == 1:
+        return [solve(fp.uav_problem(0), "default", seed=seed).route]
+    if stall is None:
+        stall = default_fleet_stall(fp.n, fp.k) if kicks is None else 0
+    kicks = default_fleet_kicks(fp.n, fp.k) if kicks is None else kicks
+    if isinstance(kicks, bool) or not isinstance(kicks, int | np.integer) or kicks < 0:
+        raise SolverError(f"ils: expected kicks an integer >= 0, got {kicks!r}")
+    if isinstance(stall, bool) or not isinstance(stall, int | np.integer) or stall < 0:
+        raise SolverError(f"ils: expected stall an integer >= 0, got {stall!r}")
+    c = fp.time_cost
+    deps = np.arange(fp.k, dtype=np.int64)
+    routes = construct(c, deps, np.arange(fp.k, fp.k + fp.n, dtype=np.int64))
+    routes = improve_fleet(c, deps, routes, kicks=int(kicks), seed=seed, accept=float(accept),
+                           stall=int(stall))
+    return [r - fp.k for r in routes]
+
+
+def solve_fleet_default(fp: FleetProblem, seed: int = 0, *, kicks: int | None = None) -> list[np.ndarray]:
+    """``exact`` for N <= 10 and K <= 3 (K > 1), else ``ils``; one UAV: the single-UAV default."""
+
+    if 1 < fp.k <= fleet_exact.MAX_EXACT_K and fp.n <= fleet_exact.MAX_EXACT_N:
+        return fleet_exact.solve_fleet_exact(fp, seed)
+    return solve_fleet_ils(fp, seed, kicks=kicks)
+
 
 FleetSolverFn = Callable[..., list[np.ndarray]]
 
@@ -82,10 +144,10 @@ def solve_fleet(fp: FleetProblem, solver: str = "default", *, seed: int = 0, **o
 register_fleet("exact", fleet_exact.solve_fleet_exact,
                f"subset DP: optimal makespan (N <= {fleet_exact.MAX_EXACT_N}, "
                f"K <= {fleet_exact.MAX_EXACT_K})")
-register_fleet("ils", fleet_search.solve_fleet_ils,
+register_fleet("ils", solve_fleet_ils,
                "split + inter-route relocate/swap*/2-opt* and intra-route local search on the makespan, "
                "ruin-and-recreate kicks")
-register_fleet("default", fleet_search.solve_fleet_default,
+register_fleet("default", solve_fleet_default,
                "exact for N <= 10 and K <= 3, else ils (one UAV: the single-UAV default)")
 register_fleet("ortools", fleet_references.solve_fleet_ortools,
                "OR-Tools routing, global span cost on time (time limit)",

@@ -1,0 +1,170 @@
+"""The tour of a route: re-ordering its hotspots by iterated local search (:mod:`uavai.routing.kernels`),
+and the rules of that search - kick cap, stall rule, when the LK step and double-bridge kicks take
+over, the candidate lists (docs/optimizer.md). On the extended nodes of a route (0 the depot, 1..n the
+hotspots, n + 1 the start of an open path): from a distance matrix (:func:`reorder`) or from the
+coordinates (:func:`reorder_points`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from uavai.routing.kernels.local_search import improve_path, improve_tour, optimise_points
+
+
+def default_kicks(n: int, lk: bool | None = None) -> int:
+    """ILS kick cap for ``n`` hotspots: :data:`KICKS_PER_NODE` n, or with the LK step (``lk``; None:
+    :func:`default_lk` of the n + 1 nodes of the closed tour) :func:`lk_kicks_per_node` n (the stall
+    rule may stop either earlier; docs/optimizer.md)."""
+    if default_lk(n + 1) if lk is None else lk:
+        return round(lk_kicks_per_node(n) * n)
+    return KICKS_PER_NODE * n
+
+
+def lk_kicks_per_node(n: int) -> float:
+    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.18, clipped to [5, 7.5] (5 up to
+    1000 nodes, 6.7 at 5000, 7.5 from about 9500), with blocks of :func:`lk_kick_block` nodes: at
+    n = 10,000 blocks of up to 100 nodes and 7.5 kicks per node gave tours 0.022 % shorter than blocks
+    of 50 and 11 per node (4 seeds, paired; 0.114 % above LKH-3 on seeds 0-1, against 0.139 %) in
+    about the same CPU, a kick of larger blocks costing more (about 330 against 230 microseconds;
+    docs/optimizer.md, sixth round)."""
+    return min(7.5, max(5.0, 5.0 * (n / 1000.0) ** 0.18))
+
+
+def lk_kick_block(n: int) -> int:
+    """Largest block of a double-bridge kick of the ILS with the LK step: 50 (n / 1000)^0.3 rounded,
+    clipped to [50, 100] (50 up to 1000 nodes, 81 at 5000, 100 from 10,000; docs/optimizer.md, sixth
+    round)."""
+    return round(min(100.0, max(50.0, 50.0 * (n / 1000.0) ** 0.3)))
+
+
+def default_lk(m: int, tour: bool = False) -> bool:
+    """Whether the ILS on a tour of ``m`` nodes uses the LK step (depth :data:`LK_DEPTH`) and
+    double-bridge kicks: from :data:`LK_FROM` nodes on; for the first tour of ``ils`` over every
+    hotspot (``tour``) from :data:`TOUR_LK_FROM` nodes."""
+    if tour and TOUR_LK_FROM is not None and m >= TOUR_LK_FROM:
+        return True
+    return LK_FROM is not None and m >= LK_FROM
+
+
+def default_stall(n: int, lk: bool | None = None) -> int:
+    """ILS stall rule: stop after this many kicks in a row without a shorter tour.
+
+    With the LK step and double-bridge kicks (``lk``; None: :func:`default_lk` of the n + 1 nodes of
+    the closed tour) 50 + n^2 / 100 (60 at n = 30, 150 at n = 100, 450 at n = 200; from about 500
+    nodes the kick cap :func:`default_kicks` stops first); with 2-opt + Or-opt and segment swaps
+    50 + n^2 / 40 (300 at n = 100).
+
+    Quadratic because a kick is local: covering the whole tour once takes about n kicks, and the
+    chance that one of them improves the best tour also falls about like 1 / n; a double bridge
+    repaired by the LK step leaves a local optimum more often than a segment swap repaired by 2-opt
+    and Or-opt, hence the smaller constant (docs/optimizer.md, "The tail at N = 100")."""
+    if default_lk(n + 1) if lk is None else lk:
+        return STALL_BASE + n * n // STALL_DIV_LK
+    return STALL_BASE + n * n // STALL_DIV
+
+
+KICKS_PER_NODE = 30
+STALL_BASE = 50
+STALL_DIV = 40
+STALL_DIV_LK = 100
+OR3OPT_FROM = 500
+"""Or-3opt moves from this many nodes on (they cost 1.5-2x per kick; measured to pay at N = 1000,
+not at N = 100)."""
+LK_FROM: int | None = 500
+"""From this many nodes the ILS's local search is the LK step with a sequential 3-opt basis move
+(``optimise_points(lk_depth=LK_DEPTH)``, in place of Or-3opt) and its kicks double bridges
+(``kick="bridge"``), with :func:`lk_kicks_per_node` kicks per node (measured better at equal CPU at
+500, 1000 and 10,000 nodes; docs/optimizer.md, fourth round). None: never. The first tour of ``ils``
+(over every hotspot, from the greedy start) uses it from :data:`TOUR_LK_FROM` nodes."""
+TOUR_LK_FROM: int | None = 8
+"""From this many nodes the first tour of ``ils`` (over every hotspot) is searched with the LK step and
+double-bridge kicks, its stall rule :func:`default_stall` with ``lk``: at 100 hotspots 2-opt + Or-opt
+with segment swaps ended above 0.1 % of the best tour on 21 of 150 runs (max 3.6 %), and still on 2
+with 10,000 kicks; the LK step with double bridges on none (docs/optimizer.md, "The tail at N = 100").
+The prize step's re-orders and warm starts (``initial``) keep :data:`LK_FROM`: they are short and
+called many times (in-flight replanning), their CPU matters more than their tail. None: never."""
+LK_DEPTH = 25
+"""Most 3-opt basis moves in one LK chain."""
+GREEDY_TAIL = 0.3
+"""With the LK step, the last 30 % of the kicks keep a kicked tour only when it is not longer (the
+walk, at ``ACCEPT`` until then, ends in a descent from its current tour: measured shorter tours at
+1000 and 10,000 nodes, docs/optimizer.md, fifth round)."""
+ALPHA_FROM: int | None = None
+"""``candidates=None`` takes the alpha-nearness lists from this many nodes on (None: never; measured
+not to pay in the present ILS, docs/optimizer.md)."""
+
+
+def default_candidates(m: int) -> str:
+    """The candidate lists of the ILS on ``m`` nodes: ``"alpha"`` from :data:`ALPHA_FROM`, else
+    ``"nearest"``."""
+    return "alpha" if ALPHA_FROM is not None and m >= ALPHA_FROM else "nearest"
+"""Kick cap (:func:`default_kicks`) and stall rule (:func:`default_stall`) constants, tuned with
+benchmarks/optimizer.py (docs/optimizer.md)."""
+
+
+def reorder(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, neighbours: int,
+            or_opt: bool, has_start: bool, accept: float = 0.0) -> np.ndarray:
+    """Re-order the hotspots of ``route`` by local search on the extended distances ``d``.
+
+    Closed tour depot -> route -> depot, or with a start the path start -> route -> depot with both
+    ends fixed. Node ids in ``d``: 0 depot, 1..n hotspots, n + 1 the start.
+    """
+    route = np.asarray(route, dtype=np.int64)
+    if len(route) < 2:
+        return route
+    if has_start:
+        nodes = np.concatenate([[n + 1], route + 1, [0]])
+        sub = np.ascontiguousarray(d[np.ix_(nodes, nodes)])
+        out = improve_path(sub, np.arange(len(nodes)), max_kicks=kicks, seed=seed,
+                           neighbours=neighbours, or_opt=or_opt, accept=accept)
+        return nodes[out[1:-1]] - 1
+    nodes = np.concatenate([[0], route + 1])
+    sub = np.ascontiguousarray(d[np.ix_(nodes, nodes)])
+    out = improve_tour(sub, np.arange(len(nodes)), max_kicks=kicks, seed=seed,
+                       neighbours=neighbours, or_opt=or_opt, accept=accept)
+    out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
+    return nodes[out[1:]] - 1
+
+
+def _lk_options(lk: bool | None, m: int) -> dict:
+    """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``): depth
+    :data:`LK_DEPTH`, double-bridge kicks of blocks of up to :func:`lk_kick_block` nodes, the last
+    :data:`GREEDY_TAIL` of the kicks greedy."""
+    if default_lk(m) if lk is None else lk:
+        return {"lk_depth": LK_DEPTH, "kick": "bridge", "greedy_tail": GREEDY_TAIL,
+                "kick_block": lk_kick_block(m)}
+    return {}
+
+
+def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, stall: int, seed: int,
+                   has_start: bool, accept: float, deadline: float | None = None,
+                   candidates: str | None = None, lk: bool | None = None) -> np.ndarray:
+    """:func:`reorder` on the extended points ``pts`` (:func:`uavai.routing.prize.step.extended_points`):
+    ILS from the route's order with distances from coordinates (no matrix)."""
+    route = np.asarray(route, dtype=np.int64)
+    if len(route) < 2:
+        return route
+    time_limit = None if deadline is None else max(deadline - time.perf_counter(), 1e-6)
+    if has_start:
+        nodes = np.concatenate([[n + 1], route + 1, [0]])
+        m = len(nodes)
+        out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
+                              fixed_edge=(m - 1, 0), accept=accept, or3opt=m >= OR3OPT_FROM,
+                              time_limit_s=time_limit, candidates=candidates or default_candidates(m),
+                              **_lk_options(lk, m))
+        out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
+        if out[-1] != m - 1:
+            out[1:] = out[1:][::-1]
+        return nodes[out[1:-1]] - 1
+    nodes = np.concatenate([[0], route + 1])
+    out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
+                          seed=seed, accept=accept, or3opt=len(nodes) >= OR3OPT_FROM,
+                          time_limit_s=time_limit, candidates=candidates or default_candidates(len(nodes)),
+                          **_lk_options(lk, len(nodes)))
+    out = np.roll(out, -int(np.flatnonzero(out == 0)[0]))
+    return nodes[out[1:]] - 1
+
+
