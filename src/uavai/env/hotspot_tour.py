@@ -98,7 +98,11 @@ class HotspotTourEnv(gym.Env):
             "sum_rate_mbps": _box((m,), 0.0, VALUE_LIMIT),
             "service_s": _box((m,), 0.0, VALUE_LIMIT),
             "elapsed_s": _box((1,), 0.0, VALUE_LIMIT),
-        })
+        } | ({                                             # per slot, relative to the UAV (scaled units)
+            "offset": _box((m, 2), -2 * COORD_LIMIT, 2 * COORD_LIMIT),
+            "distance": _box((m,), 0.0, 3 * COORD_LIMIT),
+            "to_depot": _box((m,), 0.0, 3 * COORD_LIMIT),
+        } if self.normalize else {}))
         self.action_space = spaces.Discrete(m)
         self._mission: SteppedMission | None = None
         self._length_unit = self._time_unit = 1.0        # normalize: the area's side (m), T_ref (s)
@@ -307,15 +311,27 @@ class HotspotTourEnv(gym.Env):
         m = self._mission
         if self.normalize:
             length, time_ = self._length_unit, self._time_unit
+            uav = (m.pos / length).astype(np.float32)
+            hot = self._hot / np.float32(length)
+            used = len(self._ids)                    # slots a hotspot ever took; the rest stay 0
+            offset = np.zeros_like(hot)
+            offset[:used] = hot[:used] - uav
+            distance = np.zeros(len(hot), dtype=np.float32)
+            distance[:used] = np.hypot(offset[:used, 0], offset[:used, 1])
+            to_depot = np.zeros(len(hot), dtype=np.float32)
+            to_depot[:used] = np.hypot(*(self._hot[:used] - self._depot).T) / np.float32(length)
             return {
-                "uav": (m.pos / length).astype(np.float32),
+                "uav": uav,
                 "depot": self._depot / np.float32(length),
-                "hotspots": self._hot / np.float32(length),
+                "hotspots": hot,
                 "active": self._active.copy(),
                 "served": self._served.copy(),
                 "sum_rate_mbps": self._rate / np.float32(max(float(self._rate.max()), 1e-30)),
                 "service_s": self._service / np.float32(time_),
                 "elapsed_s": np.array([m.t / time_], dtype=np.float32),
+                "offset": offset,
+                "distance": distance,
+                "to_depot": to_depot,
             }
         return {
             "uav": m.pos.astype(np.float32),
