@@ -126,3 +126,43 @@ def test_the_default_size_of_a_dynamic_mission_fits_its_slots() -> None:
     assert env.n_hotspots == 9
     env.reset(seed=0)
     assert HotspotTourEnv(max_hotspots=10).n_hotspots == 10
+
+
+def test_the_normalised_observation_has_each_slot_relative_to_the_uav() -> None:
+    s = random_scenario(12, 3)
+    env = HotspotTourEnv(s, max_hotspots=15, normalize=True)
+    o, _ = env.reset(seed=0)
+    for a in (4, 0, 7):                                       # check from the depot and after moves
+        side = max(s.params.width_m, s.params.height_m)
+        off = o["hotspots"][:12] - o["uav"]
+        assert np.allclose(o["offset"][:12], off, atol=1e-6)
+        assert np.allclose(o["distance"][:12], np.hypot(*off.T), atol=1e-6)
+        assert np.allclose(o["to_depot"][:12], np.hypot(*(s.centres - s.depot).T) / side, atol=1e-6)
+        assert not o["offset"][12:].any() and not o["distance"][12:].any() and not o["to_depot"][12:].any()
+        o, *_ = env.step(a)
+    assert "distance" not in HotspotTourEnv(s, max_hotspots=15).reset(seed=0)[0]   # unscaled: as before
+
+
+def test_the_slot_features_follow_the_hotspots_when_the_scenario_is_permuted() -> None:
+    s = random_scenario(10, 4)
+    perm = np.random.default_rng(0).permutation(10)
+    env, penv = (HotspotTourEnv(x, max_hotspots=10, normalize=True) for x in (s, s.subset(perm)))
+    o, _ = env.reset(seed=0)
+    p, _ = penv.reset(seed=0)
+    for _ in range(3):
+        for key in ("hotspots", "offset", "distance", "to_depot", "service_s", "sum_rate_mbps", "served"):
+            assert np.allclose(p[key], o[key][perm], atol=1e-6), key
+        a = int(np.flatnonzero(env.action_masks())[0])
+        o, *_ = env.step(a)
+        p, *_ = penv.step(int(np.flatnonzero(perm == a)[0]))
+
+
+def test_the_slot_features_of_a_hotspot_that_appears() -> None:
+    env = DynamicMissionEnv(n_hotspots=20, max_hotspots=25, normalize=True, appear_frac=0.2)
+    o, _ = env.reset(seed=1)
+    done = False
+    while not done:
+        assert np.allclose(o["distance"], np.where(np.any(o["hotspots"] != 0, axis=1),
+                                                   np.hypot(*(o["hotspots"] - o["uav"]).T), 0), atol=1e-6)
+        o, _, done, _, _ = env.step(int(np.flatnonzero(env.action_masks())[0]))
+    assert o["hotspots"][20:].any()                          # hotspots appeared in later slots

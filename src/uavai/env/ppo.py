@@ -25,7 +25,7 @@ try:
     import torch
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
-    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
     from stable_baselines3.common.vec_env import DummyVecEnv
     from torch import nn
@@ -72,7 +72,8 @@ class SlotExtractor(BaseFeaturesExtractor):
         if "distance" not in observation_space.spaces:
             raise ValueError("SlotExtractor needs the normalised observation: HotspotTourEnv(normalize=True)")
         self.m = m
-        self.phi = nn.Sequential(nn.Linear(SLOT_FEATURES, embed), nn.ReLU(), nn.Linear(embed, embed), nn.ReLU())
+        self.phi = nn.Sequential(nn.Linear(SLOT_FEATURES, embed), nn.ReLU(),
+                                 nn.Linear(embed, embed), nn.ReLU())
         ctx = embed + GLOBAL_FEATURES
         self.rho = nn.Sequential(nn.Linear(embed + ctx, embed), nn.ReLU(), nn.Linear(embed, 1))
         self.value = nn.Sequential(nn.Linear(2 * embed + GLOBAL_FEATURES, embed), nn.ReLU())
@@ -153,17 +154,19 @@ class CpuBudget(BaseCallback):
 
 def train(n_hotspots: int, *, steps: int = 1_000_000, cpu_budget: float | None = None, seed: int = 0,
           max_hotspots: int | None = None, n_envs: int = N_ENVS, embed: int = EMBED,
-          verbose: int = 0, **ppo_kwargs: Any) -> MaskablePPO:
+          verbose: int = 0, callback: BaseCallback | None = None, **ppo_kwargs: Any) -> MaskablePPO:
     """Train the recipe's agent: at most ``steps`` transitions or ``cpu_budget`` s of this process's
-    CPU. ``ppo_kwargs`` override :data:`PPO_KWARGS`. One torch thread (small networks)."""
+    CPU (and until ``callback`` stops it). ``ppo_kwargs`` override :data:`PPO_KWARGS`. One torch
+    thread (small networks)."""
     torch.set_num_threads(1)
     start = time.process_time()
     env = make_vec_env(n_hotspots, max_hotspots=max_hotspots, n_envs=n_envs, seed=seed)
     model = MaskablePPO(SlotPolicy, env, seed=seed, device="cpu", verbose=verbose,
                         policy_kwargs={"features_extractor_kwargs": {"embed": embed}},
                         **(PPO_KWARGS | ppo_kwargs))
-    model.learn(total_timesteps=steps,
-                callback=None if cpu_budget is None else CpuBudget(cpu_budget, start))
+    callbacks = [c for c in (callback, None if cpu_budget is None else CpuBudget(cpu_budget, start)) if c]
+    model.learn(total_timesteps=steps, callback=CallbackList(callbacks) if len(callbacks) > 1
+                else (callbacks or [None])[0])
     return model
 
 
