@@ -4,7 +4,7 @@ CPU budget (docs/environment.md, "Training MaskablePPO"; history in docs/lab/202
 
 Run (the RL stack is an optional extra; the CPU-only torch wheel first)::
 
-    pip install torch==2.13.0 && pip install -e ".[rl]"
+    pip install torch --index-url https://download.pytorch.org/whl/cpu && pip install -e ".[rl]"
     python benchmarks/rl.py --hotspots 10 --cpu-budget 600 --seeds 0 1 2
 
 For each N and seed: trains on episodes drawn by the environment (``normalize=True``) until
