@@ -82,3 +82,40 @@ def test_viewer_in_headless_chromium(mission, capsys: pytest.CaptureFixture) -> 
         assert driver.execute_script("return performance.getEntriesByType('resource').length") == 0
         errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
         assert errors == []
+
+
+def test_city_viewer_in_headless_chromium(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A city's page: buildings and zones drawn (the map's pixels hold the zones' colour), the city line
+    shown, the users' LoS layer toggled by its box, no console error and no request."""
+    from selenium.webdriver.common.by import By
+
+    from uavai.viewer import draw
+
+    scenario, page = tmp_path / "city.json", tmp_path / "city.html"
+    assert main(["scenario", "--map", "city", "--hotspots", "12", "--zones", "5", "--area", "600x600",
+                 "--altitude", "40", "--out", str(scenario)]) == 0
+    assert main(["mission", str(scenario), "--method", "optimizer", "--html", str(page), "--los"]) == 0
+    capsys.readouterr()
+    zone = [int(draw.ZONE[k:k + 2], 16) for k in (1, 3, 5)]
+    los = [int(draw.LOS[k:k + 2], 16) for k in (1, 3, 5)]
+    # a copy of the map read back once (reading the page's canvas again and again is a browser warning)
+    count = """const m = document.getElementById('map'), copy = document.createElement('canvas');
+               copy.width = m.width; copy.height = m.height;
+               const g = copy.getContext('2d', {willReadFrequently: true}); g.drawImage(m, 0, 0);
+               const d = g.getImageData(0, 0, m.width, m.height).data;
+               const c = arguments[0]; let n = 0;
+               for (let i = 0; i < d.length; i += 4) {
+                 const e = Math.abs(d[i] - c[0]) + Math.abs(d[i + 1] - c[1]) + Math.abs(d[i + 2] - c[2]);
+                 if (e < 20) n++; }
+               return n;"""
+    with headless_chromium() as driver:
+        driver.get(page.resolve().as_uri())
+        assert "buildings" in driver.find_element(By.ID, "city-text").text
+        assert driver.execute_script(count, zone) > 50
+        shown = driver.execute_script(count, los)
+        assert shown > 20
+        driver.find_element(By.ID, "los").click()                       # hide the users' LoS
+        assert driver.execute_script(count, los) < shown / 4
+        assert driver.execute_script("return performance.getEntriesByType('resource').length") == 0
+        errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
+        assert errors == []

@@ -149,6 +149,9 @@ def check_inflight_options(use_filter: bool, hidden_demand: bool, open_loop: boo
               help="Count the missed hotspots by reason instead of listing them.")
 @click.option("--html", "html_path", metavar="FILE", default=None,
               help="Write the mission viewer: one self-contained HTML file (play button, slider).")
+@click.option("--los", "show_los", is_flag=True,
+              help="A city, with --animate or --html: show every user in LoS or NLoS of the UAV by the"
+                   " buildings (docs/city.md).")
 @click.option("--uavs", type=click.IntRange(1, 64), default=None, help=UAVS_HELP)
 @click.option("--plot", "png_path", metavar="FILE", default=None,
               help="With K UAVs: write a PNG of every UAV's trajectory, one colour each.")
@@ -166,7 +169,7 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
                     gif_path: str | None, frames: int, use_filter: bool, hidden_demand: bool,
                     open_loop: bool, quiet: bool, html_path: str | None, uavs: int | None,
                     png_path: str | None, plugin_timeout: float | None, prior_only: bool,
-                    learn_path: str | None) -> None:
+                    learn_path: str | None, show_los: bool = False) -> None:
     """Fly SCENARIO with METHOD, replanning at each of the file's events (docs/mission.md).
 
     With K UAVs (--uavs or the file's fleet section) METHOD's fleet planner flies them at once
@@ -195,6 +198,10 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
     if prior_only and model_path is None:
         raise ParameterError("--prior-only: needs --model (the model whose letters are forgotten)")
     scenario0, fleet, _ = load_fleet_scenario(scenario_file, uavs)
+    if show_los and ((gif_path is None and html_path is None) or is_fleet(scenario0, fleet)
+                     or not scenario0.buildings):
+        raise ParameterError("--los: one UAV's --animate or --html over a scenario with buildings"
+                             " (docs/city.md)")
     if is_fleet(scenario0, fleet):
         if learn_path is not None:
             raise ParameterError("--learn: one UAV only (a fleet's shared learning is not built yet)")
@@ -261,12 +268,12 @@ def mission_command(scenario_file: str, model_path: str | None, method: str, see
     if gif_path is not None:
         from uavai.viewer.animation import animate_mission
 
-        count = animate_mission(gif_path, scenario, result, schedule, frames=frames)
+        count = animate_mission(gif_path, scenario, result, schedule, frames=frames, show_los=show_los)
         say_wrote(gif_path, f"the mission as an animated GIF ({count} frames)")
     if html_path is not None:
         from uavai.viewer.html import write_mission_html
 
-        write_mission_html(html_path, scenario, result, schedule)
+        write_mission_html(html_path, scenario, result, schedule, show_los=show_los)
         say_wrote(html_path, "the mission viewer (open it in a browser)")
     if learn_path is not None:
         _learn(learn_path, model, scenario, schedule, result)

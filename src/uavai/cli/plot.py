@@ -17,9 +17,11 @@ from uavai.cli._output import SEED
               help="Model file for --method (not needed for optimizer).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of --method.")
 @click.option("--title", default=None, help="Title of the picture (default: hotspots and area).")
+@click.option("--los", "show_los", is_flag=True,
+              help="A city: draw every user, in LoS or NLoS of the UAV over its hotspot (docs/city.md).")
 @click.option("--out", "out", required=True, metavar="FILE", help="Picture to write: .png or .svg.")
 def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | None, model_file: str | None,
-                 seed: int, title: str | None, out: str) -> None:
+                 seed: int, title: str | None, show_los: bool, out: str) -> None:
     """Draw SCENARIO (axes in metres, depot, hotspots sized by sum-rate) and the route(s) of a plan."""
     import json
     from pathlib import Path
@@ -78,6 +80,6 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
         result = route_result(scenario, Problem.from_scenario(scenario), route, 0.0)
         trajectories.append(Trajectory(method, tuple(result["route"]), result["distance_m"],
                                        result["completion_time_s"]))
-    plot_plan(out, drawn, trajectories, title=title)
+    plot_plan(out, drawn, trajectories, title=title, show_los=show_los)
     click.echo(f"wrote {out}: {scenario.n} hotspots"
                + "".join(f"; {t.legend()}" for t in trajectories))

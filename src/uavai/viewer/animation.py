@@ -1,6 +1,8 @@
 """Animated GIF of a mission: the UAV flying its trajectory, hotspots appearing, being served and
-vanishing (paper Fig. 1), with axes in metres and a legend. Drawing only: the mission comes from
-:mod:`uavai.mission.simulator`, the per-life accounting from :mod:`uavai.viewer.timeline`.
+vanishing (paper Fig. 1), with axes in metres and a legend; a city's buildings (shaded by height) and
+no-fly zones under it, and optionally every user in LoS or NLoS of the UAV where it is at that frame.
+Drawing only: the mission comes from :mod:`uavai.mission.simulator`, the per-life accounting from
+:mod:`uavai.viewer.timeline`.
 
 Frames are drawn with matplotlib (Agg) and written as one GIF by Pillow, atomically.
 """
@@ -33,15 +35,20 @@ def frame_state(lives: Lives, t: float) -> dict[str, np.ndarray]:
 
 def animate_mission(path: str | os.PathLike, scenario: Scenario, result: MissionResult,
                     schedule: EventSchedule | None = None, *, frames: int = 40, fps: float = 8.0,
-                    size_in: float = 6.4, dpi: int = 80) -> int:
+                    size_in: float = 6.4, dpi: int = 80, show_los: bool = False) -> int:
     """Write the GIF of ``result`` to ``path``; returns the number of frames.
 
     Each frame is one instant (evenly spaced from take-off to the return; the last one is the return):
     pending hotspots are blue circles (orange: appeared during the mission), served ones green (also
     after they vanish), missed ones grey crosses; the UAV is a red triangle with its path so far. The
     title counts served, missed and pending hotspots; at the last frame served and missed are those of
-    ``uavai mission --json``.
+    ``uavai mission --json``. The path flown is the UAV's waypoints: around a city's no-fly zones, the
+    polyline it flew. ``show_los``: the scenario's users as dots, in LoS (cyan) or NLoS (dark grey) of
+    the UAV at its position of the frame, by the buildings (docs/city.md).
     """
+    if show_los and not scenario.buildings:
+        raise ParameterError("--los: the scenario has no buildings (the line of sight is the buildings';"
+                             " docs/city.md)")
     check_int("--frames:", frames, GIF_FRAMES[0], hi=GIF_FRAMES[1])
     if not (isinstance(fps, int | float) and 0 < fps <= 50):
         raise ParameterError(f"animation.fps: expected a number in (0, 50], got {fps!r}")
@@ -62,6 +69,8 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
         Line2D([], [], color=draw.UAV, lw=0.8, label="path flown"),
         Line2D([], [], ls="", marker="s", color=draw.DEPOT, label="depot"),
     ]
+    city_legend = _city_legend(scenario, show_los)
+    legend += city_legend
     fig, ax = plt.subplots(figsize=(size_in, size_in * 0.72), dpi=dpi)
     fig.subplots_adjust(left=0.1, right=0.7, bottom=0.12, top=0.9)
     c = lives.centres
@@ -71,6 +80,8 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
             tau = end if k == len(times) - 1 else float(tau)
             ax.clear()
             draw.setup_axes(ax, p.width_m, p.height_m, fontsize=7)
+            if city_legend:
+                draw.draw_city(ax, scenario, lw=0.4)
             st = frame_state(lives, tau)
             ax.scatter(c[st["pending"], 0], c[st["pending"], 1], s=18, facecolors="none",
                        edgecolors=draw.PENDING, lw=1)
@@ -80,6 +91,9 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
             ax.scatter(c[st["missed"], 0], c[st["missed"], 1], s=18, marker="x", color=draw.MISSED, lw=1)
             seen = wt <= tau
             px, py = np.interp(tau, wt, wx), np.interp(tau, wt, wy)
+            if show_los:
+                los = draw.users_los(scenario, np.array([px, py]))
+                draw.draw_users_los(ax, scenario.users.xy, los, size=1.5)
             ax.plot(np.append(wx[seen], px), np.append(wy[seen], py), color=draw.UAV, lw=0.8)
             ax.plot(*scenario.depot, marker="s", color=draw.DEPOT, ms=5)
             ax.plot(px, py, marker="^", color=draw.UAV, ms=7)
@@ -92,6 +106,21 @@ def animate_mission(path: str | os.PathLike, scenario: Scenario, result: Mission
     finally:
         plt.close(fig)
     return save_gif(path, images, fps)
+
+
+def _city_legend(scenario: Scenario, show_los: bool) -> list:
+    """The legend handles of the city layer (none for the open field), from a throw-away axes."""
+    if not (scenario.buildings or scenario.zones):
+        return []
+    plt = draw.pyplot()
+    fig, ax = plt.subplots()
+    try:
+        handles = draw.draw_city(ax, scenario)
+        if show_los:
+            handles += draw.draw_users_los(ax, np.zeros((0, 2)), np.zeros(0, dtype=bool))
+    finally:
+        plt.close(fig)
+    return handles
 
 
 #: Colours of a GIF's one palette.

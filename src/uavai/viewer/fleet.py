@@ -80,6 +80,7 @@ def plot_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: Flee
     fig, ax = plt.subplots(figsize=(9.0, 6.2), dpi=dpi)
     try:
         _setup(ax, scenario, 9)
+        city = draw.draw_city(ax, scenario)
         c = tl.centres
         if (by < 0).any():
             ax.scatter(c[by < 0, 0], c[by < 0, 1], s=18, marker="x", color="0.6", lw=1, label="not served")
@@ -91,7 +92,8 @@ def plot_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: Flee
             ax.plot(*result.depots[k], marker="s", color=col, mec="k", ms=6, ls="")
         ax.set_title(f"{result.method}: {len(result.uavs)} UAVs, {scenario.n} hotspots, makespan "
                      f"{result.makespan_s:,.0f} s, {result.distance_m:,.0f} m", fontsize=10)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False, borderaxespad=0.0)
+        ax.legend(handles=ax.get_legend_handles_labels()[0] + city, loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False, borderaxespad=0.0)
         write_with(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi, bbox_inches="tight"))
     finally:
         plt.close(fig)
@@ -119,6 +121,10 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
               Line2D([], [], ls="", marker="x", color="0.6", label="vanished")]
     legend += [Line2D([], [], color=COLOURS[k % len(COLOURS)], marker="^", mec="k", label=f"UAV {k}")
                for k in range(len(result.uavs))]
+    from uavai.viewer.animation import _city_legend
+
+    city = _city_legend(scenario, False)
+    legend += city
     # the single-UAV GIF's frame (uavai.viewer.animation): the same size, axis titles, legend beside
     fig, ax = plt.subplots(figsize=(size_in, size_in * 0.72), dpi=dpi)
     fig.subplots_adjust(left=0.1, right=0.7, bottom=0.12, top=0.9)
@@ -127,6 +133,8 @@ def animate_fleet_mission(path: str | os.PathLike, scenario: Scenario, result: F
         for tau in times:
             ax.clear()
             _setup(ax, scenario, 7)
+            if city:
+                draw.draw_city(ax, scenario, lw=0.4)
             alive = (tl.appear_s <= tau) & (tau < tl.vanish_s)
             done = (served <= tau) & (by >= 0)
             todo = alive & ~done

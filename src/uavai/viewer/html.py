@@ -1,6 +1,8 @@
 """The mission viewer: ONE self-contained HTML file (inline script, style and data; no request when it
 is opened) with the map in metres, the trajectory over time (play button and slider), the events
-marked on the map and on the time line, and the served, missed and pending counts.
+marked on the map and on the time line, and the served, missed and pending counts; a city's buildings
+(shaded by height) and no-fly zones drawn under it, and optionally every user in LoS or NLoS of the UAV
+over its hotspot (a check box toggles them; docs/city.md, "Pictures").
 
 The page (``mission_viewer.html`` beside this module, with ``__TITLE__``, ``__DATA__`` and colour
 placeholders) draws on a canvas with plain JavaScript. It records the time each animation frame took to
@@ -31,13 +33,38 @@ def _num(x: float, digits: int = 2) -> float | None:
     return round(float(x), digits) if math.isfinite(x) else None
 
 
-def mission_data(scenario: Scenario, result: MissionResult, schedule: EventSchedule | None = None
-                 ) -> dict[str, Any]:
+def city_data(scenario: Scenario, show_los: bool = False) -> dict[str, Any]:
+    """The city layer of the page: ``buildings`` (flat vertex list ``p``, height ``h``, shade ``c``,
+    ``blocks``: at least as tall as the flight altitude), ``zones`` (``p``, ``ceiling``, ``blocks``) and,
+    with ``show_los``, ``users`` [x, y, 1 in LoS / 0] with the UAV over each one's hotspot."""
+    out: dict[str, Any] = {}
+    if not (scenario.buildings or scenario.zones):
+        return out
+    h_uav = scenario.uav.altitude_m
+    heights = [b.height_m for b in scenario.buildings]
+    shades = draw.building_shade_hex(heights) if heights else []
+    out["buildings"] = [{"p": [_num(v) for v in b.footprint.ravel().tolist()], "h": _num(b.height_m, 1),
+                         "c": shades[k], "blocks": bool(b.blocks(h_uav))}
+                        for k, b in enumerate(scenario.buildings)]
+    out["zones"] = [{"p": [_num(v) for v in z.polygon.ravel().tolist()],
+                     "ceiling": None if z.ceiling_m is None else _num(z.ceiling_m, 1),
+                     "blocks": bool(z.blocks(h_uav))} for z in scenario.zones]
+    out["altitude"] = float(h_uav)
+    if show_los:
+        los = draw.users_los(scenario)
+        out["users"] = [[_num(x, 1), _num(y, 1), int(v)]
+                        for (x, y), v in zip(scenario.users.xy.tolist(), los.tolist(), strict=True)]
+    return out
+
+
+def mission_data(scenario: Scenario, result: MissionResult, schedule: EventSchedule | None = None,
+                 *, show_los: bool = False) -> dict[str, Any]:
     """The data the page embeds: area, depot, lives, the UAVs' waypoints (``uavs``: one entry per UAV,
-    label, colour, [t, x, y] rows), events and the mission's figures."""
+    label, colour, [t, x, y] rows), events, the mission's figures and the city (:func:`city_data`)."""
     lives = mission_lives(scenario, schedule, result)
     p = scenario.params
     return {
+        **city_data(scenario, show_los),
         "method": result.method,
         "width": p.width_m, "height": p.height_m,
         "depot": [float(scenario.depot[0]), float(scenario.depot[1])],
@@ -57,28 +84,36 @@ def mission_data(scenario: Scenario, result: MissionResult, schedule: EventSched
                     **({"x": _num(e.centre[0]), "y": _num(e.centre[1])} if e.kind == APPEAR else {})}
                    for e in (schedule or ())],
         "colours": {"pending": draw.PENDING, "appeared": draw.APPEARED, "served": draw.SERVED,
-                    "missed": draw.MISSED, "uav": draw.UAV, "depot": draw.DEPOT},
+                    "missed": draw.MISSED, "uav": draw.UAV, "depot": draw.DEPOT, "zone": draw.ZONE,
+                    "los": draw.LOS, "nlos": draw.NLOS},
         "kinds": {"appear": APPEAR, "disappear": DISAPPEAR, "users": USERS},
     }
 
 
 def mission_html(scenario: Scenario, result: MissionResult, schedule: EventSchedule | None = None, *,
-                 title: str | None = None) -> str:
+                 title: str | None = None, show_los: bool = False) -> str:
     """The page's text (see the module docstring)."""
-    data = mission_data(scenario, result, schedule)
+    if show_los and not scenario.buildings:
+        from uavai.errors import ParameterError
+
+        raise ParameterError("--los: the scenario has no buildings (the line of sight is the buildings';"
+                             " docs/city.md)")
+    data = mission_data(scenario, result, schedule, show_los=show_los)
     payload = json.dumps(data, allow_nan=False, separators=(",", ":")).replace("</", "<\\/")
     heading = title or f"uavai mission: {result.method}, {scenario.n} hotspots"
     text = _template().replace("__TITLE__", _escape(heading))
     for key, colour in (("__UAV__", draw.UAV), ("__APPEARED__", draw.APPEARED), ("__MISSED__", draw.MISSED),
-                        ("__PENDING__", draw.PENDING)):
+                        ("__PENDING__", draw.PENDING), ("__ZONE__", draw.ZONE), ("__LOS__", draw.LOS),
+                        ("__NLOS__", draw.NLOS)):
         text = text.replace(key, colour)
     return text.replace("__DATA__", payload)
 
 
 def write_mission_html(path: str | os.PathLike, scenario: Scenario, result: MissionResult,
-                       schedule: EventSchedule | None = None, *, title: str | None = None) -> Path:
+                       schedule: EventSchedule | None = None, *, title: str | None = None,
+                       show_los: bool = False) -> Path:
     """Write the viewer of ``result`` to ``path`` (atomically)."""
-    text = mission_html(scenario, result, schedule, title=title)
+    text = mission_html(scenario, result, schedule, title=title, show_los=show_los)
     with atomic_write(path, "w", encoding="utf-8") as fh:
         fh.write(text)
     return Path(path)
@@ -95,4 +130,4 @@ def _escape(text: str) -> str:
 
 
 
-__all__ = ["mission_data", "mission_html", "write_mission_html"]
+__all__ = ["city_data", "mission_data", "mission_html", "write_mission_html"]

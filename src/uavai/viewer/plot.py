@@ -1,7 +1,9 @@
 """A plan on its map, as a PNG or SVG file: axes in metres, the depot, hotspots sized by sum-rate, the
 visiting order (arrows, and numbers for short routes) and a legend with each route's method, distance
 and completion time. Several routes (one colour each: methods compared, or the UAVs of a fleet) can
-share one map."""
+share one map. A city's buildings (shaded by height) and no-fly zones are drawn under it, each leg as
+the polyline flown around what blocks the UAV (:mod:`uavai.network.airspace`), and optionally every
+user in LoS or NLoS of the UAV over its hotspot (docs/city.md, "Pictures")."""
 
 from __future__ import annotations
 
@@ -119,8 +121,9 @@ def _check(scenario: Scenario, trajectories: Sequence[Trajectory]) -> list[np.nd
 
 
 def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequence[Trajectory] = (), *,
-              title: str | None = None, dpi: int = 110) -> Path:
-    """Draw ``scenario`` and ``trajectories`` to ``path`` (``.png`` or ``.svg``, written atomically)."""
+              title: str | None = None, dpi: int = 110, show_los: bool = False) -> Path:
+    """Draw ``scenario`` and ``trajectories`` to ``path`` (``.png`` or ``.svg``, written atomically).
+    ``show_los``: every user as a dot, in LoS or NLoS of the UAV over its hotspot by the buildings."""
     from uavai.fileio import write_with
 
     path = Path(path)
@@ -128,6 +131,9 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
     if fmt not in FORMATS:
         raise ParameterError(f"--out: expected a .png or .svg file, got {path.name!r}")
     routes = _check(scenario, trajectories)
+    if show_los and not scenario.buildings:
+        raise ParameterError("--los: the scenario has no buildings (the line of sight is the buildings';"
+                             " docs/city.md)")
     plt = draw.pyplot()
     p = scenario.params
     rate = scenario.sum_rate_mbps
@@ -141,6 +147,9 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
             visited[r] = True
         c = scenario.centres
         handles = []
+        city = draw.draw_city(ax, scenario)             # listed after the routes in the legend
+        if show_los:
+            city += draw.draw_users_los(ax, scenario.users.xy, draw.users_los(scenario))
         shown = visited if routes else np.ones(scenario.n, dtype=bool)
         if scenario.n:
             handles.append(ax.scatter(c[shown, 0], c[shown, 1], s=sizes[shown], color=draw.PENDING,
@@ -160,6 +169,7 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
         for v in draw.size_legend_values(rmax):
             handles.append(ax.scatter([], [], s=float(draw.marker_sizes(np.array([v]), rmax, scenario.n)[0]),
                                       color=draw.PENDING, alpha=0.55, lw=0, label=f"R = {v:g} Mbit/s"))
+        handles += city
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
                   borderaxespad=0.0)
         ax.set_title(title or f"{scenario.n} hotspots, {p.width_m:g} m x {p.height_m:g} m", fontsize=10)
@@ -171,19 +181,22 @@ def plot_plan(path: str | os.PathLike, scenario: Scenario, trajectories: Sequenc
 
 def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: str, p, *, many: bool,
                 depot: tuple[float, float] | None = None):
-    """The closed path depot -> route -> depot with an arrow on every leg and, for short routes, numbers."""
+    """The closed path depot -> route -> depot, each leg the polyline flown (:func:`leg_polylines`), with
+    an arrow half-way along every leg and, for short routes, numbers."""
     home = scenario.depot if depot is None else np.asarray(depot, dtype=float)
-    pts = np.vstack([home, scenario.centres[route], home])
+    legs_xy = leg_polylines(scenario, route, home)
+    pts = np.vstack([legs_xy[0][:1], *(leg[1:] for leg in legs_xy)])
     (line,) = ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.1 if len(route) < 300 else 0.6,
                       alpha=0.9, label=label, zorder=3)
-    legs = np.diff(pts, axis=0)
-    length = np.hypot(legs[:, 0], legs[:, 1])
+    halves = [_half_way(leg) for leg in legs_xy]
+    mid = np.array([m for m, _, _ in halves]).reshape(-1, 2)
+    unit = np.array([u for _, u, _ in halves]).reshape(-1, 2)
+    length = np.array([n for _, _, n in halves])
     ok = length > 0
+    mid, unit, length = mid[ok], unit[ok], length[ok]
     if ok.any():
         side = min(p.width_m, p.height_m)
-        arrow = np.minimum(0.025 * side * (1.0 if len(route) < 200 else 0.5), 0.45 * length[ok])
-        unit = legs[ok] / length[ok, None]
-        mid = pts[:-1][ok] + legs[ok] / 2
+        arrow = np.minimum(0.025 * side * (1.0 if len(route) < 200 else 0.5), 0.45 * length)
         ax.quiver(mid[:, 0], mid[:, 1], unit[:, 0] * arrow, unit[:, 1] * arrow, color=colour, angles="xy",
                   scale_units="xy", scale=1, pivot="mid", width=0.003, headwidth=4.5, headlength=5,
                   headaxislength=4.5, zorder=4)
@@ -195,5 +208,34 @@ def _draw_route(ax, scenario: Scenario, route: np.ndarray, colour: str, label: s
     return line
 
 
-__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "plot_plan", "trajectories_from_json",
+def leg_polylines(scenario: Scenario, route: np.ndarray, home: np.ndarray) -> list[np.ndarray]:
+    """The legs home -> route -> home, each a (k, 2) polyline: the straight segment in the open field,
+    else the shortest flight around the scenario's blocking polygons (``uavai.network.airspace``)."""
+    from uavai.network.airspace import scenario_airspace
+
+    route = np.asarray(route, dtype=np.int64)
+    pts = np.vstack([home, scenario.centres[route], home])
+    space = scenario_airspace(scenario)
+    if space is None:
+        return [pts[k:k + 2] for k in range(len(pts) - 1)]
+    flights = space.flights(np.vstack([home, scenario.centres[route]]))
+    order = [0, *range(1, len(route) + 1), 0]
+    return [flights.polyline(order[k], order[k + 1]) for k in range(len(order) - 1)]
+
+
+def _half_way(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The point half-way along a polyline, the unit direction there and the polyline's length."""
+    seg = np.diff(poly, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    total = float(lengths.sum())
+    if total <= 0:
+        return poly[0], np.zeros(2), 0.0
+    k = int(np.searchsorted(np.cumsum(lengths), total / 2))
+    k = min(k, len(seg) - 1)
+    before = float(lengths[:k].sum())
+    f = (total / 2 - before) / lengths[k] if lengths[k] > 0 else 0.0
+    return poly[k] + f * seg[k], seg[k] / max(lengths[k], 1e-12), total
+
+
+__all__ = ["FORMATS", "NUMBER_UP_TO", "Trajectory", "leg_polylines", "plot_plan", "trajectories_from_json",
            "trajectory_from_json", "with_appearing"]
