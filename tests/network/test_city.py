@@ -153,3 +153,15 @@ def test_bad_city_documents_give_one_line(extra, match) -> None:
 def test_city_document_without_version_loads() -> None:
     s = scenario_from_dict({**BASE, "zones": [{"polygon": box(490, 490, 20, 20), "ceiling_m": 100}]})
     assert s.zones[0].ceiling_m == 100.0 and not s.zones[0].blocks(s.uav.altitude_m)
+
+
+def test_too_many_features_is_one_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    import uavai.network.city as city
+
+    monkeypatch.setattr(city, "MAX_FEATURES", 2)
+    doc = {**BASE, "buildings": [{"footprint": box(10 * k, 0, 5, 5), "height_m": 5} for k in range(3)]}
+    with pytest.raises(ScenarioError, match=r"^f: buildings: 3 buildings and zones; at most 2 in all"):
+        scenario_from_dict(doc, source="f")
+    with pytest.raises(ScenarioError, match="3 buildings and 0 zones; at most 2 in all"):
+        dataclasses.replace(random_scenario(2, seed=0),
+                            buildings=tuple(Building(box(10 * k, 0, 5, 5), 5.0) for k in range(3)))

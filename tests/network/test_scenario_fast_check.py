@@ -60,6 +60,14 @@ def documents() -> list[dict[str, Any]]:
     fleet = copy.deepcopy(docs[-1])
     fleet["fleet"] = {"uavs": 3, "depots": [{"x": 5.0, "y": 5.0}]}
     docs.append(fleet)
+    city = copy.deepcopy(docs[0])                 # version 2: buildings and zones (docs/city.md)
+    city["version"] = 2
+    city["channel"] = {**city.get("channel", {}), "los_source": "buildings"}
+    city["buildings"] = [{"id": "b0", "footprint": [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]], "height_m": 12.5},
+                         {"footprint": [[20.0, 0.0], [30.0, 0.0], [30.0, 10.0], [20.0, 10.0]], "height_m": 3}]
+    city["zones"] = [{"id": "z", "polygon": [[40.0, 0.0], [50.0, 0.0], [50.0, 10.0]], "ceiling_m": 80.0},
+                     {"polygon": [[60.0, 0.0], [70.0, 0.0], [70.0, 10.0]]}]
+    docs.append(city)
     return docs
 
 

@@ -31,6 +31,8 @@ from uavai.errors import ScenarioError
 
 #: Tallest building or zone ceiling accepted, m (the Burj Khalifa is 828 m).
 MAX_HEIGHT_M = 10_000.0
+#: Most buildings plus zones of one scenario (docs/limits.md): a large city's centre, checked in seconds.
+MAX_FEATURES = 200_000
 
 
 def _label(kind: str, index: int | None, ident: str | None) -> str:
@@ -144,6 +146,8 @@ class Zone:
 def as_features(buildings: Any, zones: Any) -> tuple[tuple[Building, ...], tuple[Zone, ...]]:
     """``buildings`` and ``zones`` as tuples, each item checked to be a :class:`Building` / :class:`Zone`."""
     b, z = tuple(buildings or ()), tuple(zones or ())
+    if len(b) + len(z) > MAX_FEATURES:
+        raise ScenarioError(f"{len(b):,} buildings and {len(z):,} zones; at most {MAX_FEATURES:,} in all")
     for i, item in enumerate(b):
         if not isinstance(item, Building):
             raise ScenarioError(f"building {i}: expected a Building, got {type(item).__name__}")
@@ -185,16 +189,21 @@ def check_city(depot: np.ndarray, ids: Sequence[str], centres: np.ndarray,
     if not len(centres):
         return
     points = shapely.points(np.asarray(centres, dtype=float))
-    checks = [("building", i, b, b.polygon) for i, b in enumerate(buildings)]
-    checks += [("zone", i, z, z.shape) for i, z in enumerate(zones) if z.blocks(altitude_m)]
-    for kind, i, f, poly in checks:
-        inside = shapely.covers(poly, points)
-        if inside.any():
-            k = int(np.flatnonzero(inside)[0])
-            extra = "" if kind == "building" else f" (it blocks the UAV at {altitude_m:g} m)"
-            raise ScenarioError(f"hotspot {ids[k]!r} at ({centres[k][0]:g}, {centres[k][1]:g}) is inside"
-                                f" {_label(kind, i, f.id)}{extra}")
+    checks = [("building", i, b) for i, b in enumerate(buildings)]
+    checks += [("zone", i, z) for i, z in enumerate(zones) if z.blocks(altitude_m)]
+    if not checks:
+        return
+    polys = np.empty(len(checks), dtype=object)
+    polys[:] = [f.polygon if kind == "building" else f.shape for kind, _, f in checks]
+    # (point, feature) pairs with the point in the closed polygon, from one STRtree query
+    hit_point, hit_feature = shapely.STRtree(polys).query(points, predicate="intersects")
+    if len(hit_point):
+        first = np.lexsort((hit_point, hit_feature))[0]          # the first feature, then the first hotspot
+        k, (kind, i, f) = int(hit_point[first]), checks[int(hit_feature[first])]
+        extra = "" if kind == "building" else f" (it blocks the UAV at {altitude_m:g} m)"
+        raise ScenarioError(f"hotspot {ids[k]!r} at ({centres[k][0]:g}, {centres[k][1]:g}) is inside"
+                            f" {_label(kind, i, f.id)}{extra}")
 
 
-__all__ = ["MAX_HEIGHT_M", "Building", "Zone", "as_features", "blocking_features", "blocking_polygons",
-           "check_city", "polygon_array"]
+__all__ = ["MAX_FEATURES", "MAX_HEIGHT_M", "Building", "Zone", "as_features", "blocking_features",
+           "blocking_polygons", "check_city", "polygon_array"]

@@ -131,7 +131,12 @@ def _read_city(data: dict[str, Any], source: str) -> tuple[tuple[Any, ...], tupl
     if data.get("version", CITY_FORMAT_VERSION) != CITY_FORMAT_VERSION:
         raise fail(source, ("version",), f"{show(data['version'])} has no buildings or zones; a city file"
                     f" is version {CITY_FORMAT_VERSION} (docs/city.md)")
-    from uavai.network.city import Building, Zone, polygon_array
+    from uavai.network.city import MAX_FEATURES, Building, Zone, polygon_array
+
+    count = len(data.get("buildings", ())) + len(data.get("zones", ()))
+    if count > MAX_FEATURES:
+        raise fail(source, ("buildings",), f"{count:,} buildings and zones; at most {MAX_FEATURES:,} in all"
+                    " (docs/limits.md)")
 
     def where(kind: str, i: int, item: dict[str, Any]) -> str:
         name = f" ({item['id']!r})" if "id" in item else ""
