@@ -100,6 +100,7 @@ class Airspace:
                 raise AirspaceError(f"obstacle {i}: not a simple polygon of positive area")
             polys.append(g)
         self._polys = np.array(polys, dtype=object)
+        self._boxes = np.array([g.bounds for g in polys]).reshape(-1, 4)
         self._tree = shapely.STRtree(self._polys)
         shapely.prepare(self._polys)
         corners = []
@@ -184,6 +185,8 @@ class Airspace:
         if same.any():
             lines[same] = shapely.points(a[same])
         li, pi = self._tree.query(lines)      # bounding boxes, then the exact test on prepared polygons
+        near = _segment_meets_box(a[li], b[li], self._boxes[pi])
+        li, pi = li[near], pi[near]
         hit = shapely.intersects(lines[li], self._polys[pi])
         free[li[hit]] = False
         return free
@@ -221,6 +224,26 @@ class Airspace:
         while len(self._cache) > 16:
             self._cache.popitem(last=False)
         return out
+
+
+def _segment_meets_box(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """bool (k,): whether segment a[k] -> b[k] meets the closed box (xmin, ymin, xmax, ymax) box[k]
+    (Liang-Barsky clipping): a cheap exact filter before shapely's test of the polygon inside it
+    (the tree's query pairs every segment with every box its own bounding box overlaps)."""
+    d = b - a
+    lo = np.zeros(len(a))
+    hi = np.ones(len(a))
+    ok = np.ones(len(a), dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for ax in (0, 1):
+            t0 = (box[:, ax] - a[:, ax]) / d[:, ax]
+            t1 = (box[:, ax + 2] - a[:, ax]) / d[:, ax]
+            flat = d[:, ax] == 0
+            inside = (a[:, ax] >= box[:, ax]) & (a[:, ax] <= box[:, ax + 2])
+            ok &= ~flat | inside
+            lo = np.where(flat, lo, np.maximum(lo, np.minimum(t0, t1)))
+            hi = np.where(flat, hi, np.minimum(hi, np.maximum(t0, t1)))
+    return ok & (lo <= hi + 1e-12)
 
 
 def _convex(ring: np.ndarray) -> np.ndarray:

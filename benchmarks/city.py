@@ -1,0 +1,273 @@
+"""Routes around no-fly zones (docs/city.md, "Routes around zones"): the distances' cost and exactness,
+the optimizer on them against PyVRP, the flown missions' safety, the zone-free fast path.
+
+Run: ``python benchmarks/city.py [--sections distances,check,optimizer,missions,fastpath] [--seeds 3]
+[--checks 100] [--missions 1000]``. Never part of the test suite.
+
+- ``distances``: scenarios of 200 hotspots (uniform map, 2000 m square) with 50 random no-fly zones
+  (:func:`uavai.experiments.zoned.zoned_scenario`: rectangles, triangles, L-shapes, overlapping); CPU
+  seconds (``time.process_time``, imports done before) of the whole table of flights,
+  :func:`uavai.network.airspace.scenario_flights` from a cold cache (the obstacles' graph included).
+  Target: <= 1 s.
+- ``check``: ``--checks`` random instances (1-10 obstacles, 8 points) against the independent
+  networkx check of tests/network/test_airspace.py (every pair tested one by one against the union of
+  the obstacles, networkx Dijkstra): largest difference (m).
+- ``optimizer``: on those scenarios, eq. 2 cost (alpha km + beta (R of the hotspots skipped), a
+  constant shift of eq. 2) of ``default`` against the best of a long run of ``ils`` (5 seeds, 10x
+  the kicks and stall, 4x the prize rounds) and PyVRP (20 000 iterations) given the same matrix;
+  without a budget and with a budget of half the ``default`` tour's completion time. Target: the
+  default within 0.1 % of the best.
+- ``missions``: ``--missions`` generated city missions (hypothesis: hotspots, zones, events, method,
+  seed), every planner (optimizer, ain, ain-paper, ql, and the fleet planners with two UAVs) flown by
+  the simulator; every flown segment is checked with shapely against every zone, the distance flown
+  against the polyline's length, and each planned route's length (``Problem.length_m``) against its
+  polyline's. Target: no segment in a zone, lengths equal.
+- ``fastpath``: the CPU of ``default`` on zone-free scenarios (as benchmarks/prize.py's sizes), for a
+  before / after comparison of the straight-line path (the routes themselves are pinned by
+  tests/routing/test_zone_free_unchanged.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "network"))
+
+
+def _cold() -> None:
+    from uavai.network import airspace
+
+    airspace._AIRSPACES.clear()
+
+
+def distances(seeds: int) -> list:
+    import scipy.sparse.csgraph  # noqa: F401 - imports before the clock
+    import shapely  # noqa: F401
+
+    from uavai.experiments.zoned import zoned_scenario
+    from uavai.network.airspace import scenario_airspace, scenario_flights
+
+    print("== distances: 200 hotspots, 50 zones, the whole table of flights (cold cache)")
+    out = []
+    for seed in range(seeds):
+        s = zoned_scenario(200, 50, seed)
+        _cold()
+        t = time.process_time()
+        f = scenario_flights(s)
+        dt = time.process_time() - t
+        pts = f.points
+        diff = pts[:, None, :] - pts[None, :, :]
+        euclid = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+        bent = float((f.matrix > euclid + 1e-9).mean())
+        worst = float((f.matrix / np.maximum(euclid, 1.0)).max())
+        print(f"seed {seed}: {len(s.zones)} zones, {len(scenario_airspace(s).nodes)} corners,"
+              f" {bent:.0%} of the pairs bent, longest detour x{worst:.2f}, {dt:.3f} s CPU")
+        out.append((s, dt))
+    print(f"median {statistics.median(d for _, d in out):.3f} s, max {max(d for _, d in out):.3f} s CPU"
+          f" (target <= 1 s)")
+    return out
+
+
+def check(count: int) -> None:
+    from test_airspace import free_points, random_obstacles, reference_distances
+
+    from uavai.network.airspace import Airspace
+
+    worst = 0.0
+    t = time.process_time()
+    for k in range(count):
+        rng = np.random.default_rng([k, 7])
+        polys = random_obstacles(rng, int(rng.integers(1, 11)))
+        pts = free_points(rng, polys, 8)
+        try:
+            got = Airspace(tuple(polys)).flights(pts).matrix
+        except Exception as exc:                 # walled in: the reference must say so too
+            ref = reference_distances(polys, pts)
+            assert not np.isfinite(ref).all(), exc
+            continue
+        ref = reference_distances(polys, pts)
+        worst = max(worst, float(np.abs(got - ref).max()))
+    print(f"== check: {count} random instances against networkx on an independent visibility graph:"
+          f" largest difference {worst:.2e} m ({time.process_time() - t:.1f} s CPU)")
+
+
+def _cost(problem, route) -> float:
+    from uavai.routing.tspwp import objective
+
+    return objective(problem, route) + problem.weights.beta * float(problem.prize_mbps.sum())
+
+
+def optimizer(scenarios: list) -> None:
+    from uavai.params import TSPWPParams
+    from uavai.routing.heuristics import default_kicks, default_stall
+    from uavai.routing.prize import prize_rounds
+    from uavai.routing.solvers import solve, warm_up
+    from uavai.routing.tspwp import Problem
+
+    print("== optimizer on the flights: default vs the best of a long ils run and PyVRP (same matrix)")
+    warm_up("default", 200, True)
+    worst = 0.0
+    for s, _ in scenarios:
+        full = Problem.from_scenario(s)
+        base = solve(full, "default", seed=0)
+        for label, p in (("no budget", full),
+                         ("budget 50 %", Problem.from_scenario(
+                             s, TSPWPParams(budget_s=0.5 * base.metrics.completion_time_s)))):
+            t = time.process_time()
+            d = solve(p, "default", seed=0)
+            t_d = time.process_time() - t
+            costs = {"default": _cost(p, d.route)}
+            n = p.n
+            t = time.process_time()
+            longs = [solve(p, "ils", seed=k, kicks=10 * default_kicks(n), stall=10 * default_stall(n),
+                           rounds=4 * prize_rounds(n)) for k in range(5)]
+            t_l = time.process_time() - t
+            costs["ils long"] = min(_cost(p, x.route) for x in longs)
+            t = time.process_time()
+            pv = solve(p, "pyvrp", seed=0, iterations=20_000)
+            t_p = time.process_time() - t
+            costs["pyvrp"] = _cost(p, pv.route)
+            best = min(costs.values())
+            gap = costs["default"] / best - 1
+            worst = max(worst, gap)
+            print(f"seed {s.seed} {label}: default {costs['default']:.4f} ({t_d:.2f} s), ils long"
+                  f" {costs['ils long']:.4f} ({t_l:.1f} s), pyvrp {costs['pyvrp']:.4f} ({t_p:.1f} s);"
+                  f" default's gap to the best {gap:+.3%}")
+    print(f"largest gap of default {worst:.3%} (target <= 0.1 %)")
+
+
+def _bundle():
+    from uavai.learning.demonstrations import make_demonstrations
+    from uavai.learning.qlearning import train_qtable
+    from uavai.learning.world_model import learn_world_model
+
+    demos = make_demonstrations(200, 0, workers=1, progress=False)
+    world = learn_world_model(demos, prior_samples=200)
+    q = train_qtable(demos.words, np.random.default_rng(0), letters=world.letters)
+    return SimpleNamespace(world=world, extra={"qtable": q.to_arrays()}, path="m.npz")
+
+
+METHODS = ("optimizer", "ain", "ain-paper", "ql", "fleet-optimizer", "fleet-ain", "fleet-ql")
+
+
+def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappear: int, users: int,
+                  seed: int) -> tuple[float, int]:
+    """One city mission: every flown segment outside every zone, lengths equal (AssertionError if not);
+    (largest relative length difference, segments flown)."""
+    import shapely
+
+    from uavai.experiments.zoned import zoned_mission
+    from uavai.mission.fleet import simulate_fleet
+    from uavai.mission.simulator import simulate_mission
+    from uavai.network.airspace import polyline_length_m, scenario_airspace
+    from uavai.network.city import blocking_polygons
+    from uavai.planners import make_planner
+    from uavai.routing.tspwp import Problem
+
+    s, schedule = zoned_mission(n, zones, seed, appear=appear, disappear=disappear, users=users)
+    model = None if method.endswith("optimizer") else bundle
+    planner = make_planner(method, model, seed=seed)
+    zones_union = shapely.union_all([shapely.Polygon(p) for p in blocking_polygons(s)]) \
+        if s.zones else None
+    if method.startswith("fleet-"):
+        res = simulate_fleet(s, np.array([s.depot, s.depot + 1.0]), planner, schedule)
+        flights = [u for u in res.uavs]
+    else:
+        route = np.asarray(planner.plan(s), dtype=np.int64)
+        p = Problem.from_scenario(s)
+        worst = 0.0
+        if p.flights is not None and len(route):
+            poly = p.flights.route_polyline(route + 1)
+            worst = abs(polyline_length_m(poly) - p.length_m(route)) / max(p.length_m(route), 1.0)
+            assert worst < 1e-9, (method, seed, "planned route", worst)
+        flights = [simulate_mission(s, planner, schedule)]
+    worst = 0.0
+    segs = 0
+    for r in flights:
+        wp = r.waypoints[:, 1:]
+        if len(wp) >= 2 and zones_union is not None:
+            lines = shapely.linestrings(np.stack([wp[:-1], wp[1:]], axis=1))
+            bad = shapely.intersects(lines, zones_union)
+            assert not bad.any(), (method, seed, "a segment enters a zone", wp[:-1][bad][:1])
+            segs += len(lines)
+        gap = abs(polyline_length_m(wp) - r.distance_m) / max(r.distance_m, 1.0)
+        assert gap < 1e-9, (method, seed, "distance != polyline", gap)
+        worst = max(worst, gap)
+    assert scenario_airspace(s) is not None or not s.zones
+    return worst, segs
+
+
+def missions(count: int) -> None:
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    bundle = _bundle()
+    stats = {"n": 0, "segments": 0, "gap": 0.0}
+    t = time.process_time()
+
+    @settings(max_examples=count, deadline=None, derandomize=True, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(st.sampled_from(METHODS), st.integers(3, 20), st.integers(1, 30), st.integers(0, 3),
+           st.integers(0, 2), st.integers(0, 2), st.integers(0, 10_000))
+    def one(method, n, zones, appear, disappear, users, seed):
+        gap, segs = fly_and_check(bundle, method, n, zones, appear, disappear, users, seed)
+        stats["n"] += 1
+        stats["segments"] += segs
+        stats["gap"] = max(stats["gap"], gap)
+
+    one()
+    print(f"== missions: {stats['n']} generated city missions ({', '.join(METHODS)}), {stats['segments']}"
+          f" flown segments checked with shapely: none enters a zone; largest |distance - polyline| /"
+          f" distance {stats['gap']:.1e} ({time.process_time() - t:.0f} s CPU)")
+
+
+def fastpath() -> None:
+    from uavai.network.scenario import random_scenario
+    from uavai.params import TSPWPParams
+    from uavai.routing.solvers import solve, warm_up
+    from uavai.routing.tspwp import Problem
+
+    print("== fastpath: default on zone-free scenarios (CPU per solve, best of 3 rounds of 3)")
+    warm_up("default", 100, True)
+    for n, budget in ((30, None), (100, None), (100, 1500.0), (300, 3000.0), (1000, 6000.0)):
+        p = Problem.from_scenario(random_scenario(n, 7, which="uniform"), TSPWPParams(budget_s=budget))
+        solve(p, "default", seed=0)
+        rounds = []
+        for _ in range(3):
+            t = time.process_time()
+            for _ in range(3):
+                solve(p, "default", seed=1)
+            rounds.append((time.process_time() - t) / 3)
+        print(f"N = {n}, budget {budget}: {min(rounds) * 1e3:.1f} ms CPU")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sections", default="distances,check,optimizer,missions,fastpath")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--checks", type=int, default=100)
+    ap.add_argument("--missions", type=int, default=1000)
+    a = ap.parse_args()
+    sections = a.sections.split(",")
+    print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    scen = distances(a.seeds) if "distances" in sections or "optimizer" in sections else []
+    if "check" in sections:
+        check(a.checks)
+    if "optimizer" in sections:
+        optimizer(scen)
+    if "missions" in sections:
+        missions(a.missions)
+    if "fastpath" in sections:
+        fastpath()
+
+
+if __name__ == "__main__":
+    main()
