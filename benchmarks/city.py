@@ -35,11 +35,11 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "network"))
+for _sub in ("network", "mission"):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / _sub))
 
 
 def _cold() -> None:
@@ -144,72 +144,12 @@ def optimizer(scenarios: list) -> None:
     print(f"largest gap of default {worst:.3%} (target <= 0.1 %)")
 
 
-def _bundle():
-    from uavai.learning.demonstrations import make_demonstrations
-    from uavai.learning.qlearning import train_qtable
-    from uavai.learning.world_model import learn_world_model
-
-    demos = make_demonstrations(200, 0, workers=1, progress=False)
-    world = learn_world_model(demos, prior_samples=200)
-    q = train_qtable(demos.words, np.random.default_rng(0), letters=world.letters)
-    return SimpleNamespace(world=world, extra={"qtable": q.to_arrays()}, path="m.npz")
-
-
-METHODS = ("optimizer", "ain", "ain-paper", "ql", "fleet-optimizer", "fleet-ain", "fleet-ql")
-
-
-def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappear: int, users: int,
-                  seed: int) -> tuple[float, int]:
-    """One city mission: every flown segment outside every zone, lengths equal (AssertionError if not);
-    (largest relative length difference, segments flown)."""
-    import shapely
-
-    from uavai.experiments.zoned import zoned_mission
-    from uavai.mission.fleet import simulate_fleet
-    from uavai.mission.simulator import simulate_mission
-    from uavai.network.airspace import polyline_length_m, scenario_airspace
-    from uavai.network.city import blocking_polygons
-    from uavai.planners import make_planner
-    from uavai.routing.tspwp import Problem
-
-    s, schedule = zoned_mission(n, zones, seed, appear=appear, disappear=disappear, users=users)
-    model = None if method.endswith("optimizer") else bundle
-    planner = make_planner(method, model, seed=seed)
-    zones_union = shapely.union_all([shapely.Polygon(p) for p in blocking_polygons(s)]) \
-        if s.zones else None
-    if method.startswith("fleet-"):
-        res = simulate_fleet(s, np.array([s.depot, s.depot + 1.0]), planner, schedule)
-        flights = [u for u in res.uavs]
-    else:
-        route = np.asarray(planner.plan(s), dtype=np.int64)
-        p = Problem.from_scenario(s)
-        worst = 0.0
-        if p.flights is not None and len(route):
-            poly = p.flights.route_polyline(route + 1)
-            worst = abs(polyline_length_m(poly) - p.length_m(route)) / max(p.length_m(route), 1.0)
-            assert worst < 1e-9, (method, seed, "planned route", worst)
-        flights = [simulate_mission(s, planner, schedule)]
-    worst = 0.0
-    segs = 0
-    for r in flights:
-        wp = r.waypoints[:, 1:]
-        if len(wp) >= 2 and zones_union is not None:
-            lines = shapely.linestrings(np.stack([wp[:-1], wp[1:]], axis=1))
-            bad = shapely.intersects(lines, zones_union)
-            assert not bad.any(), (method, seed, "a segment enters a zone", wp[:-1][bad][:1])
-            segs += len(lines)
-        gap = abs(polyline_length_m(wp) - r.distance_m) / max(r.distance_m, 1.0)
-        assert gap < 1e-9, (method, seed, "distance != polyline", gap)
-        worst = max(worst, gap)
-    assert scenario_airspace(s) is not None or not s.zones
-    return worst, segs
-
-
 def missions(count: int) -> None:
     from hypothesis import HealthCheck, given, settings
     from hypothesis import strategies as st
+    from test_zone_property import METHODS, fly_and_check, small_bundle
 
-    bundle = _bundle()
+    bundle = small_bundle()
     stats = {"n": 0, "segments": 0, "gap": 0.0}
     t = time.process_time()
 
