@@ -164,3 +164,13 @@ def test_path_between_any_two_points_is_the_table_s():
             path = space.path(pts[i], pts[j])
             assert space.polyline_clear(path)
             assert polyline_length_m(path) == pytest.approx(f.matrix[i, j], rel=1e-9, abs=1e-9)
+
+
+def test_too_many_corners_is_one_error():
+    from uavai.network import airspace
+
+    squares = [np.array([[x, y], [x + 5.0, y], [x + 5.0, y + 5.0], [x, y + 5.0]])
+               for x in range(0, 400, 10) for y in range(0, 70, 10)]          # 280 squares, 1120 corners
+    assert 4 * len(squares) > airspace.MAX_CORNERS
+    with pytest.raises(AirspaceError, match="1,120 corners; at most 1,000"):
+        Airspace(tuple(np.asarray(q, dtype=float) for q in squares))

@@ -43,6 +43,11 @@ MAX_FLIGHT_POINTS = 3000
 """Most points (depot + hotspots, or a fleet's depots + hotspots) of one table of flights: its
 arrays are (P, P + V) floats and int32 (about 180 MB at 3000 points and 3000 corners)."""
 
+MAX_CORNERS = 1000
+"""Most convex corners (of every blocking polygon together) the visibility graph is built over: its
+corner-to-corner pairs grow as V^2 and are tested against the polygons (measured on a generated
+high-rise city: 276 corners 0.1 s, 852 corners 5.3 s, 1456 corners 26 s CPU); beyond it one error."""
+
 _MITRE_LIMIT = 5.0
 """Shapely's mitre limit of the corner offset: sharper corners are bevelled (two nodes instead of
 one far-away spike)."""
@@ -116,6 +121,10 @@ class Airspace:
             nodes = nodes[keep]
         self.nodes = np.ascontiguousarray(nodes)
         v = len(self.nodes)
+        if v > MAX_CORNERS:
+            raise AirspaceError(f"routes around {len(polys)} blocking polygons: {v:,} corners; at most"
+                                f" {MAX_CORNERS:,} (docs/city.md, 'Routes around zones'): fly above the tall"
+                                " buildings, or use fewer zones")
         iu, ju = np.triu_indices(v, 1)
         free = self.free_segments(self.nodes[iu], self.nodes[ju])
         self._corner_edges = (iu[free], ju[free])
@@ -505,6 +514,6 @@ def leg_lengths_m(space: Airspace | None, a: np.ndarray, b: np.ndarray) -> np.nd
     return out
 
 
-__all__ = ["CLEARANCE_M", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
+__all__ = ["CLEARANCE_M", "MAX_CORNERS", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
            "flight_table", "leg_lengths_m", "polyline_length_m", "scenario_airspace", "scenario_flights",
            "with_start"]
