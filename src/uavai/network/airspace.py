@@ -514,6 +514,6 @@ def leg_lengths_m(space: Airspace | None, a: np.ndarray, b: np.ndarray) -> np.nd
     return out
 
 
-__all__ = ["CLEARANCE_M", "MAX_CORNERS", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights", "airspace_of",
-           "flight_table", "leg_lengths_m", "polyline_length_m", "scenario_airspace", "scenario_flights",
-           "with_start"]
+__all__ = ["CLEARANCE_M", "MAX_CORNERS", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights",
+           "airspace_of", "flight_table", "leg_lengths_m", "polyline_length_m", "scenario_airspace",
+           "scenario_flights", "with_start"]
