@@ -4,21 +4,24 @@ the optimizer on them against PyVRP, the flown missions' safety, the zone-free f
 Run: ``python benchmarks/city.py [--sections distances,check,optimizer,missions,fastpath] [--seeds 3]
 [--checks 100] [--missions 1000]``. Never part of the test suite.
 
-- ``distances``: scenarios of 200 hotspots (uniform map, 2000 m square) with 50 random no-fly zones
-  (:func:`uavai.experiments.zoned.zoned_scenario`: rectangles, triangles, L-shapes, overlapping); CPU
+- ``distances``: generated cities of 200 hotspots with 50 no-fly zones (``uavai scenario --map city
+  --zones 50``: :func:`uavai.network.city_maps.city_scenario`, urban, 2000 m square, blocks of streets),
+  and 200 hotspots of the uniform map with 50 random zones (:func:`uavai.experiments.zoned.zoned_scenario`:
+  rectangles, triangles, L-shapes, overlapping); CPU
   seconds (``time.process_time``, imports done before) of the whole table of flights,
   :func:`uavai.network.airspace.scenario_flights` from a cold cache (the obstacles' graph included).
   Target: <= 1 s.
 - ``check``: ``--checks`` random instances (1-10 obstacles, 8 points) against the independent
   networkx check of tests/network/test_airspace.py (every pair tested one by one against the union of
   the obstacles, networkx Dijkstra): largest difference (m).
-- ``optimizer``: on those scenarios, eq. 2 cost (alpha km + beta (R of the hotspots skipped), a
+- ``optimizer``: on the cities, eq. 2 cost (alpha km + beta (R of the hotspots skipped), a
   constant shift of eq. 2) of ``default`` against the best of a long run of ``ils`` (5 seeds, 10x
   the kicks and stall, 4x the prize rounds) and PyVRP (20 000 iterations) given the same matrix;
   without a budget and with a budget of half the ``default`` tour's completion time. Target: the
   default within 0.1 % of the best.
 - ``missions``: ``--missions`` generated city missions (hypothesis: hotspots, zones, events, method,
-  seed), every planner (optimizer, ain, ain-paper, ql, and the fleet planners with two UAVs) flown by
+  seed; half generated cities without events, half random zones on the test map with events), every
+  planner (optimizer, ain, ain-paper, ql, and the fleet planners with two UAVs) flown by
   the simulator; every flown segment is checked with shapely against every zone, the distance flown
   against the polyline's length, and each planned route's length (``Problem.length_m``) against its
   polyline's. Target: no segment in a zone, lengths equal.
@@ -54,25 +57,30 @@ def distances(seeds: int) -> list:
 
     from uavai.experiments.zoned import zoned_scenario
     from uavai.network.airspace import scenario_airspace, scenario_flights
+    from uavai.network.city_maps import CitySpec, city_scenario
 
     print("== distances: 200 hotspots, 50 zones, the whole table of flights (cold cache)")
     out = []
-    for seed in range(seeds):
-        s = zoned_scenario(200, 50, seed)
-        _cold()
-        t = time.process_time()
-        f = scenario_flights(s)
-        dt = time.process_time() - t
-        pts = f.points
-        diff = pts[:, None, :] - pts[None, :, :]
-        euclid = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-        bent = float((f.matrix > euclid + 1e-9).mean())
-        worst = float((f.matrix / np.maximum(euclid, 1.0)).max())
-        print(f"seed {seed}: {len(s.zones)} zones, {len(scenario_airspace(s).nodes)} corners,"
-              f" {bent:.0%} of the pairs bent, longest detour x{worst:.2f}, {dt:.3f} s CPU")
-        out.append((s, dt))
-    print(f"median {statistics.median(d for _, d in out):.3f} s, max {max(d for _, d in out):.3f} s CPU"
-          f" (target <= 1 s)")
+    for kind in ("city", "random"):
+        times = []
+        for seed in range(seeds):
+            s = city_scenario(200, seed, spec=CitySpec(zones=50)) if kind == "city" else \
+                zoned_scenario(200, 50, seed)
+            _cold()
+            t = time.process_time()
+            f = scenario_flights(s)
+            dt = time.process_time() - t
+            pts = f.points
+            diff = pts[:, None, :] - pts[None, :, :]
+            euclid = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+            bent = float((f.matrix > euclid + 1e-9).mean())
+            worst = float((f.matrix / np.maximum(euclid, 1.0)).max())
+            print(f"{kind} seed {seed}: {len(s.zones)} zones, {len(scenario_airspace(s).nodes)} corners,"
+                  f" {bent:.0%} of the pairs bent, longest detour x{worst:.2f}, {dt:.3f} s CPU")
+            times.append(dt)
+            if kind == "city":
+                out.append((s, dt))
+        print(f"{kind}: median {statistics.median(times):.3f} s, max {max(times):.3f} s CPU (target <= 1 s)")
     return out
 
 
@@ -156,9 +164,9 @@ def missions(count: int) -> None:
     @settings(max_examples=count, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))
     @given(st.sampled_from(METHODS), st.integers(3, 20), st.integers(1, 30), st.integers(0, 3),
-           st.integers(0, 2), st.integers(0, 2), st.integers(0, 10_000))
-    def one(method, n, zones, appear, disappear, users, seed):
-        gap, segs = fly_and_check(bundle, method, n, zones, appear, disappear, users, seed)
+           st.integers(0, 2), st.integers(0, 2), st.integers(0, 10_000), st.sampled_from(["random", "city"]))
+    def one(method, n, zones, appear, disappear, users, seed, kind):
+        gap, segs = fly_and_check(bundle, method, n, zones, appear, disappear, users, seed, kind)
         stats["n"] += 1
         stats["segments"] += segs
         stats["gap"] = max(stats["gap"], gap)

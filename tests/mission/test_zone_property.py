@@ -28,9 +28,11 @@ METHODS = ("optimizer", "ain", "ain-paper", "ql", "fleet-optimizer", "fleet-ain"
 
 
 def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappear: int, users: int,
-                  seed: int) -> tuple[float, int]:
+                  seed: int, kind: str = "random") -> tuple[float, int]:
     """One city mission: every flown segment outside every zone, lengths equal (AssertionError if not);
-    (largest relative length difference, segments flown)."""
+    (largest relative length difference, segments flown). ``kind``: ``"city"``, a generated city
+    (``uavai scenario --map city --zones K``, no events: the city maps take none), or ``"random"``,
+    random zones on the test map with events (:func:`uavai.experiments.zoned.zoned_mission`)."""
     import shapely
 
     from uavai.experiments.zoned import zoned_mission
@@ -38,10 +40,15 @@ def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappea
     from uavai.mission.simulator import simulate_mission
     from uavai.network.airspace import polyline_length_m, scenario_airspace
     from uavai.network.city import blocking_polygons
+    from uavai.network.city_maps import CitySpec, city_scenario
+    from uavai.network.events import EventSchedule
     from uavai.planners import make_planner
     from uavai.routing.tspwp import Problem
 
-    s, schedule = zoned_mission(n, zones, seed, appear=appear, disappear=disappear, users=users)
+    if kind == "city":
+        s, schedule = city_scenario(n, seed, spec=CitySpec(zones=zones)), EventSchedule()
+    else:
+        s, schedule = zoned_mission(n, zones, seed, appear=appear, disappear=disappear, users=users)
     model = None if method.endswith("optimizer") else bundle
     planner = make_planner(method, model, seed=seed)
     zones_union = shapely.union_all([shapely.Polygon(p) for p in blocking_polygons(s)]) \
@@ -85,8 +92,8 @@ def test_every_planner_flies_around_the_zones(bundle):
     @settings(max_examples=50, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))
     @given(st.sampled_from(METHODS), st.integers(3, 14), st.integers(1, 25), st.integers(0, 2),
-           st.integers(0, 2), st.integers(0, 1), st.integers(0, 10_000))
-    def one(method, n, zones, appear, disappear, users, seed):
-        fly_and_check(bundle, method, n, zones, appear, disappear, users, seed)
+           st.integers(0, 2), st.integers(0, 1), st.integers(0, 10_000), st.sampled_from(["random", "city"]))
+    def one(method, n, zones, appear, disappear, users, seed, kind):
+        fly_and_check(bundle, method, n, zones, appear, disappear, users, seed, kind)
 
     one()
