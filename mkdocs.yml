@@ -80,6 +80,7 @@ nav:
   - Topics:
       - Scenarios and maps: scenario.md
       - Cities: city.md
+      - Routes around zones: airspace.md
       - Channel: channel.md
       - Energy and battery: energy.md
       - Optimizer: optimizer.md

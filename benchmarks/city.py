@@ -1,4 +1,4 @@
-"""Routes around no-fly zones (docs/city.md, "Routes around zones"): the distances' cost and exactness,
+"""Routes around no-fly zones (docs/airspace.md): the distances' cost and exactness,
 the optimizer on them against PyVRP, the flown missions' safety, the zone-free fast path.
 
 Run: ``python benchmarks/city.py [--sections distances,check,optimizer,missions,fastpath] [--seeds 3]

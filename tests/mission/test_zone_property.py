@@ -1,5 +1,5 @@
 """Property: no flown segment of any planner enters a no-fly zone, and every length is its polyline's
-(docs/city.md, "Routes around zones"). Here 50 generated city missions; benchmarks/city.py flies 1000
+(docs/airspace.md). Here 50 generated city missions; benchmarks/city.py flies 1000
 with the same check (:func:`fly_and_check`)."""
 
 from __future__ import annotations

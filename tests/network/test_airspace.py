@@ -1,6 +1,6 @@
 """Shortest flights around obstacles (uavai.network.airspace) against an independent check: a networkx
 shortest path on a visibility graph built pair by pair with shapely's own LineString test against the
-union of the obstacles (docs/city.md, "Routes around zones")."""
+union of the obstacles (docs/airspace.md)."""
 
 from __future__ import annotations
 

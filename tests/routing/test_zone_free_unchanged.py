@@ -1,4 +1,4 @@
-"""Without no-fly zones every output is today's (docs/city.md, "Routes around zones"): routes of the
+"""Without no-fly zones every output is today's (docs/airspace.md): routes of the
 solvers (closed, open from a start, under a budget), a fleet's routes, and missions of the planners
 with events, against ``data/zone_free_golden.json``, written by this file's :func:`outputs` on the
 code before the zones' distance option (``python tests/routing/test_zone_free_unchanged.py``)."""

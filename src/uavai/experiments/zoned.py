@@ -1,5 +1,4 @@
-"""Scenarios with no-fly zones for the airspace tests, benchmarks and experiments (docs/city.md,
-"Routes around zones").
+"""Scenarios with no-fly zones for the airspace tests, benchmarks and experiments (docs/airspace.md).
 
 :func:`zoned_scenario` draws the paper's kind of scenario (a uniform or test map, users as in
 docs/model.md §1) and places ``zones`` random no-fly zones among its hotspots: rectangles, triangles

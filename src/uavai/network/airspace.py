@@ -1,5 +1,4 @@
-"""Shortest flights around no-fly zones: the visibility graph of the obstacles' corners (docs/city.md,
-"Routes around zones").
+"""Shortest flights around no-fly zones: the visibility graph of the obstacles' corners (docs/airspace.md).
 
 In the plane with polygonal obstacles the shortest path between two free points is a polyline whose
 inner vertices are convex corners of the obstacles (Lozano-Perez and Wesley, CACM 22(10), 1979; de Berg
@@ -123,7 +122,7 @@ class Airspace:
         v = len(self.nodes)
         if v > MAX_CORNERS:
             raise AirspaceError(f"routes around {len(polys)} blocking polygons: {v:,} corners; at most"
-                                f" {MAX_CORNERS:,} (docs/city.md, 'Routes around zones'): fly above the tall"
+                                f" {MAX_CORNERS:,} (docs/airspace.md): fly above the tall"
                                 " buildings, or use fewer zones")
         iu, ju = np.triu_indices(v, 1)
         free = self.free_segments(self.nodes[iu], self.nodes[ju])
@@ -311,7 +310,7 @@ class Flights:
         p = len(points)
         if p > MAX_FLIGHT_POINTS:
             raise AirspaceError(f"flights around zones: {p:,} points; at most {MAX_FLIGHT_POINTS:,} (the"
-                                f" dense tables of docs/city.md, 'Routes around zones')")
+                                f" dense tables of docs/airspace.md)")
 
         def name(i: int) -> str:
             return repr(names[i]) if names is not None else f"point {i}"
