@@ -16,6 +16,10 @@ hotspots of the training map flown by K UAVs from the depot, solved by the fleet
 step); every UAV's route is one word (a row of the arrays below; a UAV left without hotspots writes
 no word), so the world model learns from them with the same functions as from single-UAV words.
 
+City demonstrations (``zones``, docs/airspace.md): the training map with no-fly zones; every example
+is solved on the flights around them, so its words carry the detours (the world model then learns
+each generalized letter's real flight time, :func:`uavai.learning.world_model.learn_world_model`).
+
 Determinism: the examples are cut into chunks of :data:`CHUNK` examples; chunk ``c`` draws from the
 ``c``-th child of ``SeedSequence(seed)``. Chunks are solved in a process pool and put back in order,
 so the result is the same for any number of workers.
@@ -79,6 +83,7 @@ class Demonstrations:
     solver: str = "exact"                          # the demonstrator
     uavs: int = 1                                  # K > 1: fleet examples, one row per UAV's word
     examples: int | None = None                    # examples drawn (None: one word each, = m)
+    zones: tuple = ()                              # no-fly zones of the map (uavai.network.city.Zone)
 
     @property
     def m(self) -> int:
@@ -95,7 +100,18 @@ class Demonstrations:
 
     def meta(self) -> dict[str, Any]:
         return _key_dict(self.examples or self.m, self.seed, self.hotspots, self.scenario, self.uav,
-                         self.channel, self.weights, self.training_map, self.solver, self.uavs)
+                         self.channel, self.weights, self.training_map, self.solver, self.uavs, self.zones)
+
+    def flight_m(self) -> np.ndarray | None:
+        """(L, L) flight distances (m) between the letters (the depot, then the map's hotspots) around
+        the zones that block the UAV; None without zones (straight lines)."""
+        polys = [z.polygon for z in self.zones if z.blocks(self.uav.altitude_m)]
+        if not polys:
+            return None
+        from uavai.network.airspace import airspace_of
+
+        depot = np.array([[self.scenario.depot_x, self.scenario.depot_y]])
+        return airspace_of(polys).flights(np.vstack([depot, self.map_centres])).matrix
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Demonstrations:
@@ -103,6 +119,10 @@ class Demonstrations:
         routes = np.asarray(arrays["routes"], dtype=np.int64)
         words = [tuple(ids[i] for i in row if i >= 0) for row in routes]
         uavs = int(meta.get("uavs", 1))
+        from uavai.network.city import Zone
+
+        zones = tuple(Zone(np.asarray(z["polygon"], dtype=float), z.get("ceiling_m"), z.get("id"))
+                      for z in meta.get("zones", ()))
         return cls(words, routes, np.asarray(arrays["rate_mbps"], dtype=float),
                    np.asarray(arrays["service_s"], dtype=float),
                    np.asarray(arrays["active"], dtype=np.int64), ids,
@@ -110,7 +130,7 @@ class Demonstrations:
                    int(meta["hotspots"]), ScenarioParams.from_dict(meta["scenario"]),
                    UAVParams.from_dict(meta["uav"]), ChannelParams.from_dict(meta["channel"]),
                    TSPWPParams.from_dict(meta["weights"]), meta.get("map"), str(meta.get("solver", "exact")),
-                   uavs, int(meta["m"]) if uavs > 1 else None)
+                   uavs, int(meta["m"]) if uavs > 1 else None, zones)
 
 
 def canonical(route: np.ndarray) -> np.ndarray:
@@ -133,7 +153,7 @@ FLEET_HOTSPOTS_PER_UAV = 5
 def _key_dict(m: int, seed: int, hotspots: int, scenario: ScenarioParams, uav: UAVParams,
               channel: ChannelParams, weights: TSPWPParams,
               training_map: dict[str, Any] | None = None, solver: str = "exact",
-              uavs: int = 1) -> dict[str, Any]:
+              uavs: int = 1, zones: tuple = ()) -> dict[str, Any]:
     key = {"m": m, "seed": seed, "hotspots": hotspots, "chunk": CHUNK, "solver": solver,
            "scenario": scenario.to_dict(), "uav": uav.to_dict(), "channel": channel.to_dict(),
            "weights": weights.to_dict()}
@@ -141,6 +161,8 @@ def _key_dict(m: int, seed: int, hotspots: int, scenario: ScenarioParams, uav: U
         key["uavs"] = uavs
     if training_map is not None:       # another map than the paper's training map
         key["map"] = training_map
+    if zones:                          # a city map with no-fly zones (other keys stay as they were)
+        key["zones"] = [z.to_dict() for z in zones]
     return key
 
 
@@ -166,7 +188,7 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     from uavai.network.scenario import draw_scenario
     from uavai.routing import Problem, solve
 
-    seed_seq, count, hotspots, scenario, uav, channel, weights, train, solver, uavs = args
+    seed_seq, count, hotspots, scenario, uav, channel, weights, train, solver, uavs, zones = args
     rng = np.random.default_rng(seed_seq)
     rows = count * uavs
     routes = np.full((rows, hotspots), -1, dtype=np.int64)
@@ -176,6 +198,10 @@ def _solve_chunk(args: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     for k in range(count):
         act = np.sort(rng.choice(train.n_hotspots, size=hotspots, replace=False))
         sc = draw_scenario(train, act, rng, scenario, uav=uav, channel=channel)
+        if zones:                                  # a city map: solved on the flights around its zones
+            import dataclasses
+
+            sc = dataclasses.replace(sc, zones=zones)
         if uavs == 1:
             words = [solve(Problem.from_scenario(sc, weights), solver).route]
         else:
@@ -219,7 +245,7 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
                         uav: UAVParams | None = None, channel: ChannelParams | None = None,
                         weights: TSPWPParams | None = None, training_map: Any = None,
                         solver: str | None = None, uavs: int = 1,
-                        executor: Executor | None = None) -> Demonstrations:
+                        executor: Executor | None = None, zones: Any = ()) -> Demonstrations:
     """Draw and solve the training set D (paper §3.1): ``m`` examples of ``hotspots`` hotspots
     (default 5; 1..12).
 
@@ -232,6 +258,9 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
 
     ``training_map``: a :class:`uavai.network.maps.MapSpec` (default: the paper's training map, the
     test map's first 50 hotspots); its ``size`` (default 50) hotspots form the training map.
+
+    ``zones``: no-fly zones on the training map (:class:`uavai.network.city.Zone`; module doc): the
+    examples are solved on the flights around them.
 
     ``workers``: processes (None = every core, 1 = in this process); the result does not depend on
     it. ``executor``: run the chunks as tasks of this :class:`concurrent.futures.Executor` instead (it
@@ -265,7 +294,8 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
         raise ParameterError(f"hotspots per example: expected 1..{top}, got {hotspots!r}")
     if workers is not None:
         check_int("workers:", workers, 1, hi=MAX_WORKERS)
-    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key, solver, uavs)
+    zones = tuple(zones or ())
+    key = _key_dict(m, seed, hotspots, scenario, uav, channel, weights, map_key, solver, uavs, zones)
     train = spec.build(scenario, map_size)
     cache = _cache_path(cache_dir, key) if cache_dir is not None else None
     if cache is not None and cache.exists():
@@ -281,7 +311,7 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
             pass  # a broken cache entry, or one that does not fit its key, is recomputed and overwritten
     counts = [min(CHUNK, m - start) for start in range(0, m, CHUNK)]
     seeds = np.random.SeedSequence(seed).spawn(len(counts))
-    tasks = [(s, c, hotspots, scenario, uav, channel, weights, train, solver, uavs)
+    tasks = [(s, c, hotspots, scenario, uav, channel, weights, train, solver, uavs, zones)
              for s, c in zip(seeds, counts, strict=True)]
     n_workers = min(workers or os.cpu_count() or 1, len(tasks))
     show = progress and sys.stderr.isatty()
@@ -309,7 +339,7 @@ def make_demonstrations(m: int = 5000, seed: int = 0, *, workers: int | None = N
     words = [tuple(train.ids[i] for i in row if i >= 0) for row in routes]
     demos = Demonstrations(words, routes, rates, service, active, train.ids, train.centres.copy(), seed,
                            hotspots, scenario, uav, channel, weights, map_key, solver, uavs,
-                           m if uavs > 1 else None)
+                           m if uavs > 1 else None, zones)
     if cache is not None:
         from uavai.archive import write_archive
 

@@ -362,9 +362,11 @@ def _mean_cov(samples: np.ndarray, group: np.ndarray, n_groups: int
 
 
 def learn_increments(demos: Demonstrations, letter_index: dict[str, int], centres: np.ndarray,
-                     scale: np.ndarray, prior_mean: np.ndarray, prior_cov: np.ndarray
-                     ) -> dict[str, np.ndarray]:
+                     scale: np.ndarray, prior_mean: np.ndarray, prior_cov: np.ndarray,
+                     flight_m: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Level 3 (eq. 3c): increments u = [R_i, tau_i + c_ij / v] / scale of every generalized letter.
+    c_ij: the straight line, or ``flight_m[i, j]`` (letters' flight distances around a city's no-fly
+    zones, :meth:`Demonstrations.flight_m`): the generalized letters then carry the detours.
 
     Returns the per-generalized-letter count, mean and covariance, and the per-letter count, mean and
     covariance of [R_i, tau_i] (the depot's increments are [0, c / v], its letter part is 0). A
@@ -391,7 +393,10 @@ def learn_increments(demos: Demonstrations, letter_index: dict[str, int], centre
     # the edge after the last hotspot goes to the depot
     dst[np.arange(demos.m), lengths] = 0
     src, dst, rate, serv = src[valid], dst[valid], rate[valid], serv[valid]
-    flight = np.linalg.norm(centres[src] - centres[dst], axis=1) / speed
+    if flight_m is None:
+        flight = np.linalg.norm(centres[src] - centres[dst], axis=1) / speed
+    else:
+        flight = flight_m[src, dst] / speed
     u = np.column_stack([rate / scale[0], (serv + flight) / scale[1]])
     edge_n, edge_mean, edge_cov = _mean_cov(u, src * n_letters + dst, n_letters * n_letters)
     letter_part = np.column_stack([rate / scale[0], serv / scale[1]])
@@ -440,11 +445,12 @@ def demo_samples(demos: Demonstrations, letter_index: dict[str, int], scale: np.
     return letter, x
 
 
-def apply_belief(world: WorldModel, belief: Any) -> WorldModel:
+def apply_belief(world: WorldModel, belief: Any, flight_m: np.ndarray | None = None) -> WorldModel:
     """``world`` with the letters' predicted [R, tau] of ``belief``
     (:class:`uavai.learning.posterior.LetterBelief`) for every hotspot letter, and every seen
     generalized letter (i, j) of a hotspot i re-derived from it: mean [m_i, m_i,tau + c_ij / (v scale)],
-    covariance the letter's (the flight time is geometry, not an estimate)."""
+    covariance the letter's (the flight time is geometry, not an estimate: the straight line, or
+    ``flight_m`` (L, L), the letters' flights around a city's zones)."""
     import dataclasses
 
     letter_mean = world.letter_mean.copy()
@@ -456,7 +462,10 @@ def apply_belief(world: WorldModel, belief: Any) -> WorldModel:
     ii, jj = np.nonzero(world.edge_n > 0)
     hot = ii > 0
     ii, jj = ii[hot], jj[hot]
-    flight = np.linalg.norm(world.centres[ii] - world.centres[jj], axis=1) / world.flight_unit
+    if flight_m is None:
+        flight = np.linalg.norm(world.centres[ii] - world.centres[jj], axis=1) / world.flight_unit
+    else:
+        flight = flight_m[ii, jj] / world.flight_unit
     edge_mean[ii, jj, 0] = letter_mean[ii, 0]
     edge_mean[ii, jj, 1] = letter_mean[ii, 1] + flight
     edge_cov[ii, jj] = letter_cov[ii]
@@ -483,10 +492,15 @@ def learn_world_model(demos: Demonstrations, *, obs_noise: float = 1e-2, prior_s
     centres = np.vstack([depot[None, :], demos.map_centres])
     # scale: the largest total sum-rate and completion time of a training word
     lengths = demos.lengths
+    flight_m = demos.flight_m()                   # a city map: the flights around its zones
     flights = np.zeros(demos.m)
     for m in range(demos.m):
-        seq = np.vstack([depot, demos.map_centres[demos.routes[m, :lengths[m]]], depot])
-        flights[m] = np.linalg.norm(np.diff(seq, axis=0), axis=1).sum()
+        if flight_m is None:
+            seq = np.vstack([depot, demos.map_centres[demos.routes[m, :lengths[m]]], depot])
+            flights[m] = np.linalg.norm(np.diff(seq, axis=0), axis=1).sum()
+        else:
+            nodes = np.concatenate([[0], demos.routes[m, :lengths[m]] + 1, [0]])
+            flights[m] = flight_m[nodes[:-1], nodes[1:]].sum()
     total_rate = demos.rate_mbps.sum(axis=1)
     total_time = flights / demos.uav.speed_mps + demos.service_s.sum(axis=1)
     scale = np.array([max(total_rate.max(), 1e-9), max(total_time.max(), 1e-9)])
@@ -494,7 +508,7 @@ def learn_world_model(demos: Demonstrations, *, obs_noise: float = 1e-2, prior_s
     counts = learn_transitions(words, word_counts, len(letters))
     prior_mean, prior_cov = channel_prior(demos.scenario, demos.uav, demos.channel, scale,
                                           samples=prior_samples, seed=demos.seed)
-    inc = learn_increments(demos, letter_index, centres, scale, prior_mean, prior_cov)
+    inc = learn_increments(demos, letter_index, centres, scale, prior_mean, prior_cov, flight_m)
     meta = {"demonstrations": demos.meta(), "prior_samples": prior_samples}
     world = WorldModel(letters, centres, words, word_counts, counts, inc["edge_n"], inc["edge_mean"],
                        inc["edge_cov"], inc["letter_n"], inc["letter_mean"], inc["letter_cov"],
@@ -504,7 +518,7 @@ def learn_world_model(demos: Demonstrations, *, obs_noise: float = 1e-2, prior_s
     from uavai.learning.posterior import letter_belief
 
     stats = world_letter_stats(world, demos)
-    return apply_belief(world, letter_belief(stats, prior_mean, prior_cov, estimator))
+    return apply_belief(world, letter_belief(stats, prior_mean, prior_cov, estimator), flight_m)
 
 
 def world_letter_stats(world: WorldModel, demos: Demonstrations) -> Any:
