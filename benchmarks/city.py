@@ -108,17 +108,17 @@ def check(count: int) -> None:
 
 
 def _cost(problem, route) -> float:
-    from uavai.routing.tspwp import objective
+    from uavai.routing.problem import objective
 
     return objective(problem, route) + problem.weights.beta * float(problem.prize_mbps.sum())
 
 
 def optimizer(scenarios: list) -> None:
     from uavai.params import TSPWPParams
-    from uavai.routing.heuristics import default_kicks, default_stall
-    from uavai.routing.prize import prize_rounds
-    from uavai.routing.solvers import solve, warm_up
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
+    from uavai.routing.prize.step import prize_rounds
+    from uavai.routing.solvers.registry import warm_up
+    from uavai.routing.tsp.tour import default_kicks, default_stall
 
     print("== optimizer on the flights: default vs the best of a long ils run and PyVRP (same matrix)")
     warm_up("default", 200, True)
@@ -180,8 +180,8 @@ def missions(count: int) -> None:
 def fastpath() -> None:
     from uavai.network.scenario import random_scenario
     from uavai.params import TSPWPParams
-    from uavai.routing.solvers import solve, warm_up
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem, solve
+    from uavai.routing.solvers.registry import warm_up
 
     print("== fastpath: default on zone-free scenarios (CPU per solve, best of 3 rounds of 3)")
     warm_up("default", 100, True)

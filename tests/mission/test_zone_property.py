@@ -43,7 +43,7 @@ def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappea
     from uavai.network.city_maps import CitySpec, city_scenario
     from uavai.network.events import EventSchedule
     from uavai.planners import make_planner
-    from uavai.routing.tspwp import Problem
+    from uavai.routing import Problem
 
     if kind == "city":
         s, schedule = city_scenario(n, seed, spec=CitySpec(zones=zones)), EventSchedule()
@@ -60,7 +60,7 @@ def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappea
         route = np.asarray(planner.plan(s), dtype=np.int64)
         p = Problem.from_scenario(s)
         worst = 0.0
-        if getattr(p, "flights", None) is not None and len(route):
+        if p.flights is not None and len(route):
             poly = p.flights.route_polyline(route + 1)
             worst = abs(polyline_length_m(poly) - p.length_m(route)) / max(p.length_m(route), 1.0)
             assert worst < 1e-9, (method, seed, "planned route", worst)

@@ -20,10 +20,7 @@ from uavai.network.fleet import Fleet
 from uavai.network.scenario import random_scenario
 from uavai.params import TSPWPParams
 from uavai.planners import make_planner
-from uavai.routing.fleet import FleetProblem
-from uavai.routing.fleet_solvers import solve_fleet
-from uavai.routing.solvers import solve
-from uavai.routing.tspwp import Problem
+from uavai.routing import FleetProblem, Problem, solve, solve_fleet
 
 GOLDEN = Path(__file__).parent / "data" / "zone_free_golden.json"
 

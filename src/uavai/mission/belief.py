@@ -38,6 +38,7 @@ from uavai.learning.filtering import (
     model_threshold,
 )
 from uavai.learning.world_model import WorldModel
+from uavai.network.airspace import scenario_airspace
 from uavai.network.scenario import Scenario
 from uavai.params import TSPWPParams
 from uavai.routing import Problem, prize_collect, solve
@@ -192,9 +193,10 @@ class InFlight:
     # --- the deadline -------------------------------------------------------------------------
     def fit_deadline(self, ids: list[str], centres: np.ndarray, true_service_s: np.ndarray,
                      true_data_mbit: np.ndarray, depot: np.ndarray, start: np.ndarray, speed_mps: float,
-                     budget_s: float) -> list[str]:
+                     budget_s: float, airspace: Any = None) -> list[str]:
         """The route ``ids`` (open path start -> ids -> depot) cut to fit ``budget_s`` on the belief:
-        the prize-collecting budget step with prize = believed data (Mbit), service = believed tau."""
+        the prize-collecting budget step with prize = believed data (Mbit), service = believed tau;
+        ``airspace``: the no-fly obstacles the flights go around (None: straight lines)."""
         if not ids:
             return []
         if budget_s <= 0:
@@ -202,7 +204,7 @@ class InFlight:
         service = np.array([self.service_s(h, s) for h, s in zip(ids, true_service_s, strict=True)])
         data = np.array([self.data_mbit(h, d) for h, d in zip(ids, true_data_mbit, strict=True)])
         problem = Problem(depot, centres, data, service, speed_mps, TSPWPParams(budget_s=float(budget_s)),
-                          start=np.asarray(start, dtype=float))
+                          start=np.asarray(start, dtype=float), airspace=airspace)
         try:
             route = prize_collect(problem, np.arange(len(ids), dtype=np.int64))
         except SolverError:          # not even the way home fits: nothing more to serve
@@ -224,7 +226,8 @@ def deadline_problem(scenario: Scenario, data_mbit: np.ndarray, service_s: np.nd
     weights = TSPWPParams(budget_s=float(budget_s)) if with_budget else TSPWPParams()
     return Problem(scenario.depot, scenario.centres[keep], np.asarray(data_mbit, float)[keep],
                    np.asarray(service_s, float)[keep], scenario.uav.speed_mps, weights,
-                   start=None if start is None else np.asarray(start, dtype=float))
+                   start=None if start is None else np.asarray(start, dtype=float),
+                   airspace=scenario_airspace(scenario))
 
 
 class DeadlineOptimizer:

@@ -359,7 +359,7 @@ class _Mission:
         kept = self.inflight.fit_deadline(
             ids, np.array([h.centre for h in hs]).reshape(-1, 2), np.array([h.service for h in hs]),
             np.array([float(h.demand.sum()) for h in hs]), self.depot, start_xy, self.v,
-            float(self.inflight.budget_left_s()))
+            float(self.inflight.budget_left_s()), airspace=self.space)
         for h in ids:
             if h not in kept:
                 self.missed[h] = DEADLINE

@@ -476,6 +476,21 @@ def scenario_flights(scenario, depots: np.ndarray | None = None) -> Flights | No
     return space.flights(np.vstack([dep, scenario.centres]), names=names)
 
 
+def route_polyline(scenario, route: np.ndarray, *, depot: np.ndarray | None = None,
+                   start: np.ndarray | None = None) -> np.ndarray:
+    """(k, 2) the polyline a UAV flies for ``route`` (hotspot indices) from the depot (or ``start``)
+    back to the depot (or ``depot``): the straight legs, or the flights around the scenario's blocking
+    polygons (what the pictures draw, docs/airspace.md)."""
+    route = np.asarray(route, dtype=np.int64)
+    dep = np.asarray(scenario.depot if depot is None else depot, dtype=float).reshape(2)
+    space = scenario_airspace(scenario)
+    if space is None:
+        head = [dep] if start is None else [np.asarray(start, dtype=float).reshape(2)]
+        return np.vstack([*head, scenario.centres[route].reshape(-1, 2), dep])
+    f = space.flights(np.vstack([dep[None, :], scenario.centres]))
+    return f.route_polyline(route + 1, start=start)
+
+
 def flight_table(scenario, *, depot: np.ndarray | None = None, start_xy: np.ndarray | None = None,
                  keep: np.ndarray | None = None) -> np.ndarray | None:
     """(n, n) flight distances (m) over the nodes 0 the depot (or ``depot``), 1.. the hotspots (or those
@@ -514,5 +529,5 @@ def leg_lengths_m(space: Airspace | None, a: np.ndarray, b: np.ndarray) -> np.nd
 
 
 __all__ = ["CLEARANCE_M", "MAX_CORNERS", "MAX_FLIGHT_POINTS", "Airspace", "AirspaceError", "Flights",
-           "airspace_of", "flight_table", "leg_lengths_m", "polyline_length_m", "scenario_airspace",
-           "scenario_flights", "with_start"]
+           "airspace_of", "flight_table", "leg_lengths_m", "polyline_length_m", "route_polyline",
+           "scenario_airspace", "scenario_flights", "with_start"]

@@ -57,7 +57,7 @@ class OptimizerPlanner:
         full = Problem.from_scenario(scenario)
         sub = Problem(full.depot, full.centres[pending], full.prize_mbps[pending],
                       full.service_s[pending], full.speed_mps, full.weights,
-                      start=np.asarray(start_xy, dtype=float).reshape(2))
+                      start=np.asarray(start_xy, dtype=float).reshape(2), airspace=full.airspace)
         sol = solve(sub, self.solver, seed=self.seed, **self.options)
         return pending[sol.route]
 

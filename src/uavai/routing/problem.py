@@ -7,6 +7,10 @@ by :func:`validate_route` before it is scored.
 With ``Problem.start`` set (online replanning from where the UAV is), a route is the OPEN path
 start -> route -> depot instead: its length counts the leg from the start to the first hotspot (or,
 for an empty route, straight back to the depot) and never a leg from the depot.
+
+With ``Problem.airspace`` set (a city with no-fly zones, :mod:`uavai.network.airspace`), every
+distance is the shortest flight around the zones instead of the straight line: :attr:`Problem.dist_m`
+and :attr:`Problem.start_dist_m` come from its table of flights, and the solvers plan on that matrix.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from functools import cached_property
 import numpy as np
 
 from uavai.errors import RouteError, SolverError
+from uavai.network.airspace import Airspace, Flights, scenario_airspace
 from uavai.network.energy import energy_per_metre_j, hover_power_w, usable_j
 from uavai.network.scenario import Scenario
 from uavai.params import MAX_DENSE_HOTSPOTS, MAX_ROUTED_HOTSPOTS, TSPWPParams
@@ -45,7 +50,9 @@ class Problem:
 
     ``required`` marks hotspots that every route must visit (none by default). ``start`` (x, y) in
     metres, default None (= the depot, a closed tour), is where the route begins: the route is then the
-    open path start -> route -> depot.
+    open path start -> route -> depot. ``airspace`` (default None: straight lines): the no-fly
+    obstacles that every flight goes around (:class:`uavai.network.airspace.Airspace`); the distances
+    are then its shortest flights (:attr:`flights`), at most ``MAX_FLIGHT_POINTS`` nodes.
     """
 
     depot: np.ndarray
@@ -57,6 +64,7 @@ class Problem:
     required: np.ndarray | None = None
     start: np.ndarray | None = None
     energy: EnergyModel | None = None
+    airspace: Airspace | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "depot", np.asarray(self.depot, dtype=float).reshape(2))
@@ -77,8 +85,18 @@ class Problem:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, weights: TSPWPParams | None = None) -> Problem:
+        """The scenario's TSPWP; on a city map with blocking polygons (no-fly zones, buildings taller
+        than the flight altitude) its distances are the flights around them."""
         return cls(scenario.depot, scenario.centres, scenario.sum_rate_mbps, scenario.service_s,
-                   scenario.uav.speed_mps, weights or TSPWPParams(), energy=EnergyModel.of(scenario.uav))
+                   scenario.uav.speed_mps, weights or TSPWPParams(), energy=EnergyModel.of(scenario.uav),
+                   airspace=scenario_airspace(scenario))
+
+    @cached_property
+    def flights(self) -> Flights | None:
+        """The shortest flights between :attr:`points` around :attr:`airspace` (None without one)."""
+        if self.airspace is None:
+            return None
+        return self.airspace.flights(self.points)
 
     def energy_view(self) -> Problem | None:
         """Under a battery (``energy.budget_j``): the same problem in joules, for every solver as it is:
@@ -94,7 +112,7 @@ class Problem:
                               " (docs/energy.md)")
         return Problem(self.depot, self.centres, self.prize_mbps, self.service_s * e.hover_w,
                        1.0 / e.j_per_m, replace(self.weights, budget_s=float(e.budget_j)), self.required,
-                       self.start)
+                       self.start, airspace=self.airspace)
 
     @property
     def n(self) -> int:
@@ -110,6 +128,8 @@ class Problem:
         """(N + 1, N + 1) Euclidean distances c_ij in metres; node 0 is the depot. Refused (RouteError)
         above ``params.MAX_DENSE_HOTSPOTS`` hotspots: 800 MB at N = 10,000 (docs/limits.md)."""
         check_dense(self.n)
+        if self.flights is not None:
+            return self.flights.matrix
         diff = self.points[:, None, :] - self.points[None, :, :]
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 
@@ -118,6 +138,8 @@ class Problem:
         """(N + 1,) distances from ``start`` to every node (node 0 = the depot); None without a start."""
         if self.start is None:
             return None
+        if self.flights is not None:
+            return self.flights.from_point(self.start)
         diff = self.points - self.start[None, :]
         return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
@@ -128,6 +150,8 @@ class Problem:
         so that scoring a route never builds the (N + 1)^2 matrix.
         """
         route = np.asarray(route, dtype=np.int64)
+        if self.airspace is not None:                # around the zones: the table of flights
+            return route_length_m(self.dist_m, route, self.start_dist_m)
         k = len(route)
         if k == 0:
             return 0.0 if self.start is None else _legs(np.vstack([self.start, self.depot]))[0]
@@ -148,6 +172,21 @@ def check_dense(n: int, what: str = "the distance matrix") -> None:
         raise RouteError(f"{what}: {n:,} hotspots; a dense (N + 1)^2 distance matrix is built for at most"
                          f" {MAX_DENSE_HOTSPOTS:,} (docs/limits.md; the single-UAV ils solver works from"
                          f" the coordinates up to {MAX_ROUTED_HOTSPOTS:,})")
+
+
+def is_table(pts: np.ndarray) -> bool:
+    """Whether a node array of the kernels is a table of distances (:func:`extended_table`), not points."""
+    return pts.shape[1] != 2
+
+
+def take_nodes(pts: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """The node array of the nodes ``nodes`` (points, or the sub-table with its spare column)."""
+    if not is_table(pts):
+        return pts[nodes]
+    m = len(nodes)
+    t = np.zeros((m, m + 1))
+    t[:, :m] = pts[np.ix_(nodes, nodes)]
+    return t
 
 
 def _legs(pts: np.ndarray) -> np.ndarray:

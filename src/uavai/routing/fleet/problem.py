@@ -67,7 +67,7 @@ class FleetProblem:
         if k == 0 and np.array_equal(self.depots[0], p.depot):
             return p
         return Problem(self.depots[k], p.centres, p.prize_mbps, p.service_s, p.speed_mps, p.weights,
-                       energy=p.energy)
+                       energy=p.energy, airspace=p.airspace)
 
     @cached_property
     def points(self) -> np.ndarray:
@@ -76,7 +76,10 @@ class FleetProblem:
 
     @cached_property
     def dist_m(self) -> np.ndarray:
-        """(K + N)^2 Euclidean distances between the nodes of :attr:`points`."""
+        """(K + N)^2 Euclidean distances between the nodes of :attr:`points` (around no-fly zones: the
+        shortest flights, ``problem.airspace``)."""
+        if self.problem.airspace is not None:
+            return self.problem.airspace.flights(self.points).matrix
         diff = self.points[:, None, :] - self.points[None, :, :]
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
 

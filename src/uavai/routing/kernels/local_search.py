@@ -806,10 +806,18 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     only when it is not longer (``accept`` = 0 for them): the walk ends in a descent from its current
     tour (counted on ``max_kicks``; a time limit or the stall rule may stop the kicks before it).
     ``kick_block``: the blocks of a kick have 1 to ``kick_block`` nodes (None: :data:`KICK_BLOCK`).
+
+    ``xy`` may instead be a table (n, n + 1) of distances and a spare column (flights around no-fly
+    zones, :func:`uavai.routing.prize.extended_table`): the same search on those costs (candidate lists
+    from the table; ``candidates="alpha"``, which needs the points, is refused).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)
-    if xy.ndim != 2 or xy.shape[1] != 2 or not np.isfinite(xy).all():
+    table = xy.ndim == 2 and xy.shape[1] != 2 and xy.shape[1] == xy.shape[0] + 1
+    if xy.ndim != 2 or not (table or xy.shape[1] == 2) or not np.isfinite(xy).all():
         raise SolverError("local search: expected finite points of shape (n, 2)")
+    if table and candidates == "alpha":
+        raise SolverError("local search: the alpha-nearness candidates need straight-line distances"
+                          " (points), not a table of flights around no-fly zones")
     _check_options(max_kicks, accept, neighbours, stall_kicks)
     if time_limit_s is not None and not time_limit_s > 0:
         raise SolverError(f"local search: expected time_limit_s > 0, got {time_limit_s}")
@@ -828,13 +836,15 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     deadline = None if time_limit_s is None else time.perf_counter() + float(time_limit_s)
     n = len(xy)
     alpha = candidates == "alpha" and n > 3
-    neigh = neighbour_lists_xy(xy, max(neighbours, POOL) if alpha else neighbours)
+    full = np.ascontiguousarray(xy[:, :n]) if table else _NO_COST
+    neigh = neighbour_lists(full, neighbours) if table else \
+        neighbour_lists_xy(xy, max(neighbours, POOL) if alpha else neighbours)
     pool, neigh = neigh, np.ascontiguousarray(neigh[:, :neighbours])
     if tour is None:
         fa, fb = (-1, -1) if fixed_edge is None else (int(fixed_edge[0]), int(fixed_edge[1]))
         if fixed_edge is not None and not (0 <= fa < n and 0 <= fb < n and fa != fb):
             raise SolverError(f"local search: fixed edge ({fa}, {fb}) is not a pair of nodes")
-        cost, pts = _points_or_table(xy)
+        cost, pts = (full, _NO_POINTS) if table else _points_or_table(xy)
         tour = _greedy(cost, pts, neigh, fa, fb) if n > 1 else np.arange(n, dtype=np.int64)
     else:
         tour = _check_tour(tour, n)
@@ -848,7 +858,10 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     # on distances and tour positions only, so it makes the same moves: the same tour, sooner.
     inv = np.empty(n, dtype=np.int64)
     inv[tour] = np.arange(n)
-    cost, pts = _points_or_table(np.ascontiguousarray(xy[tour]))
+    if table:
+        cost, pts = np.ascontiguousarray(full[np.ix_(tour, tour)]), _NO_POINTS
+    else:
+        cost, pts = _points_or_table(np.ascontiguousarray(xy[tour]))
     out = _search(cost, pts, np.ascontiguousarray(inv[neigh[tour]]),
                   np.arange(n, dtype=np.int64), int(inv[fa]) if fa >= 0 else -1,
                   int(inv[fb]) if fb >= 0 else -1, or_opt=bool(or_opt), or3=bool(or3opt),

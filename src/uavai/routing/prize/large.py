@@ -42,6 +42,9 @@ NEIGHBOURS = 12
 
 @njit(cache=True, inline="always")
 def _d(pts, i, j) -> float:
+    """Euclidean from points (M, 2), or read from a table (M, M + 1) of flights around no-fly zones."""
+    if pts.shape[1] != 2:
+        return pts[i, j]
     dx = pts[i, 0] - pts[j, 0]
     dy = pts[i, 1] - pts[j, 1]
     return np.sqrt(dx * dx + dy * dy)
@@ -539,6 +542,10 @@ def neighbour_lists(pts: np.ndarray, k: int = NEIGHBOURS) -> np.ndarray:
 
     m = len(pts)
     k = max(1, min(k, m - 1))
+    if pts.shape[1] != 2:                          # a table of flights around no-fly zones
+        from uavai.routing.kernels.local_search import neighbour_lists as table_lists
+
+        return table_lists(np.ascontiguousarray(pts[:, :m]), k)
     _, idx = cKDTree(pts).query(pts, k=k + 1)
     idx = np.asarray(idx, dtype=np.int64).reshape(m, k + 1)
     out = np.empty((m, k), dtype=np.int64)

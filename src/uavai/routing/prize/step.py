@@ -36,7 +36,7 @@ from uavai.errors import SolverError
 from uavai.routing.prize import moves as prize_moves
 from uavai.routing.prize.large import search_route_large
 from uavai.routing.prize.search import search_route
-from uavai.routing.problem import Problem, not_in, objective, within_budget
+from uavai.routing.problem import Problem, is_table, not_in, objective, within_budget
 
 _EPS = 1e-12
 
@@ -54,9 +54,23 @@ def extended_dist_m(problem: Problem) -> np.ndarray:
 
 
 def extended_points(problem: Problem) -> np.ndarray:
-    """(N + 2, 2) points of the nodes of :func:`extended_dist_m`: depot, hotspots, origin."""
+    """(N + 2, 2) points of the nodes of :func:`extended_dist_m`: depot, hotspots, origin; around no-fly
+    zones (``problem.airspace``) instead the node *table*, :func:`extended_table`: the kernels that
+    compute distances from the points (the prize moves, the large prize search, the ILS) read them
+    from it (:func:`is_table`)."""
+    if problem.airspace is not None:
+        return extended_table(problem)
     origin = problem.depot if problem.start is None else problem.start
     return np.vstack([problem.depot[None, :], problem.centres, origin[None, :]])
+
+
+def extended_table(problem: Problem) -> np.ndarray:
+    """(N + 2, N + 3): :func:`extended_dist_m` and one spare zero column, so that a table never has the
+    two columns of points (also at N = 0): the kernels tell the two apart by that shape alone."""
+    n = problem.n
+    t = np.zeros((n + 2, n + 3))
+    t[:, : n + 2] = extended_dist_m(problem)
+    return t
 
 
 def _required_mask(problem: Problem) -> np.ndarray:
@@ -69,7 +83,10 @@ def _required_mask(problem: Problem) -> np.ndarray:
 # ---- the moves: vectorised (NumPy; run when the kernels are interpreted, uavai.jit) ---------------
 
 def _dist(pts: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Euclidean distances between the nodes i and j (broadcast), as in :attr:`Problem.dist_m`."""
+    """Euclidean distances between the nodes i and j (broadcast), as in :attr:`Problem.dist_m`; read
+    from a table (:func:`is_table`) around no-fly zones."""
+    if is_table(pts):
+        return pts[i, j]
     diff = pts[i] - pts[j]
     return np.sqrt(np.einsum("...k,...k->...", diff, diff))
 

@@ -41,7 +41,8 @@ def prize_step(fp: FleetProblem, routes: Sequence[np.ndarray]) -> list[np.ndarra
         if len(r) == 0:
             out.append(r)
             continue
-        sub = Problem(fp.depots[j], p.centres[r], p.prize_mbps[r], p.service_s[r], p.speed_mps, p.weights)
+        sub = Problem(fp.depots[j], p.centres[r], p.prize_mbps[r], p.service_s[r], p.speed_mps, p.weights,
+                      airspace=p.airspace)
         d = extended_dist_m(sub)
 
         def reoptimise(x: np.ndarray, d: np.ndarray = d, m: int = len(r)) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from uavai.errors import RouteError, SolverError
 from uavai.routing.kernels.local_search import CANDIDATES, nearest_neighbour_tour, optimise_points
 from uavai.routing.prize.step import extended_dist_m, extended_points, prize_collect, prize_rounds
-from uavai.routing.problem import Problem, not_in, validate_route
+from uavai.routing.problem import Problem, not_in, take_nodes, validate_route
 from uavai.routing.tsp.tour import (
     OR3OPT_FROM,
     _lk_options,
@@ -64,7 +64,8 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
                                accept=accept, deadline=deadline, candidates=candidates, lk=lk)
     else:
         t_kicks, t_stall, t_lk = (kicks, stall, lk) if tour_search is None else tour_search
-        tour = optimise_points(pts[:m], None, max_kicks=t_kicks, stall_kicks=t_stall, seed=seed,
+        tour = optimise_points(take_nodes(pts, np.arange(m)), None, max_kicks=t_kicks, stall_kicks=t_stall,
+                               seed=seed,
                                fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
                                accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
                                candidates=candidates or default_candidates(m), **_lk_options(t_lk, m))

@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from uavai.routing.kernels.local_search import improve_path, improve_tour, optimise_points
+from uavai.routing.problem import take_nodes
 
 
 def default_kicks(n: int, lk: bool | None = None) -> int:
@@ -151,7 +152,8 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
     if has_start:
         nodes = np.concatenate([[n + 1], route + 1, [0]])
         m = len(nodes)
-        out = optimise_points(pts[nodes], np.arange(m), max_kicks=kicks, stall_kicks=stall, seed=seed,
+        out = optimise_points(take_nodes(pts, nodes), np.arange(m), max_kicks=kicks, stall_kicks=stall,
+                              seed=seed,
                               fixed_edge=(m - 1, 0), accept=accept, or3opt=m >= OR3OPT_FROM,
                               time_limit_s=time_limit, candidates=candidates or default_candidates(m),
                               **_lk_options(lk, m))
@@ -160,7 +162,7 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
             out[1:] = out[1:][::-1]
         return nodes[out[1:-1]] - 1
     nodes = np.concatenate([[0], route + 1])
-    out = optimise_points(pts[nodes], np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
+    out = optimise_points(take_nodes(pts, nodes), np.arange(len(nodes)), max_kicks=kicks, stall_kicks=stall,
                           seed=seed, accept=accept, or3opt=len(nodes) >= OR3OPT_FROM,
                           time_limit_s=time_limit, candidates=candidates or default_candidates(len(nodes)),
                           **_lk_options(lk, len(nodes)))
