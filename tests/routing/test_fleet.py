@@ -205,3 +205,19 @@ def test_remembered_route_orders_are_the_searched_ones() -> None:
             assert np.array_equal(fresh[0], kept[0]) and np.array_equal(fresh[2], kept[2])
     assert len(memo) == 9
 
+
+
+def test_pairs_without_a_move_skipped_give_the_same_routes(monkeypatch) -> None:
+    """The inter-route search skips a pair of routes it met before without an improving move: the
+    routes are those of the search that scans every pair every time."""
+    from uavai.routing.fleet import search as fleet_search
+
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(0, 2000, (45, 2))
+    c = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1)) / 10.0
+    deps = np.array([0, 1, 2], dtype=np.int64)
+    start = construct(c, deps, np.arange(3, 45))
+    remembered = fleet_search.improve_fleet(c, deps, start, kicks=150, seed=3)
+    monkeypatch.setattr(fleet_search._Scratch, "MAX_QUIET", 0)         # nothing remembered
+    scanned = fleet_search.improve_fleet(c, deps, start, kicks=150, seed=3)
+    assert all(np.array_equal(a, b) for a, b in zip(remembered, scanned, strict=True))

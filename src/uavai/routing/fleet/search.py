@@ -198,145 +198,195 @@ def _remove_insert(rt, k, m, skip, v, pos):
 
 
 @njit(cache=True)
-def _inter(c, deps, rt, ln, tt, dirty):
-    """Inter-route local search on the makespan (relocate, swap, 2-opt*); marks changed routes."""
-    kk = len(deps)
+def _pair_best(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out):
+    """The best inter-route move between the critical route ``a`` and route ``b`` (relocate, swap*,
+    2-opt*): its gain on the makespan, the first of the largest in the scan order below, when it
+    exceeds ``_EPS`` max(1, tt[a]). ``out`` = (gain, kind, i, j, mo); kind -1: none. Depends only on
+    the two routes' nodes (and ``c``, ``deps``)."""
     nmax = rt.shape[1]
-    pre_a = np.empty(nmax + 1)
-    inn_a = np.empty(nmax + 1)
-    pre_b = np.empty(nmax + 1)
-    inn_b = np.empty(nmax + 1)
+    pre_a = ws[0]
+    inn_a = ws[1]
+    pre_b = ws[2]
+    inn_b = ws[3]
+    ta = tt[a]
+    ma = ln[a]
+    da = deps[a]
+    best_g = _EPS * max(1.0, ta)
+    kind = -1
+    mi = -1
+    mj = -1
+    mo = 0
+    _prefix(c, da, rt[a], ma, pre_a, inn_a)
+    tb = tt[b]
+    mb = ln[b]
+    db = deps[b]
     bb = np.empty(nmax, dtype=np.int64)
-    buf = np.empty(2 * nmax, dtype=np.int64)
-    c3a = np.empty((nmax, 3))
-    c3b = np.empty((nmax, 3))
-    e3a = np.empty((nmax, 3), dtype=np.int64)
-    e3b = np.empty((nmax, 3), dtype=np.int64)
+    # relocate: node i of a into edge j of b
+    for i in range(ma):
+        v = rt[a, i]
+        p = da if i == 0 else rt[a, i - 1]
+        q = da if i == ma - 1 else rt[a, i + 1]
+        rem = c[p, v] + c[v, q] - (c[p, q] if ma > 1 else 0.0)
+        ta2 = ta - rem
+        for j in range(mb + 1):
+            x = db if j == 0 else rt[b, j - 1]
+            y = db if j == mb else rt[b, j]
+            add = c[x, v] + c[v, y] - (c[x, y] if mb > 0 else 0.0)
+            tb2 = tb + add
+            g = ta - max(ta2, tb2)
+            if g > best_g:
+                best_g, kind, mi, mj = g, 0, i, j
+    # swap*: node i of a and node j of b trade routes, each at its best place in the other
+    # (top-3 insertion tables: O(|a| |b|) per pair of routes)
+    _top3(c, da, rt[a], ma, rt[b], mb, c3b, e3b)       # nodes of b into a
+    _top3(c, db, rt[b], mb, rt[a], ma, c3a, e3a)       # nodes of a into b
+    for i in range(ma):
+        v = rt[a, i]
+        p = da if i == 0 else rt[a, i - 1]
+        q = da if i == ma - 1 else rt[a, i + 1]
+        rem_a = c[p, v] + c[v, q] - c[p, q]
+        for j in range(mb):
+            w = rt[b, j]
+            x = db if j == 0 else rt[b, j - 1]
+            y = db if j == mb - 1 else rt[b, j + 1]
+            ins_w, pw = _insert_without(c3b, e3b, j, i, c[p, w] + c[w, q] - c[p, q])
+            ta2 = ta - rem_a + ins_w
+            if ta - ta2 <= best_g:
+                continue
+            ins_v, pv = _insert_without(c3a, e3a, i, j, c[x, v] + c[v, y] - c[x, y])
+            tb2 = tb - (c[x, w] + c[w, y] - c[x, y]) + ins_v
+            g = ta - max(ta2, tb2)
+            if g > best_g:
+                best_g, kind, mi, mj, mo = g, 1, i, j, pw * (nmax + 1) + pv
+    # 2-opt*: head of a (i nodes) + tail of b (from j), head of b (j nodes) + tail of a (from i)
+    for orient in range(2):
+        for t in range(mb):
+            bb[t] = rt[b, t] if orient == 0 else rt[b, mb - 1 - t]
+        _prefix(c, db, bb, mb, pre_b, inn_b)
+        for i in range(ma + 1):
+            ha = da if i == 0 else rt[a, i - 1]
+            for j in range(mb + 1):
+                if (i == 0 and j == 0) or (i == ma and j == mb):
+                    continue
+                hb = db if j == 0 else bb[j - 1]
+                if j < mb:
+                    ta2 = pre_a[i] + c[ha, bb[j]] + inn_b[j] + c[bb[mb - 1], da]
+                else:
+                    ta2 = pre_a[i] + (c[ha, da] if i > 0 else 0.0)
+                if i < ma:
+                    tb2 = pre_b[j] + c[hb, rt[a, i]] + inn_a[i] + c[rt[a, ma - 1], db]
+                else:
+                    tb2 = pre_b[j] + (c[hb, db] if j > 0 else 0.0)
+                g = ta - max(ta2, tb2)
+                if g > best_g:
+                    best_g, kind, mi, mj, mo = g, 2, i, j, orient
+    out[0] = best_g
+    out[1] = kind
+    out[2] = mi
+    out[3] = mj
+    out[4] = mo
+
+
+@njit(cache=True)
+def _apply_move(c, deps, rt, ln, tt, a, b, kind, mi, mj, mo):
+    """Apply the move ``(kind, mi, mj, mo)`` of :func:`_pair_best` between routes ``a`` and ``b``."""
+    nmax = rt.shape[1]
+    ma = ln[a]
+    mb = ln[b]
+    if kind == 0:
+        v = rt[a, mi]
+        for t in range(mi, ma - 1):
+            rt[a, t] = rt[a, t + 1]
+        ln[a] = ma - 1
+        for t in range(mb, mj, -1):
+            rt[b, t] = rt[b, t - 1]
+        rt[b, mj] = v
+        ln[b] = mb + 1
+    elif kind == 1:
+        v = rt[a, mi]
+        w = rt[b, mj]
+        _remove_insert(rt, a, ma, mi, w, mo // (nmax + 1))
+        _remove_insert(rt, b, mb, mj, v, mo % (nmax + 1))
+    else:
+        bb = np.empty(nmax, dtype=np.int64)
+        buf = np.empty(2 * nmax, dtype=np.int64)
+        for t in range(mb):
+            bb[t] = rt[b, t] if mo == 0 else rt[b, mb - 1 - t]
+        na = 0
+        for t in range(mi):
+            buf[na] = rt[a, t]
+            na += 1
+        for t in range(mj, mb):
+            buf[na] = bb[t]
+            na += 1
+        nb = 0
+        for t in range(mj):
+            buf[nmax + nb] = bb[t]
+            nb += 1
+        for t in range(mi, ma):
+            buf[nmax + nb] = rt[a, t]
+            nb += 1
+        for t in range(na):
+            rt[a, t] = buf[t]
+        for t in range(nb):
+            rt[b, t] = buf[nmax + t]
+        ln[a] = na
+        ln[b] = nb
+    tt[a] = _cost(c, deps[a], rt[a], ln[a])
+    tt[b] = _cost(c, deps[b], rt[b], ln[b])
+
+
+class _Scratch:
+    """Work arrays of :func:`_inter` for routes of up to ``nmax`` nodes, and the pairs of routes known to
+    have no improving move between them (by their nodes; at most ``MAX_QUIET`` kept)."""
+
+    MAX_QUIET = 200_000
+
+    def __init__(self, nmax: int) -> None:
+        self.ws = np.empty((4, nmax + 1))
+        self.c3a = np.empty((nmax, 3))
+        self.c3b = np.empty((nmax, 3))
+        self.e3a = np.empty((nmax, 3), dtype=np.int64)
+        self.e3b = np.empty((nmax, 3), dtype=np.int64)
+        self.out = np.empty(5)
+        self.quiet: set[bytes] = set()
+
+
+def _inter(c, deps, rt, ln, tt, dirty, scratch: _Scratch | None = None) -> bool:
+    """Inter-route local search on the makespan (relocate, swap*, 2-opt*) between the critical route and
+    each other one, the best move first (ties: the first route, then the scan order of
+    :func:`_pair_best`), until none improves; marks changed routes. A pair of routes met again with no
+    improving move is not scanned again (the same moves, the same routes: only faster)."""
+    kk = len(deps)
+    if scratch is None:
+        scratch = _Scratch(rt.shape[1])
+    out = scratch.out
+    quiet = scratch.quiet
     moved = False
     while True:
-        a = 0
-        for k in range(1, kk):
-            if tt[k] > tt[a]:
-                a = k
-        ta = tt[a]
-        ma = ln[a]
-        da = deps[a]
-        best_g = _EPS * max(1.0, ta)
-        kind = -1
-        mb_b = -1
-        mi = -1
-        mj = -1
-        mo = 0
-        _prefix(c, da, rt[a], ma, pre_a, inn_a)
+        a = int(np.argmax(tt))
+        key_a = rt[a, : ln[a]].tobytes() + deps[a:a + 1].tobytes()
+        best = -1.0
+        move = None
         for b in range(kk):
             if b == a:
                 continue
-            tb = tt[b]
-            mb = ln[b]
-            db = deps[b]
-            # relocate: node i of a into edge j of b
-            for i in range(ma):
-                v = rt[a, i]
-                p = da if i == 0 else rt[a, i - 1]
-                q = da if i == ma - 1 else rt[a, i + 1]
-                rem = c[p, v] + c[v, q] - (c[p, q] if ma > 1 else 0.0)
-                ta2 = ta - rem
-                for j in range(mb + 1):
-                    x = db if j == 0 else rt[b, j - 1]
-                    y = db if j == mb else rt[b, j]
-                    add = c[x, v] + c[v, y] - (c[x, y] if mb > 0 else 0.0)
-                    tb2 = tb + add
-                    g = ta - max(ta2, tb2)
-                    if g > best_g:
-                        best_g, kind, mb_b, mi, mj = g, 0, b, i, j
-            # swap*: node i of a and node j of b trade routes, each at its best place in the other
-            # (top-3 insertion tables: O(|a| |b|) per pair of routes)
-            _top3(c, da, rt[a], ma, rt[b], mb, c3b, e3b)       # nodes of b into a
-            _top3(c, db, rt[b], mb, rt[a], ma, c3a, e3a)       # nodes of a into b
-            for i in range(ma):
-                v = rt[a, i]
-                p = da if i == 0 else rt[a, i - 1]
-                q = da if i == ma - 1 else rt[a, i + 1]
-                rem_a = c[p, v] + c[v, q] - c[p, q]
-                for j in range(mb):
-                    w = rt[b, j]
-                    x = db if j == 0 else rt[b, j - 1]
-                    y = db if j == mb - 1 else rt[b, j + 1]
-                    ins_w, pw = _insert_without(c3b, e3b, j, i, c[p, w] + c[w, q] - c[p, q])
-                    ta2 = ta - rem_a + ins_w
-                    if ta - ta2 <= best_g:
-                        continue
-                    ins_v, pv = _insert_without(c3a, e3a, i, j, c[x, v] + c[v, y] - c[x, y])
-                    tb2 = tb - (c[x, w] + c[w, y] - c[x, y]) + ins_v
-                    g = ta - max(ta2, tb2)
-                    if g > best_g:
-                        best_g, kind, mb_b, mi, mj, mo = g, 1, b, i, j, pw * (nmax + 1) + pv
-            # 2-opt*: head of a (i nodes) + tail of b (from j), head of b (j nodes) + tail of a (from i)
-            for orient in range(2):
-                for t in range(mb):
-                    bb[t] = rt[b, t] if orient == 0 else rt[b, mb - 1 - t]
-                _prefix(c, db, bb, mb, pre_b, inn_b)
-                for i in range(ma + 1):
-                    ha = da if i == 0 else rt[a, i - 1]
-                    for j in range(mb + 1):
-                        if (i == 0 and j == 0) or (i == ma and j == mb):
-                            continue
-                        hb = db if j == 0 else bb[j - 1]
-                        if j < mb:
-                            ta2 = pre_a[i] + c[ha, bb[j]] + inn_b[j] + c[bb[mb - 1], da]
-                        else:
-                            ta2 = pre_a[i] + (c[ha, da] if i > 0 else 0.0)
-                        if i < ma:
-                            tb2 = pre_b[j] + c[hb, rt[a, i]] + inn_a[i] + c[rt[a, ma - 1], db]
-                        else:
-                            tb2 = pre_b[j] + (c[hb, db] if j > 0 else 0.0)
-                        g = ta - max(ta2, tb2)
-                        if g > best_g:
-                            best_g, kind, mb_b, mi, mj, mo = g, 2, b, i, j, orient
-        if kind < 0:
+            key = key_a + b"|" + rt[b, : ln[b]].tobytes() + deps[b:b + 1].tobytes()
+            if key in quiet:
+                continue
+            _pair_best(c, deps, rt, ln, tt, a, b, scratch.ws, scratch.c3a, scratch.c3b, scratch.e3a,
+                       scratch.e3b, out)
+            if out[1] < 0:
+                if len(quiet) < _Scratch.MAX_QUIET:
+                    quiet.add(key)
+            elif move is None or out[0] > best:
+                best = out[0]
+                move = (b, int(out[1]), int(out[2]), int(out[3]), int(out[4]))
+        if move is None:
             return moved
         moved = True
-        b = mb_b
-        mb = ln[b]
-        if kind == 0:
-            v = rt[a, mi]
-            for t in range(mi, ma - 1):
-                rt[a, t] = rt[a, t + 1]
-            ln[a] = ma - 1
-            for t in range(mb, mj, -1):
-                rt[b, t] = rt[b, t - 1]
-            rt[b, mj] = v
-            ln[b] = mb + 1
-        elif kind == 1:
-            v = rt[a, mi]
-            w = rt[b, mj]
-            _remove_insert(rt, a, ma, mi, w, mo // (nmax + 1))
-            _remove_insert(rt, b, mb, mj, v, mo % (nmax + 1))
-        else:
-            for t in range(mb):
-                bb[t] = rt[b, t] if mo == 0 else rt[b, mb - 1 - t]
-            na = 0
-            for t in range(mi):
-                buf[na] = rt[a, t]
-                na += 1
-            for t in range(mj, mb):
-                buf[na] = bb[t]
-                na += 1
-            nb = 0
-            for t in range(mj):
-                buf[nmax + nb] = bb[t]
-                nb += 1
-            for t in range(mi, ma):
-                buf[nmax + nb] = rt[a, t]
-                nb += 1
-            for t in range(na):
-                rt[a, t] = buf[t]
-            for t in range(nb):
-                rt[b, t] = buf[nmax + t]
-            ln[a] = na
-            ln[b] = nb
-        tt[a] = _cost(c, deps[a], rt[a], ln[a])
-        tt[b] = _cost(c, deps[b], rt[b], ln[b])
+        b, kind, mi, mj, mo = move
+        _apply_move(c, deps, rt, ln, tt, a, b, kind, mi, mj, mo)
         dirty[a] = True
         dirty[b] = True
 
@@ -396,11 +446,12 @@ def _intra(c: np.ndarray, deps: np.ndarray, rt: np.ndarray, ln: np.ndarray, tt: 
         dirty[k] = False
 
 
-def _local_search(c, deps, rt, ln, tt, memo: dict[bytes, np.ndarray] | None = None) -> None:
+def _local_search(c, deps, rt, ln, tt, memo: dict[bytes, np.ndarray] | None = None,
+                  scratch: _Scratch | None = None) -> None:
     dirty = np.ones(len(deps), dtype=np.bool_)
     _intra(c, deps, rt, ln, tt, dirty, memo)
     for _ in range(100):
-        if not _inter(c, deps, rt, ln, tt, dirty):
+        if not _inter(c, deps, rt, ln, tt, dirty, scratch):
             break
         _intra(c, deps, rt, ln, tt, dirty, memo)
 
@@ -471,7 +522,8 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
             _intra(c, deps, rt, ln, tt, np.ones(1, dtype=np.bool_))
         return [rt[k, : ln[k]].copy() for k in range(kk)]
     memo: dict[bytes, np.ndarray] = {}
-    _local_search(c, deps, rt, ln, tt, memo)
+    scratch = _Scratch(rt.shape[1])
+    _local_search(c, deps, rt, ln, tt, memo, scratch)
     best = (rt.copy(), ln.copy(), tt.copy())
     cur = (rt.copy(), ln.copy(), tt.copy())
     if kicks and n >= 4:
@@ -490,7 +542,7 @@ def improve_fleet(c: np.ndarray, deps: np.ndarray, routes: list[np.ndarray], *, 
             removed = _ruin(c, deps, rt, ln, tt, v, min(q, n), full_rank)
             rng.shuffle(removed)
             _insert_greedy(c, deps, rt, ln, tt, removed)
-            _local_search(c, deps, rt, ln, tt, memo)
+            _local_search(c, deps, rt, ln, tt, memo, scratch)
             key = _key(tt)
             best_key = _key(best[2])
             # record-to-record travel: within a threshold of the best, shrinking linearly to 0
