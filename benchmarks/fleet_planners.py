@@ -5,7 +5,8 @@
     python benchmarks/fleet_planners.py --model MODEL --fleet-model FLEET_MODEL --raw   # the ablation
 
 Static: ratio of each fleet planner's makespan to the fleet optimizer's (``fleet-optimizer``, the
-``default`` fleet solver) on test-map scenarios. Dynamic: the same scenarios with 10 % of N appearing,
+``default`` fleet solver) on test-map scenarios, and on how many plans (instances x planner seeds) a
+planner's makespan is below the optimizer's. Dynamic: the same scenarios with 10 % of N appearing,
 10 % disappearing and 5 % changing users (``generate_events_for``, times uniform in [0, sum tau_n / K],
 the fleet's mission), flown by ``simulate_fleet``; the time
 per event that made the fleet replan (assign + the owner's replan) and of the assignments alone.
@@ -87,9 +88,9 @@ def run(bundle, sizes: list[int], uavs: list[int], count: int, dynamic: bool, fl
     print(f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {os.getloadavg()[0]:.2f}, "
           f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{count} instances x {seeds} planner seeds")
-    print("| N | K | method | makespan / optimizer median | mean | max | plan ms median | replan ms p50 "
-          "| p90 | assign ms p50 | events |")
-    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| N | K | method | makespan / optimizer median | mean | min | max | plans below the optimizer "
+          "| plan ms median | replan ms p50 | p90 | assign ms p50 | events |")
+    print("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in sizes:
         for k in uavs:
             ratios: dict[str, list[float]] = {m: [] for m in labels}
@@ -124,8 +125,10 @@ def run(bundle, sizes: list[int], uavs: list[int], count: int, dynamic: bool, fl
                 ev = np.array(event_ms[m]) if event_ms[m] else np.array([np.nan])
                 asg = np.array(assign_ms[m]) if assign_ms[m] else np.array([np.nan])
                 r = ratios[m]
+                below = sum(x < 1.0 - 1e-9 for x in r)
                 print(f"| {n} | {k} | {m} | {statistics.median(r):.4f} | {statistics.mean(r):.4f} "
-                      f"| {max(r):.4f} | {statistics.median(plan_ms[m]):.1f} | {np.median(ev):.3f} | "
+                      f"| {min(r):.4f} | {max(r):.4f} | {below} of {len(r)} | "
+                      f"{statistics.median(plan_ms[m]):.1f} | {np.median(ev):.3f} | "
                       f"{np.percentile(ev, 90):.3f} | {np.median(asg):.3f} | {len(event_ms[m])} |",
                       flush=True)
 

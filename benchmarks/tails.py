@@ -8,7 +8,10 @@ Never part of the test suite. Prints one table (docs/optimizer.md quotes it).
 Instances: as benchmarks/large.py (depot at the centre of the 2000 m square, N hotspots uniform from
 ``SeedSequence([N, seed])``, prizes large enough that every hotspot is visited: a TSP), and the TSPLIB
 files of ``--tsplib`` (default ../shared/data/tsplib, skipped when absent: node 1 the depot, the
-coordinates scaled into the area; gaps to the proven optimum with TSPLIB's rounded distances).
+coordinates scaled into the area; gaps to the proven optimum with TSPLIB's rounded distances). ``ils``
+optimises the Euclidean length, which on small instances is not the rounded one (on eil51 its tours
+are shorter in Euclidean length and longer rounded than the optimum's); the row "ils on the rounded
+distances" runs its first-tour search on TSPLIB's own metric (the table of rounded distances).
 
 Solvers, each run timed in CPU seconds (``time.process_time``) in this process, kernels loaded and
 packages imported before the clock:
@@ -69,6 +72,30 @@ def run_ils(pts: np.ndarray, seed: int) -> tuple[np.ndarray, float]:
     t = time.process_time()
     order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n), seed=seed,
                             accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **_lk_options(None, len(pts)))
+    cpu = time.process_time() - t
+    return np.roll(order, -int(np.flatnonzero(order == 0)[0])), cpu
+
+
+def run_ils_table(dist: np.ndarray, seed: int) -> tuple[np.ndarray, float]:
+    """``ils``'s first-tour search (the options ``solve(problem, "ils")`` passes for a tour over every
+    hotspot: greedy-edge start, the LK step, double-bridge kicks, its kick cap and stall rule) run on
+    the distance table ``dist`` instead of the Euclidean distances of the points: on TSPLIB's rounded
+    distances, the metric its optima are in. Order (node 0 first) and CPU seconds."""
+    from uavai.routing.kernels import local_search as ls
+    from uavai.routing.solvers.heuristics import ACCEPT
+    from uavai.routing.tsp.tour import OR3OPT_FROM, _lk_options, default_kicks, default_stall
+    t = time.process_time()
+    m = len(dist)
+    cost = np.ascontiguousarray(dist, dtype=np.float64)
+    neigh = ls.neighbour_lists(cost, 10)
+    tour = ls._greedy(cost, ls._NO_POINTS, neigh, -1, -1)
+    opts = _lk_options(True, m)
+    order = ls._search(cost, ls._NO_POINTS, neigh, tour, -1, -1, or_opt=True, or3=m >= OR3OPT_FROM,
+                       max_kicks=default_kicks(m - 1, True), stall_kicks=default_stall(m - 1, True),
+                       seed=seed, accept=ACCEPT,
+                       lko=np.array([opts["lk_depth"], ls.LK_BREADTH, ls.LK_WINDOW], dtype=np.int64),
+                       kick=ls.KICKS.index(opts["kick"]), block=opts["kick_block"],
+                       greedy_tail=opts["greedy_tail"])
     cpu = time.process_time() - t
     return np.roll(order, -int(np.flatnonzero(order == 0)[0])), cpu
 
@@ -155,6 +182,8 @@ def main() -> None:
             for r in range(runs):
                 order, cpu = run_ils(pts, r)
                 found.append(("ils", tsplib_length(xy, order[1:] - 1), cpu))
+                order, tcpu = run_ils_table(d, r)
+                found.append(("ils on the rounded distances", tsplib_length(xy, order[1:] - 1), tcpu))
                 if "fast-tsp" in refs:
                     o, fcpu = run_fast_tsp(d, cpu)
                     o = np.roll(o, -int(np.flatnonzero(o == 0)[0]))

@@ -266,6 +266,12 @@ def _pair_best(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out):
         for i in range(ma + 1):
             ha = da if i == 0 else rt[a, i - 1]
             for j in range(mb + 1):
+                # lower bounds of the two new times (edge times >= 0, sums rounded up monotonically):
+                # ta2 >= pre_a[i] + inn_b[j], falling with j; tb2 >= pre_b[j] + inn_a[i], rising with j
+                if ta - (pre_b[j] + inn_a[i]) <= best_g:
+                    break
+                if ta - (pre_a[i] + inn_b[j]) <= best_g:
+                    continue
                 if (i == 0 and j == 0) or (i == ma and j == mb):
                     continue
                 hb = db if j == 0 else bb[j - 1]
