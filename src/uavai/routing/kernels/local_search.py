@@ -808,7 +808,7 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     ``kick_block``: the blocks of a kick have 1 to ``kick_block`` nodes (None: :data:`KICK_BLOCK`).
 
     ``xy`` may instead be a table (n, n + 1) of distances and a spare column (flights around no-fly
-    zones, :func:`uavai.routing.prize.extended_table`): the same search on those costs (candidate lists
+    zones, :func:`uavai.routing.prize.step.extended_table`): the same search on those costs (candidate lists
     from the table; ``candidates="alpha"``, which needs the points, is refused).
     """
     xy = np.ascontiguousarray(xy, dtype=np.float64)

@@ -31,7 +31,7 @@ SWAP_MAX_PAIRS = 1 << 22
 @njit(cache=True, inline="always")
 def _d(pts: np.ndarray, i: int, j: int) -> float:
     """Distance of nodes i, j: Euclidean from points (M, 2), or read from a table (M, M + 1) of
-    flights around no-fly zones (:func:`uavai.routing.prize.extended_table`)."""
+    flights around no-fly zones (:func:`uavai.routing.prize.step.extended_table`)."""
     if pts.shape[1] != 2:
         return pts[i, j]
     dx = pts[i, 0] - pts[j, 0]
