@@ -46,8 +46,15 @@ def test_the_slot_policy_needs_the_normalised_observation() -> None:
     assert not np.array_equal(a["hotspots"][0], a["hotspots"][1])       # environment i: seed + i
 
 
-def test_the_same_seed_trains_the_same_agent() -> None:
+def test_the_same_seed_trains_the_same_agent_and_a_saved_agent_loads(tmp_path) -> None:
+    from sb3_contrib import MaskablePPO
+
     a, b = (train(5, steps=64, seed=7, n_envs=2, n_steps=32, batch_size=32, n_epochs=1, embed=8)
             for _ in range(2))
     sa, sb = a.policy.state_dict(), b.policy.state_dict()
     assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    a.save(tmp_path / "agent.zip")
+    loaded = MaskablePPO.load(tmp_path / "agent.zip", device="cpu")
+    s = random_scenario(5, 2)
+    routes = [PolicyPlanner(m, max_hotspots=5, env_options={"normalize": True}).plan(s) for m in (a, loaded)]
+    assert np.array_equal(*routes)
