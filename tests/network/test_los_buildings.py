@@ -138,3 +138,14 @@ def test_a_lower_uav_is_shadowed_more() -> None:
     shares = [los_from_buildings(s.users.xy, s.centres[s.users.hotspot], h, s.buildings).mean()
               for h in (20.0, 50.0, 100.0, 300.0)]
     assert shares == sorted(shares) and shares[0] < shares[-1] - 0.2
+
+
+def test_world_model_prior_of_a_city_channel_is_the_laws_mean() -> None:
+    from uavai.learning.world_model import channel_prior
+    from uavai.params import ScenarioParams, UAVParams
+
+    scale = np.array([100.0, 1000.0])
+    city = channel_prior(ScenarioParams(), UAVParams(), ChannelParams(los_source="buildings"), scale,
+                         samples=40)
+    law = channel_prior(ScenarioParams(), UAVParams(), ChannelParams(), scale, samples=40)
+    assert np.array_equal(city[0], law[0]) and np.array_equal(city[1], law[1])

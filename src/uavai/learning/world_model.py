@@ -429,6 +429,11 @@ def channel_prior(scenario: ScenarioParams, uav: UAVParams, channel: ChannelPara
         sigma = scenario.demand_sigma
         lam = np.exp(sigma * np.random.default_rng([seed, 4]).standard_normal(samples) - 0.5 * sigma ** 2)
     users = draw_users(centres, rng, scenario, intensity=lam)
+    if channel.los_source == "buildings":
+        # a place never seen has no buildings to test: the law's mean over P_LoS is the prior (docs/city.md)
+        import dataclasses
+
+        channel = dataclasses.replace(channel, los_source="statistical")
     rate = hotspot_sum_rates(users.xy, users.hotspot, centres, uav.altitude_m, channel)
     demand = np.bincount(users.hotspot, weights=users.demand_mbit, minlength=samples)
     x = np.column_stack([rate / scale[0], service_times_s(demand, rate) / scale[1]])
