@@ -26,8 +26,8 @@ from uavai.network.scenario import ScenarioParams
 from uavai.network.scenario_io import load_scenario, scenario_to_dict
 
 
-def run(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str]:
-    code = main(list(args))
+def run(capsys: pytest.CaptureFixture, *args) -> tuple[int, str, str]:
+    code = main([str(a) for a in args])
     out = capsys.readouterr()
     return code, out.out, out.err
 
@@ -151,8 +151,9 @@ def test_geojson_import(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     lat0 = (48.846 + 48.855) / 2     # the centre of the bounding box of the polygons read
     assert np.ptp(fp[:, 0]) == pytest.approx(side * math.cos(math.radians(lat0)), rel=1e-9)
     every = np.concatenate([b.footprint for b in city.buildings] + [z.polygon for z in city.zones])
-    assert every.min() == pytest.approx(100.0) and every.max(axis=0) == pytest.approx(
-        [city.width_m - 100.0, city.height_m - 100.0])
+    top = np.array([city.width_m, city.height_m]) - 100.0           # the area in whole metres
+    assert every.min() == pytest.approx(100.0)
+    assert ((top - 1 < every.max(axis=0)) & (every.max(axis=0) <= top)).all()
     out = tmp_path / "s.json"
     code, text, err = run(capsys, "scenario", "--city", str(path), "--hotspots", "6", "--out", str(out))
     assert code == 0 and err == "", err
@@ -179,6 +180,9 @@ def test_geojson_in_metres(tmp_path: Path) -> None:
     city = read_geojson(path, units="m")
     assert city.buildings[0].footprint.min(axis=0).tolist() == [100.0, 100.0]
     assert (city.width_m, city.height_m) == (220.0, 220.0)
+    odd = [[[0, 0], [20.5, 0], [20.5, 20], [0, 20]]]
+    path.write_text(json.dumps(collection(feature({"height": 30}, odd))))
+    assert read_geojson(path, units="m").width_m == 221.0               # whole metres
     with pytest.raises(ScenarioError, match="beyond longitude/latitude range; a file in metres needs"):
         path.write_text(json.dumps(collection(feature({"height": 30}, [[[0, 0], [200, 0], [200, 200]]]))))
         read_geojson(path)
@@ -236,3 +240,15 @@ def test_geojson_refusals(tmp_path: Path, capsys: pytest.CaptureFixture) -> None
     code, _, err = run(capsys, "scenario", "--city", str(path), "--map", "city", "--hotspots", "2",
                        "--out", str(tmp_path / "s.json"))
     assert code == 2 and err.startswith("error: --map: not available with --city"), err
+
+
+def test_the_shipped_example_city(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """examples/city.geojson (docs/city.md): 60 buildings (heights, levels, the default), a no-fly zone and
+    a road that is skipped."""
+    path = Path(__file__).resolve().parents[2] / "examples" / "city.geojson"
+    out = tmp_path / "s.json"
+    code, text, err = run(capsys, "scenario", "--city", path, "--hotspots", "8", "--out", out)
+    assert code == 0 and err == "", err
+    assert "60 buildings, 1 zones, 1 other features skipped" in text
+    s = load_scenario(out)
+    assert s.zones[0].id == "relation/1" and s.channel.los_source == "buildings"

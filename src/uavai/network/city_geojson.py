@@ -15,7 +15,8 @@ MultiPolygon gives one building or zone per part; holes (courtyards) are filled.
 longitude/latitude in degrees (RFC 7946, WGS 84) by default, projected to metres with the local
 equirectangular projection about the centre of the features' bounding box
 (:func:`lonlat_to_metres`), or already in metres (``units="m"``). The area of the scenario is the
-features' bounding box grown by the user radius on every side, shifted to start at (0, 0).
+features' bounding box grown by the user radius on every side (rounded up to whole metres), shifted
+to start at (0, 0).
 """
 
 from __future__ import annotations
@@ -196,7 +197,7 @@ def read_geojson(path: str | os.PathLike, *, units: str = "lonlat",
         everything = np.concatenate([v for *_, v, _ in items])
     lo, hi = everything.min(axis=0), everything.max(axis=0)
     shift = margin_m - lo
-    width, height = (hi - lo + 2 * margin_m).tolist()
+    width, height = (math.ceil(v) for v in (hi - lo + 2 * margin_m).tolist())   # whole metres
     buildings, zones = [], []
     for kind, what, name, ring, value in items:
         poly = polygon_array(ring + shift, f"{what}: geometry")
