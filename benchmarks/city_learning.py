@@ -1,7 +1,7 @@
 """Learning in the city: do the learned edge times help the planners that use them? (docs/world_model.md,
 "Learning in the city"; :mod:`uavai.experiments.city_learning` says what each method is.)
 
-Run: ``python benchmarks/city_learning.py [--zones 25] [--examples 2000] [--sizes 10,20] [--instances 20]
+Run: ``python benchmarks/city_learning.py [--zones 40] [--examples 2000] [--sizes 10,20] [--instances 20]
 [--seed 0]``. Never part of the test suite. Prints the mean completion time of each method over the
 oracle's, how the learned edges differ from straight lines, and the paired comparisons (Wilcoxon).
 """
@@ -23,7 +23,7 @@ from uavai.experiments.city_learning import (
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--zones", type=int, default=25)
+    ap.add_argument("--zones", type=int, default=40)
     ap.add_argument("--examples", type=int, default=2000)
     ap.add_argument("--sizes", default="10,20")
     ap.add_argument("--instances", type=int, default=20)

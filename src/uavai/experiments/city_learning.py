@@ -22,9 +22,9 @@ around the zones (the flight is always the real polyline). Methods (paired: the 
 - ``ain/open-field`` (**negative control**): the same, the world model learned from as many
   demonstrations of the same map without its zones: learned edges, all straight.
 
-Metric: the flown mission's completion time (s; every method serves every hotspot, so the hover time is
-the same and the difference is the flight), as a share over the oracle's; paired differences with a
-two-sided Wilcoxon signed-rank test.
+Metric: the flown mission's flight distance (m; every method serves every hotspot, so the hover time
+is the same and the completion times differ by the flight / v), as a share over the oracle's; paired
+differences with a two-sided Wilcoxon signed-rank test.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class CityLearningConfig:
     """``zones`` on the training map, ``examples`` demonstrations per model, instances of ``sizes``
     hotspots (``instances`` each), everything from ``seed``."""
 
-    zones: int = 25
+    zones: int = 40
     examples: int = 2000
     sizes: tuple[int, ...] = (10, 20)
     instances: int = 20
@@ -165,41 +165,41 @@ def run_city_learning(config: CityLearningConfig, models: dict[str, Any]) -> lis
     return rows
 
 
-def paired_time(rows: Sequence[Row], a: str, b: str, **where: Any) -> dict[str, float]:
-    """a vs b on the same instances: mean completion-time difference (s, a - b) and in % of b, wins
-    (a shorter) / losses, two-sided Wilcoxon signed-rank p (1.0 when every difference is 0)."""
+def paired_flight(rows: Sequence[Row], a: str, b: str, **where: Any) -> dict[str, float]:
+    """a vs b on the same instances: mean flight difference (m, a - b) and in % of b, wins (a shorter)
+    / losses, two-sided Wilcoxon signed-rank p (1.0 when every difference is 0)."""
     from scipy.stats import wilcoxon
 
     def pick(m: str) -> dict[tuple, float]:
-        return {(r["n_hotspots"], r["instance"]): r["completion_s"] for r in rows
+        return {(r["n_hotspots"], r["instance"]): r["distance_m"] for r in rows
                 if r["method"] == m and all(r[k] == v for k, v in where.items())}
 
     pa, pb = pick(a), pick(b)
     keys = sorted(set(pa) & set(pb))
     if not keys:
-        return {"diff_s": math.nan, "diff_pct": math.nan, "wins": 0, "losses": 0, "pairs": 0, "p": math.nan}
+        return {"diff_m": math.nan, "diff_pct": math.nan, "wins": 0, "losses": 0, "pairs": 0, "p": math.nan}
     d = np.array([pa[k] - pb[k] for k in keys])
     rel = np.array([100 * (pa[k] / pb[k] - 1) for k in keys])
     nz = d[np.abs(d) > 1e-6]
     p = 1.0 if len(nz) == 0 else float(wilcoxon(nz).pvalue) if len(nz) >= 2 else math.nan
-    return {"diff_s": float(d.mean()), "diff_pct": float(rel.mean()), "wins": int((d < -1e-6).sum()),
+    return {"diff_m": float(d.mean()), "diff_pct": float(rel.mean()), "wins": int((d < -1e-6).sum()),
             "losses": int((d > 1e-6).sum()), "pairs": len(keys), "p": p}
 
 
 def report(rows: Sequence[Row], edges: dict[str, float]) -> str:
-    """Markdown: per N, each method's mean completion time over the oracle's; the paired readings."""
+    """Markdown: per N, each method's mean flight over the oracle's; the paired readings."""
     ns = sorted({r["n_hotspots"] for r in rows})
     lines = ["| N | " + " | ".join(METHODS) + " |", "|---:|" + "---:|" * len(METHODS)]
     for n in ns:
-        oracle = {r["instance"]: r["completion_s"] for r in rows if r["n_hotspots"] == n
+        oracle = {r["instance"]: r["distance_m"] for r in rows if r["n_hotspots"] == n
                   and r["method"] == "optimizer"}
         cells = []
         for m in METHODS:
-            x = [r["completion_s"] / oracle[r["instance"]] for r in rows if r["n_hotspots"] == n
+            x = [r["distance_m"] / oracle[r["instance"]] for r in rows if r["n_hotspots"] == n
                  and r["method"] == m]
             cells.append(f"{100 * (np.mean(x) - 1):+.2f} %")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    out = ["Completion time over the oracle's (mean of the instances):", "", *lines, ""]
+    out = ["Flight distance over the oracle's (mean of the instances):", "", *lines, ""]
     out.append(f"Learned edges: {edges['seen']} generalized letters seen, {edges['bent']}"
                f" ({100 * edges['bent_share']:.0f} %) bent by the zones (flight > 1.01 x straight line);"
                f" their learned flight part is {edges['ratio']:.3f} x the straight line on average (the"
@@ -210,12 +210,56 @@ def report(rows: Sequence[Row], edges: dict[str, float]) -> str:
                        ("ain/learned", "ain/open-field", "learned in the city against the negative control"),
                        ("ain/sees-zones", "ain/learned", "knowing the zones against learning the edges")):
         for n in ns:
-            c = paired_time(rows, a, b, n_hotspots=n)
+            c = paired_flight(rows, a, b, n_hotspots=n)
             p = "-" if not math.isfinite(c["p"]) else f"{c['p']:.2g}"
-            out.append(f"- N = {n}, {what}: {a} {c['diff_pct']:+.2f} % ({c['diff_s']:+.1f} s) vs {b},"
+            out.append(f"- N = {n}, {what}: {a} {c['diff_pct']:+.2f} % ({c['diff_m']:+.0f} m) vs {b},"
                        f" shorter on {c['wins']} / longer on {c['losses']} of {c['pairs']}, Wilcoxon p = {p}")
     return "\n".join(out) + "\n"
 
 
-__all__ = ["LABELS", "METHODS", "CityLearningConfig", "ZoneBlind", "city_map", "edge_figures", "paired_time",
-           "report", "run_city_learning", "train_city_models"]
+COLUMNS = ("n_hotspots", "instance", "seed", "method", "completion_s", "distance_m", "served", "polyline_m")
+
+
+def reproduce_config(config: Any) -> CityLearningConfig:
+    """The grid of a reproduction: 2000 demonstrations per model, N = 10 and 20, 20 instances each
+    (``--quick``: 300 demonstrations, N = 10, 3 instances); 40 zones; the run's seed."""
+    quick = config.instances < 10
+    if quick:
+        return CityLearningConfig(zones=40, examples=300, sizes=(10,), instances=3, seed=config.seed)
+    return CityLearningConfig(zones=40, examples=2000, sizes=(10, 20), instances=20, seed=config.seed)
+
+
+def city_section(out_dir: Any, config: Any) -> tuple[str, list[tuple[str, str]]]:
+    """``city_learning.csv`` and the report's Markdown (the models trained here, in this process)."""
+    from pathlib import Path
+
+    from uavai.experiments.rows import write_rows
+
+    cfg = reproduce_config(config)
+    models = train_city_models(cfg)
+    rows = run_city_learning(cfg, models)
+    write_rows(Path(out_dir) / "city_learning.csv", COLUMNS, rows)
+    body = (f"Learning in the city (docs/world_model.md): the training map with {cfg.zones} random no-fly"
+            f" zones, {cfg.examples} demonstrations solved on the flights around them; N = "
+            f"{', '.join(map(str, cfg.sizes))}, {cfg.instances} instances each; every mission flown around"
+            " the zones (`uavai.experiments.city_learning`; more instances: `python"
+            " benchmarks/city_learning.py`). Rows: `city_learning.csv`.\n\n"
+            + report(rows, edge_figures(models["city"], cfg)))
+    return body, []
+
+
+__all__ = [
+    "COLUMNS",
+    "LABELS",
+    "METHODS",
+    "CityLearningConfig",
+    "ZoneBlind",
+    "city_map",
+    "city_section",
+    "edge_figures",
+    "paired_flight",
+    "report",
+    "reproduce_config",
+    "run_city_learning",
+    "train_city_models",
+]

@@ -421,6 +421,10 @@ def world_model_sections(out: Path, config: ReproduceConfig, rows: Sequence[dict
 
     body, _ = busy_section(out, config, cache)
     out_sections.append(("Busy hours: where the order of visits matters", body))
+    from uavai.experiments.city_learning import city_section
+
+    body, _ = city_section(out, config)
+    out_sections.append(("Learning in the city: do learned edge times help?", body))
     return out_sections
 
 

@@ -1,0 +1,69 @@
+"""The city-map experiment of the world model (uavai.experiments.city_learning): the learned letters
+carry the detours, every mission is flown around the zones, the report reads its rows."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uavai.experiments.city_learning import (
+    METHODS,
+    CityLearningConfig,
+    ZoneBlind,
+    edge_figures,
+    paired_flight,
+    report,
+    run_city_learning,
+    train_city_models,
+)
+
+CFG = CityLearningConfig(zones=30, examples=120, sizes=(6,), instances=2, seed=3)
+
+
+@pytest.fixture(scope="module")
+def models():
+    return train_city_models(CFG)
+
+
+def test_the_city_letters_carry_the_detours(models):
+    e = edge_figures(models["city"], CFG)
+    assert e["bent"] > 0
+    assert e["ratio"] > 1.0 and e["true_ratio"] > 1.01
+    open_world = models["open-field"]
+    assert not np.array_equal(models["city"].edge_mean, open_world.edge_mean)
+    assert models["prior"].edge_n.sum() == 0
+
+
+def test_rows_and_report(models):
+    rows = run_city_learning(CFG, models)
+    assert len(rows) == len(METHODS) * CFG.instances
+    for r in rows:
+        assert r["served"] == 6
+        assert r["polyline_m"] == pytest.approx(r["distance_m"], rel=1e-9)
+    oracle = [r["distance_m"] for r in rows if r["method"] == "optimizer"]
+    for m in METHODS:
+        mine = [r["distance_m"] for r in rows if r["method"] == m]
+        assert all(a >= b - 1e-6 for a, b in zip(mine, oracle, strict=True))   # the optimizer is the oracle
+    c = paired_flight(rows, "ain/learned", "ain/prior")
+    assert c["pairs"] == CFG.instances
+    text = report(rows, edge_figures(models["city"], CFG))
+    assert "Flight distance over the oracle's" in text and "Wilcoxon p" in text
+
+
+def test_zone_blind_plans_on_the_open_field():
+    class Spy:
+        name = "spy"
+
+        def plan(self, scenario):
+            self.seen = scenario
+            return np.arange(scenario.n)
+
+    from uavai.experiments.zoned import zoned_scenario
+
+    s = zoned_scenario(5, 3, 1)
+    spy = Spy()
+    ZoneBlind(spy).plan(s)
+    assert s.zones and spy.seen.zones == () and spy.seen.n == s.n
+    assert dataclasses.replace(spy.seen, zones=s.zones).zones == s.zones
