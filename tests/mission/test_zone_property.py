@@ -48,6 +48,8 @@ def fly_and_check(bundle, method: str, n: int, zones: int, appear: int, disappea
     if kind == "city":
         s, schedule = city_scenario(n, seed, spec=CitySpec(zones=zones)), EventSchedule()
     else:
+        disappear = min(disappear, n)
+        users = min(users, n - disappear)          # events need as many active hotspots
         s, schedule = zoned_mission(n, zones, seed, appear=appear, disappear=disappear, users=users)
     model = None if method.endswith("optimizer") else bundle
     planner = make_planner(method, model, seed=seed)
