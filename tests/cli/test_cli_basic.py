@@ -27,8 +27,9 @@ def run(capsys: pytest.CaptureFixture, *args: str) -> tuple[int, str, str]:
 
 def test_scenario_then_solve_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = tmp_path / "s.json"
-    code, out, _ = run(capsys, "scenario", "--hotspots", "9", "--seed", "3", "--out", str(path))
-    assert code == 0 and out.startswith(f"wrote {path}: 9 hotspots of the test map (seed 3)")
+    code, out, err = run(capsys, "scenario", "--hotspots", "9", "--seed", "3", "--out", str(path))
+    # the note of the file written is on stderr: stdout stays the command's data
+    assert code == 0 and out == "" and err.startswith(f"wrote {path}: 9 hotspots of the test map (seed 3)")
     code, out, err = run(capsys, "solve", str(path), "--solver", "exact", "--json")
     assert code == 0 and err == ""
     lines = out.splitlines()

@@ -132,7 +132,8 @@ def test_undecodable_names_and_text_are_escaped_not_a_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "uavai", "scenario", "--hotspots", "2", "--out", name],
                        cwd=tmp_path, capture_output=True, text=True, env=env, errors="replace", timeout=120)
     assert r.returncode == 0, r.stderr
-    assert "Traceback" not in r.stderr and r.stderr == ""
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    assert r.stderr.startswith("wrote ") and r.stderr.count("\n") == 1     # the file's note, escaped
     assert len(json.loads(Path(tmp_path, name).read_bytes())["hotspots"]) == 2
     # an id holding a lone surrogate: one error line (escaped), not a UnicodeEncodeError traceback
     doc = json.loads(Path(tmp_path, name).read_bytes())

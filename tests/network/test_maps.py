@@ -116,7 +116,7 @@ def test_cli_scenario_of_ten_thousand_hotspots(tmp_path: Path, capsys: pytest.Ca
     out = tmp_path / "big.json"
     code, text, err = run(capsys, "scenario", "--hotspots", "10000", "--map", "clustered",
                           "--area", "10000x8000", "--out", str(out))
-    assert code == 0 and err == "" and "10000 hotspots of the clustered map" in text
+    assert code == 0 and text == "" and "10000 hotspots of the clustered map" in err
     doc = json.loads(out.read_text())
     assert len(doc["hotspots"]) == 10_000
     assert doc["params"]["width_m"] == 10_000 and doc["depot"] == {"x": 5000.0, "y": 4000.0}
@@ -143,7 +143,7 @@ def test_cli_scenario_events_on_a_uniform_map(tmp_path: Path, capsys: pytest.Cap
     out = tmp_path / "dyn.json"
     code, _, err = run(capsys, "scenario", "--hotspots", "40", "--map", "uniform", "--map-size", "60",
                        "--appear", "5", "--out", str(out))
-    assert code == 0 and err == ""
+    assert code == 0 and err.startswith(f"wrote {out}: ") and err.count("\n") == 1
     doc = json.loads(out.read_text())
     uniform = MapSpec("uniform").build(ScenarioParams(), 60)
     appeared = [e["id"] for e in doc["events"] if e["kind"] == "appear"]

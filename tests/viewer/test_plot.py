@@ -40,7 +40,7 @@ def test_plot_a_solved_plan_png_and_svg(files, capsys, tmp_path: Path) -> None:
     result = json.loads(out)
     png, svg = tmp_path / "p.png", tmp_path / "p.svg"
     code, out, err = run(capsys, "plot", scenario, "--plan", plan, "--out", png)
-    assert code == 0 and err == "" and f"{result['distance_m']:,.0f} m" in out
+    assert code == 0 and out == "" and f"{result['distance_m']:,.0f} m" in err
     with Image.open(png) as im:
         assert im.format == "PNG" and im.width > 600 and im.height > 400
     code, _, err = run(capsys, "plot", scenario, "--plan", plan, "--out", svg)
@@ -56,16 +56,16 @@ def test_plot_with_a_method_and_two_plans(files, capsys, tmp_path: Path) -> None
     scenario, plan = files
     out_png = tmp_path / "m.png"
     code, out, err = run(capsys, "plot", scenario, "--method", "optimizer", "--out", out_png)
-    assert code == 0 and err == "" and "optimizer:" in out and out_png.stat().st_size > 10_000
+    assert code == 0 and out == "" and "optimizer:" in err and out_png.stat().st_size > 10_000
     two = tmp_path / "two.svg"
-    code, out, _ = run(capsys, "plot", scenario, "--plan", plan, "--plan", plan, "--out", two)
-    assert code == 0 and out.count("; optimizer (default):") == 2
+    code, _, err = run(capsys, "plot", scenario, "--plan", plan, "--plan", plan, "--out", two)
+    assert code == 0 and err.count("; optimizer (default):") == 2
 
 
 def test_plot_scenario_only(files, capsys, tmp_path: Path) -> None:
     scenario, _ = files
     code, out, err = run(capsys, "plot", scenario, "--out", tmp_path / "s.png")
-    assert code == 0 and err == "" and out.startswith("wrote ")
+    assert code == 0 and out == "" and err.startswith("wrote ")
 
 
 @pytest.mark.parametrize(("args", "message"), [
@@ -144,7 +144,7 @@ def test_plot_a_mission_result_with_appearing_hotspots(capsys, tmp_path: Path) -
     doc = json.loads(dyn.read_text())
     assert set(served) - {h["id"] for h in doc["hotspots"]}, "some served hotspot should have appeared"
     code, out, err = run(capsys, "plot", dyn, "--plan", mission, "--out", tmp_path / "m.svg")
-    assert code == 0 and err == "" and f"{len(served)} hotspots" in out
+    assert code == 0 and out == "" and f"{len(served)} hotspots" in err
 
 
 def test_plot_a_fleet_plan_one_colour_per_uav(files, capsys, tmp_path: Path) -> None:
@@ -157,7 +157,7 @@ def test_plot_a_fleet_plan_one_colour_per_uav(files, capsys, tmp_path: Path) -> 
     first = doc["hotspots"][0]["id"]
     fleet.write_text(fleet.read_text().replace("h001", first))
     code, out, err = run(capsys, "plot", scenario, "--plan", fleet, "--out", tmp_path / "f.svg")
-    assert code == 0 and err == "" and "fleet-x UAV 0: 10 m" in out and "fleet-x UAV 1: completion 5 s" in out
+    assert code == 0 and out == "" and "fleet-x UAV 0: 10 m" in err and "fleet-x UAV 1: completion 5 s" in err
     text = (tmp_path / "f.svg").read_text()
     assert "depots" in text and "fleet-x UAV 1" in text
     fleet.write_text(json.dumps({"uavs": [{"route": "h001"}]}))

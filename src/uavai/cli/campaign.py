@@ -105,4 +105,4 @@ def campaign_command(model_path: str, missions: int, hotspots: int, which: str, 
                    f"{r['eval_instances']} evaluation missions, deadline met "
                    f"{r['eval_met']}/{r['eval_instances']}, {r['letters_seen']} letters known")
     click.echo(f"wrote {folder}/flights.csv, curve.csv, curve.png and model.npz ({len(flights)} missions, "
-               f"{time.perf_counter() - start:.1f} s)")
+               f"{time.perf_counter() - start:.1f} s)", err=True)

@@ -82,4 +82,4 @@ def plot_command(scenario_file: str, plan_files: tuple[str, ...], method: str | 
                                        result["completion_time_s"]))
     plot_plan(out, drawn, trajectories, title=title, show_los=show_los)
     click.echo(f"wrote {out}: {scenario.n} hotspots"
-               + "".join(f"; {t.legend()}" for t in trajectories))
+               + "".join(f"; {t.legend()}" for t in trajectories), err=True)

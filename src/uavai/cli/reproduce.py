@@ -119,4 +119,4 @@ def _run(out_dir: str, config, workers: int | None, cache_dir: str | None, no_pr
         click.echo(f"\nstopped: the rows done are in {out_dir}/results.csv; rerun the same command to resume",
                    err=True)
         raise
-    click.echo(f"wrote {report}")
+    click.echo(f"wrote {report}", err=True)

@@ -204,7 +204,7 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
                f" {len(scenario.users.hotspot)} users,"
                f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
                + (f", {len(events)} events" if events else "")
-               + (f", {uavs} UAVs" if uavs > 1 else ""))
+               + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)
 
 
 def _at_altitude(scenario, altitude: float):
@@ -250,7 +250,7 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
                f" {seed}), {len(scenario.buildings)} buildings, {len(scenario.zones)} zones,"
                f" {len(scenario.users.hotspot)} users,"
                f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
-               + (f", {uavs} UAVs" if uavs > 1 else ""))
+               + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)
 
 
 def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,
@@ -294,4 +294,4 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
                f" {len(scenario.zones)} zones" + (f", {city.skipped} other features skipped" if city.skipped
                                                    else "")
                + f", {len(scenario.users.hotspot)} users, total sum-rate"
-               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""))
+               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)

@@ -68,4 +68,4 @@ def _sweep(config_path: str, out_dir: str, workers: int | None, scheduler: str |
     report = sweep(config, out_dir, workers=workers, scheduler=scheduler, dask_local=dask_local,
                    cache_dir=cache_dir, progress=not no_progress, command=command,
                    log=lambda s: click.echo(s, err=True), connect_timeout_s=connect_timeout)
-    click.echo(f"wrote {report}")
+    click.echo(f"wrote {report}", err=True)
