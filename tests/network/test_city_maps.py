@@ -84,8 +84,8 @@ def test_the_cli_writes_a_city_that_loads(tmp_path: Path, capsys: pytest.Capture
     out = tmp_path / "city.json"
     code, text, err = run(capsys, "scenario", "--map", "city", "--hotspots", "12", "--zones", "3",
                           "--area", "1000x800", "--altitude", "60", "--out", str(out))
-    assert code == 0 and err == "", err
-    assert "12 hotspots in the streets of a generated urban city" in text
+    assert code == 0 and text == "" and err.count("\n") == 1, err       # the note of the file, on stderr
+    assert "12 hotspots in the streets of a generated urban city" in err
     s = load_scenario(out)
     assert (s.n, len(s.zones), s.uav.altitude_m, s.params.width_m) == (12, 3, 60.0, 1000.0)
     again = tmp_path / "again.json"
@@ -156,8 +156,8 @@ def test_geojson_import(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert ((top - 1 < every.max(axis=0)) & (every.max(axis=0) <= top)).all()
     out = tmp_path / "s.json"
     code, text, err = run(capsys, "scenario", "--city", str(path), "--hotspots", "6", "--out", str(out))
-    assert code == 0 and err == "", err
-    assert "4 buildings, 2 zones, 2 other features skipped" in text
+    assert code == 0 and text == "" and err.count("\n") == 1, err
+    assert "4 buildings, 2 zones, 2 other features skipped" in err
     s = load_scenario(out)
     assert len(s.buildings) == 4 and s.n == 6
 

@@ -294,4 +294,5 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
                f" {len(scenario.zones)} zones" + (f", {city.skipped} other features skipped" if city.skipped
                                                    else "")
                + f", {len(scenario.users.hotspot)} users, total sum-rate"
-               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)
+               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""),
+               err=True)
