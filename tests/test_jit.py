@@ -119,3 +119,18 @@ def test_a_shell_command_that_loads_cached_kernels_says_nothing_of_compiling(tmp
     assert cold.stderr.count("compiling kernels, once per install") == 1
     assert "compiling" not in warm.stderr
     assert json.loads(warm.stdout)["route"] == json.loads(cold.stdout)["route"]
+
+
+def test_numbas_error_colouring_is_off_unless_the_user_set_it() -> None:
+    """numba colours every error it raises and catches while typing (colorama wraps the streams each
+    time); uavai.jit turns that off before numba is imported, keeping a value the user gave."""
+    code = ("import os, uavai.jit, numba.core.errors as e; "
+            "print(os.environ['NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING'], type(e.termcolor()).__name__)")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"}
+    env["PYTHONPATH"] = SRC
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,
+                         check=True).stdout.split()
+    assert out == ["1", "NOPColorScheme"]
+    kept = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True,
+                          env={**env, "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING": "0"}).stdout.split()
+    assert kept[0] == "0"

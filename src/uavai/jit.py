@@ -51,6 +51,13 @@ MODE_VARIABLE = "UAVAI_KERNELS"
 
 _compiled = 0                   # kernels made by numba so far in this process
 
+#: numba's ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING`` (a documented setting), set before numba is
+#: imported unless the user set it: numba's typing raises and catches errors by the thousand while it
+#: compiles, and each error's message is coloured through colorama, which wraps and unwraps the
+#: process's stdout and stderr every time (about a tenth of a fresh install's compiling; the message
+#: of an error that reaches the user is the same, uncoloured).
+os.environ.setdefault("NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING", "1")
+
 
 def _wrap_quietly() -> None:
     """Interpreted kernels compute on numpy's unsigned 64-bit scalars, whose wrap-around (the random

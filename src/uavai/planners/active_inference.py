@@ -698,7 +698,10 @@ _WARM = False
 def warm_up() -> None:
     """Load the compiled numba kernels once per process (insertion, tour and path local search, the
     probable words and their distances to the dictionary) on a tiny problem, so that the first timed
-    plan or replan measures planning, not loading (~0.3 s)."""
+    plan or replan measures planning, not loading (~0.3 s). The insertion's kernel is loaded for the
+    factored pooled tables that ``ain`` plans and replans on (:func:`insert_least_surprise_parts`),
+    not for full (n, n) tables (another compiled version of the same kernel, 4-6 s of compiling on a
+    fresh install, that no default planner runs)."""
     global _WARM
     if _WARM:
         return
@@ -707,13 +710,12 @@ def warm_up() -> None:
     cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
     mean = np.stack([np.zeros_like(cost), cost], axis=-1)
     cov = np.broadcast_to(1e-3 * np.eye(2), (9, 9, 2, 2)).copy()
-    seq = insert_least_surprise(mean, cov, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
-    insert_by_surprise(mean, cov, np.array([0, 1, 0]), [2], 1e-4)
-    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
-    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
     lm = np.zeros((9, 2))
     lc = np.broadcast_to(1e-3 * np.eye(2), (9, 2, 2)).copy()
     seq = insert_least_surprise_parts(pts, lm, lc, 1.0, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
+    insert_by_surprise(mean, cov, np.array([0, 1, 0]), [2], 1e-4)
+    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
+    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
     optimise_points(pts, seq[:-1], max_kicks=5, seed=0)
     optimise_points(pts, np.arange(9), fixed_edge=(8, 0), seed=0)
     if COMPILED:                                         # the reference word's kernels (eqs. 5-6)
