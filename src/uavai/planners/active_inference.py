@@ -280,7 +280,8 @@ def _global_insertion(mean: np.ndarray, cov: np.ndarray, seq0: np.ndarray, pendi
     m = len(seq0)
     k = len(pending)
     seq = np.empty(m + k, dtype=np.int64)
-    seq[:m] = seq0
+    for qq in range(m):
+        seq[qq] = seq0[qq]
     length = m
     mu0 = np.zeros(2)
     p0 = np.zeros((2, 2))
@@ -479,7 +480,8 @@ def _global_insertion_cached(tm: np.ndarray, tc: np.ndarray, lm: np.ndarray, uni
     m = len(seq0)
     k = len(pending)
     seq = np.empty(m + k, dtype=np.int64)
-    seq[:m] = seq0
+    for qq in range(m):
+        seq[qq] = seq0[qq]
     length = m
     p0 = np.zeros((2, 2))
     for t in range(m - 1):

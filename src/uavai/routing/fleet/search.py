@@ -106,7 +106,8 @@ def _split(c, dep, tour, kk):
                     best_cuts[k] = j
                     j = arg[k, j]
                 best_cuts[0] = 0
-                best_seq[:] = seq
+                for qq in range(len(seq)):
+                    best_seq[qq] = seq[qq]
     return best_cuts, best_seq
 
 

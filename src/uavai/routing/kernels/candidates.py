@@ -234,7 +234,8 @@ def _ascent(xy, start, adj, s, iterations, best_pi, step) -> float:
         w = _one_tree(xy, pi, start, adj, s, dad, order, cdad, deg)
         if w > best:
             best = w
-            best_pi[:] = pi
+            for qq in range(n):
+                best_pi[qq] = pi[qq]
         if k == 1:
             t1 = step * abs(w) / n
         tour = True

@@ -362,20 +362,22 @@ def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, 
         full = jn[0] > len(jr)
         if delta <= 0.0 or (stats[0] <= accept_kicks and delta <= accept * best_len / n):
             if full:
-                cur[:] = tour
+                for qq in range(n):
+                    cur[qq] = tour[qq]
             else:
                 for k in range(jn[0]):
                     cur[jr[k]] = tour[jr[k]]
             cur_len += delta
             if cur_len < best_len - 1e-9 * abs(best_len):
-                best[:] = tour
+                for qq in range(n):
+                    best[qq] = tour[qq]
                 best_len = cur_len
                 stats[1] = 0
         else:
             if full:
-                tour[:] = cur
                 for i in range(n):
-                    pos[tour[i]] = i
+                    tour[i] = cur[i]
+                    pos[cur[i]] = i
             else:
                 for k in range(jn[0]):
                     p = jr[k]
@@ -706,9 +708,12 @@ def _descend_small(cost, k):
     neigh = np.empty((n, k), dtype=np.int64)
     row = np.empty(n)
     for i in range(n):
-        row[:] = cost[i]
+        for qq in range(n):
+            row[qq] = cost[i, qq]
         row[i] = np.inf
-        neigh[i] = np.argsort(row, kind="mergesort")[:k]
+        order = np.argsort(row, kind="mergesort")
+        for qq in range(k):
+            neigh[i, qq] = order[qq]
     tour = np.arange(n)
     pos = np.arange(n)
     _descend(cost, np.zeros((0, 2)), neigh, np.zeros((0, 0)), tour, pos, -1, -1, True, False,

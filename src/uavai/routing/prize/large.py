@@ -464,7 +464,8 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
     cheap_t = np.full((n, 3), -1, dtype=np.int64)
     cheap_c = np.full((n, 3), np.inf)
     length = len(path0)
-    cur[:length] = path0
+    for qq in range(length):
+        cur[qq] = path0[qq]
     qn = 0
     for k in range(length):
         pos[cur[k]] = k
@@ -474,13 +475,15 @@ def prize_ils_large(pts, nbr, prize, service, req, budget, alpha, beta, speed, p
                            queue, queued, qn, noise, 1.0, cheap_t, cheap_c)
     cur_cost = _cost(pts, prize, cur, length, alpha, beta, total)
     if best_len[0] == 0 or cur_cost < _cost(pts, prize, best_path, best_len[0], alpha, beta, total) - _EPS:
-        best_path[:length] = cur[:length]
+        for qq in range(length):
+            best_path[qq] = cur[qq]
         best_len[0] = length
     best_cost = _cost(pts, prize, best_path, best_len[0], alpha, beta, total)
     stall = 0
     for it in range(iterations):
         cand_len = length
-        cand[:length] = cur[:length]
+        for qq in range(length):
+            cand[qq] = cur[qq]
         for v in range(n):
             pos[v] = -1
         for k in range(cand_len):

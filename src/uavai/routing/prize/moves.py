@@ -222,7 +222,8 @@ def add(pts: np.ndarray, route: np.ndarray, prize: np.ndarray, service: np.ndarr
     n = len(service)
     r = np.empty(n, dtype=np.int64)
     m = len(route)
-    r[:m] = route
+    for qq in range(m):
+        r[qq] = route[qq]
     while True:
         skipped = _skipped(r, m, n)
         if len(skipped) == 0:
@@ -331,9 +332,11 @@ def swap(pts: np.ndarray, route: np.ndarray, required: np.ndarray, prize: np.nda
             if e == 0 or c < cheapest:
                 at, cheapest = e, c
         out = np.empty(m + 1, dtype=np.int64)
-        out[:at] = r[:at]
+        for qq in range(at):
+            out[qq] = r[qq]
         out[at] = u
-        out[at + 1:] = r[at:m]
+        for qq in range(at, m):
+            out[qq + 1] = r[qq]
         r = out
         m += 1
     return r

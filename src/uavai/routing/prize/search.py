@@ -73,10 +73,12 @@ def _accept_round(cur, cand, cand_len, c, length, cur_cost, best_path, best_len,
     ``restart`` rounds without one the best is the current path again. Returns (length, cur_cost,
     best_cost, stall)."""
     if c <= cur_cost + _EPS or c <= best_cost + threshold:
-        cur[:cand_len] = cand[:cand_len]
+        for qq in range(cand_len):
+            cur[qq] = cand[qq]
         length, cur_cost = cand_len, c
     if c < best_cost - _EPS:
-        best_path[:cand_len] = cand[:cand_len]
+        for qq in range(cand_len):
+            best_path[qq] = cand[qq]
         best_len[0] = cand_len
         best_cost = c
         stall = 0
@@ -84,7 +86,8 @@ def _accept_round(cur, cand, cand_len, c, length, cur_cost, best_path, best_len,
         stall += 1
         if stall >= restart:
             length = best_len[0]
-            cur[:length] = best_path[:length]
+            for qq in range(length):
+                cur[qq] = best_path[qq]
             cur_cost = best_cost
             stall = 0
     return length, cur_cost, best_cost, stall
@@ -391,7 +394,8 @@ def prize_ils(dist, prize, service, req, budget, alpha, beta, speed, path0, iter
     cheap_c = np.empty((n, 3))
     free = np.empty(n, dtype=np.int64)
     length = len(path0)
-    cur[:length] = path0
+    for qq in range(length):
+        cur[qq] = path0[qq]
     for k in range(1, length - 1):
         inr[cur[k]] = True
     noise = np.ones(n)
@@ -399,13 +403,15 @@ def prize_ils(dist, prize, service, req, budget, alpha, beta, speed, path0, iter
                            cheap_t, cheap_c, noise, 1.0)
     cur_cost = _cost(dist, prize, cur, length, alpha, beta, total)
     if best_len[0] == 0 or cur_cost < _cost(dist, prize, best_path, best_len[0], alpha, beta, total) - _EPS:
-        best_path[:length] = cur[:length]
+        for qq in range(length):
+            best_path[qq] = cur[qq]
         best_len[0] = length
     best_cost = _cost(dist, prize, best_path, best_len[0], alpha, beta, total)
     stall = 0
     for it in range(iterations):
         cand_len = length
-        cand[:length] = cur[:length]
+        for qq in range(length):
+            cand[qq] = cur[qq]
         for v in range(n):
             inr[v] = False
         for k in range(1, cand_len - 1):
