@@ -131,6 +131,7 @@ def test_numbas_error_colouring_is_off_unless_the_user_set_it() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,
                          check=True).stdout.split()
     assert out == ["1", "NOPColorScheme"]
-    kept = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True,
-                          env={**env, "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING": "0"}).stdout.split()
+    mine = {**env, "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING": "0"}
+    kept = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          check=True, env=mine).stdout.split()
     assert kept[0] == "0"
