@@ -21,12 +21,14 @@ a changed source file) says so on stderr once, ``compiling kernels, once per ins
 (:func:`announce_compiling`, through numba's event API, the ``numba:compile`` event).
 
 What this depends on in numba. Documented: ``numba.njit``, ``cache=True``, ``numba.core.event``,
-``numba.extending.overload``. Not documented: ``numba.core.caching.FunctionCache`` (its
-``_load_overload`` and ``_guard_against_spurious_io_errors``), ``numba.core.runtime.rtsys`` and the
-dispatcher's ``get_call_template(args, kws)``. On a numba release not in :data:`TESTED_NUMBA` (or one
-without those names) neither the fast loading nor the literal-free calls are used: kernels compile
-and load as numba does by default, slower on a fresh install (more specialisations) and by about
-0.5 s per process when loading, with the same results.
+``numba.extending.overload``, the ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING`` setting (set before numba
+is imported unless the user set it: numba's typing raises and catches errors by the thousand while it
+compiles, and colouring each message wrapped the process's streams every time). Not documented:
+``numba.core.caching.FunctionCache`` (its ``_load_overload`` and ``_guard_against_spurious_io_errors``),
+``numba.core.runtime.rtsys`` and the dispatcher's ``get_call_template(args, kws)``. On a numba release
+not in :data:`TESTED_NUMBA` (or one without those names) neither the fast loading nor the literal-free
+calls are used: kernels compile and load as numba does by default, slower on a fresh install (more
+specialisations) and by about 0.5 s per process when loading, with the same results.
 
 Interpreted kernels. Importing numba and loading kernels costs about 0.4 s per process, compiling them
 on a fresh install 10-15 s; a one-off solve of a few dozen hotspots needs tens of milliseconds of the

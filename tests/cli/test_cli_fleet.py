@@ -25,8 +25,8 @@ def s12(tmp_path: Path, capsys: pytest.CaptureFixture) -> Path:
 
 def test_scenario_writes_the_fleet(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     path = tmp_path / "f.json"
-    code, out, _ = run(capsys, "scenario", "--hotspots", "6", "--uavs", "3", "--out", str(path))
-    assert code == 0 and out.rstrip().endswith(", 3 UAVs")
+    code, out, err = run(capsys, "scenario", "--hotspots", "6", "--uavs", "3", "--out", str(path))
+    assert code == 0 and out == "" and err.rstrip().endswith(", 3 UAVs")
     assert json.loads(path.read_text())["fleet"] == {"uavs": 3}
     code, out, _ = run(capsys, "solve", str(path), "--json")
     result = json.loads(out)

@@ -135,8 +135,8 @@ def test_scenario_command_stores_a_schedule(capsys, tmp_path):
     out = tmp_path / "s.json"
     code, text, err = run(capsys, "scenario", "--hotspots", 12, "--seed", 5, "--appear", 3,
                           "--disappear", 2, "--out", out)
-    assert code == 0, err
-    assert "5 events" in text
+    assert code == 0 and text == "", err
+    assert "5 events" in err
     scenario, doc = load_scenario_document(out)
     assert scenario.ids == random_scenario(12, 5).ids            # the events do not change the draw
     sched = EventSchedule.from_list(doc["events"], scenario.ids)

@@ -41,9 +41,9 @@ def interpret_if_small(n_hotspots: int, budget: bool, limit: int = INTERPRET_MAX
 
 
 #: Seconds of CPU a command spends compiling numba's kernels on a fresh install (empty numba cache),
-#: measured (docs/lab/2026-12-24-first-run.md); said once on stderr when it compiles
+#: measured (docs/lab/2026-12-25-first-run.md); said once on stderr when it compiles
 #: (:func:`uavai.jit.announce_compiling`). Other commands: :data:`COMPILE_DEFAULT_S`.
-COMPILE_S = {"reproduce": 60, "solve": 30, "plan": 15, "mission": 30, "train": 5, "sweep": 60}
+COMPILE_S = {"reproduce": 45, "solve": 30, "plan": 15, "mission": 30, "train": 5, "sweep": 60}
 COMPILE_DEFAULT_S = 20
 
 
