@@ -32,9 +32,10 @@ def one_error(code: int, err: str) -> bool:
 
 
 @pytest.fixture
-def scenario_file(tmp_path):
+def scenario_file(tmp_path, capsys):
     path = tmp_path / "s.json"
     assert main(["scenario", "--hotspots", "5", "--seed", "1", "--out", str(path)]) == 0
+    capsys.readouterr()                 # its note (wrote ...) is not the tested command's output
     return path
 
 

@@ -134,7 +134,7 @@ def problems(o: Outcome, doc: dict | None = None, as_json: bool = False, mission
     if o.crashed or "Traceback" in o.err:
         found.append("traceback")
     lines = [ln for ln in o.err.splitlines() if ln.strip()]
-    own_notes = [ln for ln in lines if ln.startswith("warning: ")]
+    own_notes = [ln for ln in lines if ln.startswith(("warning: ", "wrote "))]   # its notes, files written
     errors = [ln for ln in lines if ln.startswith("error: ")]
     stray = [ln for ln in lines if ln not in own_notes and ln not in errors]
     if o.warned or stray:

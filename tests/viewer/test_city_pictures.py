@@ -67,8 +67,8 @@ def test_building_shades_follow_the_height() -> None:
 def test_plot_a_city_with_los(city_file: Path, capsys: pytest.CaptureFixture, tmp_path: Path) -> None:
     out = tmp_path / "city.png"
     code, text, err = run(capsys, "plot", city_file, "--method", "optimizer", "--los", "--out", out)
-    assert code == 0 and err == "", err
-    assert text.startswith(f"wrote {out}: 15 hotspots; optimizer:")
+    assert code == 0 and text == "" and err.count("\n") == 1, err      # the file's note, on stderr
+    assert err.startswith(f"wrote {out}: 15 hotspots; optimizer:")
     img = np.asarray(Image.open(out).convert("RGB")).reshape(-1, 3).astype(int)
     for colour in (draw.ZONE, draw.BUILDING_HIGH, draw.LOS, draw.NLOS):
         rgb = np.array([int(colour[k:k + 2], 16) for k in (1, 3, 5)])
