@@ -248,7 +248,7 @@ def test_the_shipped_example_city(tmp_path: Path, capsys: pytest.CaptureFixture)
     path = Path(__file__).resolve().parents[2] / "examples" / "city.geojson"
     out = tmp_path / "s.json"
     code, text, err = run(capsys, "scenario", "--city", path, "--hotspots", "8", "--out", out)
-    assert code == 0 and err == "", err
-    assert "60 buildings, 1 zones, 1 other features skipped" in text
+    assert code == 0 and text == "" and err.count("\n") == 1, err       # the file's note, on stderr
+    assert "60 buildings, 1 zones, 1 other features skipped" in err
     s = load_scenario(out)
     assert s.zones[0].id == "relation/1" and s.channel.los_source == "buildings"
