@@ -3,6 +3,8 @@ construction, the mask given to policies that take one, scaled observations and 
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -166,3 +168,28 @@ def test_the_slot_features_of_a_hotspot_that_appears() -> None:
                                                    np.hypot(*(o["hotspots"] - o["uav"]).T), 0), atol=1e-6)
         o, _, done, _, _ = env.step(int(np.flatnonzero(env.action_masks())[0]))
     assert o["hotspots"][20:].any()                          # hotspots appeared in later slots
+
+
+def test_on_a_zone_map_the_scaled_distances_are_the_flights_around_the_zones() -> None:
+    from uavai.experiments.zoned import zoned_scenario
+    from uavai.network.airspace import scenario_flights
+
+    s = zoned_scenario(12, 8, 3)
+    table = scenario_flights(s).matrix                        # points: the depot, then the hotspots
+    side = max(s.params.width_m, s.params.height_m)
+    straight = np.hypot(*(s.centres[:, None, :] - s.centres[None, :, :]).transpose(2, 0, 1))
+    assert (table[1:, 1:] > straight + 1.0).any()             # some leg bends around a zone
+    env = HotspotTourEnv(s, max_hotspots=15, normalize=True)
+    o, _ = env.reset(seed=0)
+    assert np.allclose(o["distance"][:12], table[0, 1:] / side, atol=1e-6)
+    assert np.allclose(o["to_depot"][:12], table[1:, 0] / side, atol=1e-6)
+    total, done = 0.0, False
+    while not done:                  # nearest neighbour by the observed flights: the return of T_ref, -1
+        valid = np.flatnonzero(env.action_masks())
+        a = int(valid[np.argmin(o["distance"][valid])])
+        o, r, done, _, _ = env.step(a)
+        total += r
+        if not done:
+            assert np.allclose(o["distance"][:12], table[a + 1, 1:] / side, atol=1e-6)
+    assert total == pytest.approx(-1.0, abs=1e-6)
+    assert reference_tour_s(s) > reference_tour_s(dataclasses.replace(s, zones=()))

@@ -34,6 +34,7 @@ from gymnasium import spaces
 from uavai.errors import ParameterError, ScenarioError
 from uavai.mission.simulator import MissionResult
 from uavai.mission.stepper import SteppedMission
+from uavai.network.airspace import leg_lengths_m, scenario_airspace
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule, generate_events_for
 from uavai.network.scenario import MapSpec, Scenario, random_scenario
 from uavai.params import ScenarioParams, check_int, check_range
@@ -106,6 +107,7 @@ class HotspotTourEnv(gym.Env):
         self.action_space = spaces.Discrete(m)
         self._mission: SteppedMission | None = None
         self._length_unit = self._time_unit = 1.0        # normalize: the area's side (m), T_ref (s)
+        self._space = None          # normalize on a map with no-fly obstacles: their airspace (flights)
 
     def _check_resettable(self) -> None:
         """Refuse at construction an environment whose reset without options would fail: a drawn
@@ -196,6 +198,7 @@ class HotspotTourEnv(gym.Env):
                                      f"within +-{COORD_LIMIT:g} m")
         self._start(scenario, schedule, start_xy, pending)
         if self.normalize:
+            self._space = scenario_airspace(scenario)
             self._length_unit = float(max(scenario.params.width_m, scenario.params.height_m))
             self._time_unit = reference_tour_s(scenario, start_xy, pending)
         return self._obs(), self._info(False)
@@ -317,9 +320,16 @@ class HotspotTourEnv(gym.Env):
             offset = np.zeros_like(hot)
             offset[:used] = hot[:used] - uav
             distance = np.zeros(len(hot), dtype=np.float32)
-            distance[:used] = np.hypot(offset[:used, 0], offset[:used, 1])
             to_depot = np.zeros(len(hot), dtype=np.float32)
-            to_depot[:used] = np.hypot(*(self._hot[:used] - self._depot).T) / np.float32(length)
+            if self._space is None:                  # the open field: straight lines
+                distance[:used] = np.hypot(offset[:used, 0], offset[:used, 1])
+                to_depot[:used] = np.hypot(*(self._hot[:used] - self._depot).T) / np.float32(length)
+            else:                                    # the flights around the no-fly obstacles
+                here = np.broadcast_to(np.asarray(m.pos, dtype=float), (used, 2))
+                centres = self._hot[:used].astype(float)
+                depot = np.broadcast_to(self._depot.astype(float), (used, 2))
+                distance[:used] = leg_lengths_m(self._space, here, centres) / length
+                to_depot[:used] = leg_lengths_m(self._space, centres, depot) / length
             return {
                 "uav": uav,
                 "depot": self._depot / np.float32(length),
@@ -378,11 +388,25 @@ def reference_tour_s(scenario: Scenario, start_xy: Any = None, pending: list[str
     """T_ref of ``normalize=True``: the completion time (s) of the nearest-neighbour tour from the
     start (the depot, or ``start_xy``) over the episode's hotspots (``pending`` ids, else all) and back
     to the depot: flight at the UAV's speed plus every hover time. A cheap, policy-free unit in which
-    a return of -1 is nearest neighbour's and the optimizer's is above it."""
+    a return of -1 is nearest neighbour's and the optimizer's is above it. On a map with no-fly
+    obstacles the tour's legs are the flights around them (docs/airspace.md)."""
     idx = (np.arange(scenario.n) if pending is None
            else np.array([scenario.ids.index(h) for h in pending], dtype=np.int64))
     here = scenario.depot.astype(float) if start_xy is None else np.asarray(start_xy, dtype=float)
     left = scenario.centres[idx].astype(float)
+    space = scenario_airspace(scenario)
+    if space is not None:                # nearest neighbour on the table of flights
+        pts = np.vstack([here[None, :], scenario.depot[None, :].astype(float), left])
+        table = space.flights(pts).matrix
+        todo, at, flight = list(range(2, len(pts))), 0, 0.0
+        while todo:
+            j = min(todo, key=lambda k: table[at, k])
+            flight += float(table[at, j])
+            at = j
+            todo.remove(j)
+        flight += float(table[at, 1])
+        total = flight / float(scenario.uav.speed_mps) + float(np.sum(scenario.service_s[idx]))
+        return total if total > 0 else 1.0
     flight = 0.0
     while len(left):
         d = np.hypot(*(left - here).T)
