@@ -14,8 +14,7 @@ The main API is importable from here (loaded on first use, so ``import uavai`` s
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from uavai._lazy import lazy_names
 
 __version__ = "0.1.0"
 
@@ -43,14 +42,4 @@ _EXPORTS: dict[str, str] = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uavai' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
+__getattr__, __dir__ = lazy_names(__name__, _EXPORTS, globals(), __all__)

@@ -21,8 +21,7 @@ The packages, by problem, each importing only from those above it in this list:
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from uavai._lazy import lazy_names
 
 #: public name -> module that defines it
 _EXPORTS: dict[str, str] = {
@@ -65,14 +64,4 @@ _EXPORTS: dict[str, str] = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'uavai.routing' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*__all__, *globals()})
+__getattr__, __dir__ = lazy_names(__name__, _EXPORTS, globals(), __all__)
