@@ -124,9 +124,12 @@ print(json.dumps({"rc": rc, "modules": sorted(sys.modules)}))
 
 def test_importing_every_module_compiles_and_loads_no_kernel() -> None:
     code = """
-import gc, importlib, json, pkgutil
+import gc, importlib, importlib.util, json, pkgutil
 import uavai
-names = [m.name for m in pkgutil.walk_packages(uavai.__path__, "uavai.") if not m.name.endswith("__main__")]
+# a module of an optional extra that is not installed (CI installs dev and solvers only) is left out
+EXTRAS = {"uavai.env.ppo": ("torch", "stable_baselines3", "sb3_contrib")}
+names = [m.name for m in pkgutil.walk_packages(uavai.__path__, "uavai.") if not m.name.endswith("__main__")
+         and all(importlib.util.find_spec(p) is not None for p in EXTRAS.get(m.name, ()))]
 for name in names:
     importlib.import_module(name)
 from numba.core.registry import CPUDispatcher
