@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import shapely
 
+from uavai.experiments.zoned import zone_shape
 from uavai.network.airspace import CLEARANCE_M, Airspace, AirspaceError, airspace_of, polyline_length_m
 
 
@@ -18,14 +19,7 @@ def random_obstacles(rng: np.random.Generator, k: int, size: float = 1000.0) -> 
     for _ in range(k):
         cx, cy = rng.uniform(0.1 * size, 0.9 * size, 2)
         w, h = rng.uniform(0.02 * size, 0.12 * size, 2)
-        kind = rng.integers(3)
-        if kind == 0:
-            p = [[cx - w, cy - h], [cx + w, cy - h], [cx + w, cy + h], [cx - w, cy + h]]
-        elif kind == 1:
-            p = [[cx - w, cy - h], [cx + w, cy - h * rng.uniform(0.5, 1.5)], [cx, cy + h]]
-        else:
-            p = [[cx - w, cy - h], [cx + w, cy - h], [cx + w, cy], [cx, cy], [cx, cy + h], [cx - w, cy + h]]
-        out.append(np.array(p, dtype=float))
+        out.append(zone_shape(rng, cx, cy, w, h))
     return out
 
 

@@ -21,7 +21,8 @@ from uavai.params import ScenarioParams
 MARGIN_M = 5.0
 
 
-def _shape(rng: np.random.Generator, cx: float, cy: float, w: float, h: float) -> np.ndarray:
+def zone_shape(rng: np.random.Generator, cx: float, cy: float, w: float, h: float) -> np.ndarray:
+    """A rectangle, a triangle or an L-shape (non-convex) of half-size (w, h) about (cx, cy)."""
     kind = int(rng.integers(3))
     if kind == 0:
         p = [[cx - w, cy - h], [cx + w, cy - h], [cx + w, cy + h], [cx - w, cy + h]]
@@ -51,7 +52,7 @@ def random_zones(scenario: Scenario, count: int, seed: int, *, tries: int = 200,
         for _ in range(tries):
             w, h = rng.uniform(20.0, 150.0, 2)
             cx, cy = rng.uniform(0.0, p.width_m), rng.uniform(0.0, p.height_m)
-            poly = _shape(rng, cx, cy, w, h)
+            poly = zone_shape(rng, cx, cy, w, h)
             g = shapely.Polygon(poly)
             if shapely.dwithin(g, keep, MARGIN_M).any():
                 continue
