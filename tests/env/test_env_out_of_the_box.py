@@ -191,5 +191,6 @@ def test_on_a_zone_map_the_scaled_distances_are_the_flights_around_the_zones() -
         total += r
         if not done:
             assert np.allclose(o["distance"][:12], table[a + 1, 1:] / side, atol=1e-6)
+            assert np.allclose(o["to_depot"][:12], table[1:, 0] / side, atol=1e-6)
     assert total == pytest.approx(-1.0, abs=1e-6)
     assert reference_tour_s(s) > reference_tour_s(dataclasses.replace(s, zones=()))

@@ -229,6 +229,8 @@ class HotspotTourEnv(gym.Env):
         self._ids = list(scenario.ids)
         self._slot = {h: i for i, h in enumerate(self._ids)}
         self._depot = scenario.depot.astype(np.float32)
+        self._to_depot_m = np.zeros(0)      # normalize on a zone map: the flights home of slots 0..k-1
+        self._home_of = np.zeros((0, 2))    # ... and the slot centres they were computed for
         self._steps = 0
         self._n_log = self._n_served = self._n_legs = self._n_rates = 0
         self._distance = self._sum_rate = 0.0
@@ -327,9 +329,18 @@ class HotspotTourEnv(gym.Env):
             else:                                    # the flights around the no-fly obstacles
                 here = np.broadcast_to(np.asarray(m.pos, dtype=float), (used, 2))
                 centres = self._hot[:used].astype(float)
-                depot = np.broadcast_to(self._depot.astype(float), (used, 2))
                 distance[:used] = leg_lengths_m(self._space, here, centres) / length
-                to_depot[:used] = leg_lengths_m(self._space, centres, depot) / length
+                # a slot's flight home, computed again only where the slot's centre is new
+                have = np.full((used, 2), np.nan)
+                have[:len(self._home_of)] = self._home_of[:used]
+                home = np.zeros(used)
+                home[:len(self._to_depot_m)] = self._to_depot_m[:used]
+                new = np.flatnonzero(np.any(have != centres, axis=1))
+                if len(new):
+                    depot = np.broadcast_to(self._depot.astype(float), (len(new), 2))
+                    home[new] = leg_lengths_m(self._space, centres[new], depot)
+                self._home_of, self._to_depot_m = centres, home
+                to_depot[:used] = home / length
             return {
                 "uav": uav,
                 "depot": self._depot / np.float32(length),
