@@ -17,6 +17,7 @@ from uavai.experiments.city_learning import (
     report,
     run_city_learning,
     train_city_models,
+    verdict,
 )
 
 CFG = CityLearningConfig(zones=30, examples=120, sizes=(6,), instances=2, seed=3)
@@ -67,3 +68,28 @@ def test_zone_blind_plans_on_the_open_field():
     ZoneBlind(spy).plan(s)
     assert s.zones and spy.seen.zones == () and spy.seen.n == s.n
     assert dataclasses.replace(spy.seen, zones=s.zones).zones == s.zones
+
+
+def _rows(offsets: dict[str, float], n: int = 12) -> list[dict]:
+    """Synthetic rows: per instance, each method's flight = 1000 m + its offset + a small paired jitter."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(n):
+        jitter = rng.normal(0, 1, len(METHODS))
+        for j, m in enumerate(METHODS):
+            d = 1000.0 + (0.0 if m == "optimizer" else 5.0 + offsets.get(m, 0.0) + jitter[j] * (m in offsets))
+            rows.append({"n_hotspots": 10, "instance": i, "method": m, "distance_m": d})
+    return rows
+
+
+def test_the_verdict_reads_the_paired_differences():
+    shorter = verdict(_rows({"ain/learned": -20.0}))
+    assert shorter.startswith("the learned edge times shorten the flights")
+    assert "model-free planner shorter, significant at 5 %" in shorter
+    longer = verdict(_rows({"ain/learned": 20.0}))
+    assert longer.startswith("the learned edge times do not shorten the flights")
+    assert "model-free planner longer" in longer
+    same = verdict(_rows({}))
+    assert "no difference significant at 5 % at any N" in same
+    assert "flies the same routes" in same                 # ain/sees-zones equal to ain/learned
+    assert "flies the same routes" not in verdict(_rows({"ain/sees-zones": 3.0}))

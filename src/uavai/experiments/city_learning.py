@@ -214,7 +214,38 @@ def report(rows: Sequence[Row], edges: dict[str, float]) -> str:
             p = "-" if not math.isfinite(c["p"]) else f"{c['p']:.2g}"
             out.append(f"- N = {n}, {what}: {a} {c['diff_pct']:+.2f} % ({c['diff_m']:+.0f} m) vs {b},"
                        f" shorter on {c['wins']} / longer on {c['losses']} of {c['pairs']}, Wilcoxon p = {p}")
+    out.append(f"- Verdict: {verdict(rows)}")
     return "\n".join(out) + "\n"
+
+
+def _reading(rows: Sequence[Row], a: str, b: str, ns: Sequence[int], alpha: float) -> str:
+    """'shorter' / 'longer' where a differs from b at level alpha at some N (shorter wins), else 'same'."""
+    cs = [paired_flight(rows, a, b, n_hotspots=n) for n in ns]
+    sig = [c for c in cs if math.isfinite(c["p"]) and c["p"] < alpha]
+    if any(c["diff_m"] < 0 for c in sig):
+        return "shorter"
+    return "longer" if sig else "same"
+
+
+def verdict(rows: Sequence[Row], alpha: float = 0.05) -> str:
+    """One sentence from the paired readings: do the learned edge times shorten the flights against the
+    model-free planner (ain/prior) and against the negative control (ain/open-field), at level alpha?"""
+    ns = sorted({r["n_hotspots"] for r in rows})
+    where = ", ".join(map(str, ns))
+    level = f"{100 * alpha:g} %"
+    words = {"shorter": f"shorter, significant at {level} at some N", "longer": f"longer, significant at"
+             f" {level} at some N", "same": f"no difference significant at {level} at any N"}
+    vs_prior = _reading(rows, "ain/learned", "ain/prior", ns, alpha)
+    vs_open = _reading(rows, "ain/learned", "ain/open-field", ns, alpha)
+    head = ("the learned edge times shorten the flights" if vs_prior == "shorter"
+            else "the learned edge times do not shorten the flights")
+    same_as_zones = all(paired_flight(rows, "ain/sees-zones", "ain/learned", n_hotspots=n)["wins"] == 0
+                        and paired_flight(rows, "ain/sees-zones", "ain/learned", n_hotspots=n)["losses"] == 0
+                        for n in ns)
+    tail = ("; the planner told the zones flies the same routes as the one that learned the edges on every"
+            " instance" if same_as_zones else "")
+    return (f"{head} (N = {where}): against the model-free planner {words[vs_prior]}, against the model"
+            f" learned in the open field {words[vs_open]}{tail}.")
 
 
 COLUMNS = ("n_hotspots", "instance", "seed", "method", "completion_s", "distance_m", "served", "polyline_m")
@@ -262,4 +293,5 @@ __all__ = [
     "reproduce_config",
     "run_city_learning",
     "train_city_models",
+    "verdict",
 ]
