@@ -48,7 +48,7 @@ def test_return_is_minus_the_makespan_and_every_hotspot_is_served() -> None:
     assert refused == 0 and ret == pytest.approx(-env.makespan_s)
     assert env._open.sum() == 0 and env._done.all()
     served = env._sum_rate
-    assert served == pytest.approx(float(np.sum(s.sum_rate_mbps)), rel=1e-5)
+    assert served == pytest.approx(float(np.sum(s.sum_rate_mbps)), rel=1e-12)   # float64 dynamics
     # more UAVs finish sooner
     one = FleetTourParallelEnv(s, uavs=1, max_hotspots=20)
     _greedy(one)
@@ -147,3 +147,47 @@ def test_static_env_refuses_events() -> None:
         env.reset(options={"events": []})
     with pytest.raises(ParameterError, match="appear_frac"):
         DynamicFleetParallelEnv(appear_frac=2.0)
+
+
+def test_on_a_zone_map_every_leg_flies_around_the_zones() -> None:
+    from uavai.experiments.zoned import zoned_scenario
+    from uavai.network.airspace import flight_table, scenario_airspace
+
+    s = zoned_scenario(14, 5, 4)
+    space, table = scenario_airspace(s), flight_table(s)
+    straight = np.hypot(*(s.centres[:, None, :] - s.centres[None, :, :]).transpose(2, 0, 1))
+    assert (table[1:, 1:] > straight + 1.0).any()              # some legs are bent by the zones
+    env = FleetTourParallelEnv(s, uavs=2, max_hotspots=16)
+    obs, infos = env.reset(seed=0)
+    routes: dict[str, list[int]] = {a: [] for a in env.possible_agents}
+    seen = []
+    while env.agents:
+        acts, taken = {}, set()
+        for a in env.agents:
+            mask = infos[a]["action_mask"][:-1].astype(bool)
+            mask[list(taken)] = False
+            free = np.flatnonzero(mask)
+            acts[a] = int(free[0]) if free.size else env.wait
+            if free.size:
+                taken.add(acts[a])
+                routes[a].append(acts[a])
+        obs, _, _, _, infos = env.step(acts)
+        for a in obs:
+            seen.extend([obs[a]["uav"], *obs[a]["others"]])
+        # mid-leg positions too: sample every busy UAV's leg at a few times
+        for j in range(env.k):
+            if env._path[j] is not None:
+                t0, t1 = env._leg_start[j], env._arrive[j]
+                for f in (0.2, 0.5, 0.8):
+                    env._t, t = t0 + f * (t1 - t0), env._t
+                    seen.append(env._position(j))
+                    env._t = t
+    assert np.all(space.inside(np.asarray(seen, dtype=float)) < 0)   # no UAV ever inside a zone
+    for j, a in enumerate(env.possible_agents):
+        stops = [0, *[r + 1 for r in routes[a]], 0]
+        flown = sum(table[u, v] for u, v in zip(stops[:-1], stops[1:], strict=True))
+        assert infos[a]["distance_m"] == pytest.approx(flown, rel=1e-9)
+    assert env.makespan_s == pytest.approx(max(
+        sum(table[u, v] for u, v in zip(st[:-1], st[1:], strict=True)) / s.uav.speed_mps
+        + sum(s.service_s[r] for r in routes[a])
+        for a, st in ((a, [0, *[r + 1 for r in routes[a]], 0]) for a in env.possible_agents)), rel=1e-9)

@@ -2,7 +2,8 @@
 
 K UAVs (agents ``uav_0`` .. ``uav_{K-1}``) serve the hotspots of one scenario together, all from the
 depot, with the flight and hover model of the mission simulator (speed v, hover tau_n = demand / R_n of
-eq. 1). Time is continuous: a step ends at the next *decision*, when some UAV has finished a service
+eq. 1); on a map with no-fly zones (or buildings above the flight altitude) every leg is the shortest
+flight around them, as the simulator flies it (docs/airspace.md), and the positions observed lie on it. Time is continuous: a step ends at the next *decision*, when some UAV has finished a service
 (or at the start) and hotspots are still unclaimed.
 
 - Observation of each agent (a Dict, padded to ``max_hotspots`` slots): ``uav`` (its own position),
@@ -56,6 +57,7 @@ from uavai.env.hotspot_tour import (
     load_source,
 )
 from uavai.errors import ParameterError
+from uavai.network.airspace import scenario_airspace
 from uavai.network.events import APPEAR, DISAPPEAR, USERS, EventSchedule, generate_events_for
 from uavai.network.fleet import MAX_UAVS
 from uavai.network.scenario import Scenario, random_scenario
@@ -161,10 +163,16 @@ class FleetTourParallelEnv(ParallelEnv):
         self._slot = {h: i for i, h in enumerate([*s.ids, *fresh])}
         self._hot = np.zeros((m, 2), dtype=np.float32)
         self._hot[:n] = s.centres
+        self._centre = np.zeros((m, 2))                            # the same in float64: where UAVs fly
+        self._centre[:n] = s.centres
         self._rate = np.zeros(m, dtype=np.float32)
         self._rate[:n] = s.sum_rate_mbps
         self._service = np.zeros(m, dtype=np.float32)
         self._service[:n] = s.service_s
+        self._rate64 = np.zeros(m)                                  # R_n and tau_n in float64: the dynamics
+        self._rate64[:n] = s.sum_rate_mbps
+        self._service64 = np.zeros(m)
+        self._service64[:n] = s.service_s
         self._open = np.zeros(m, dtype=np.int8)
         self._open[:n] = 1
         self._events = [(e, *v) for e, v in zip(schedule, self._event_values(s, schedule), strict=True)]
@@ -173,6 +181,9 @@ class FleetTourParallelEnv(ParallelEnv):
         self._t = 0.0
         self._from = np.tile(s.depot, (k, 1)).astype(float)      # where each UAV's current leg began
         self._to = self._from.copy()                                # where it ends
+        self._space = scenario_airspace(s)                          # no-fly obstacles: legs fly around them
+        self._path: list[np.ndarray | None] = [None] * k            # a leg's polyline around them, or None
+        self._cum: list[np.ndarray | None] = [None] * k             # its cumulative lengths (m)
         self._leg_start = np.zeros(k)                               # when the leg began
         self._arrive = np.zeros(k)                                  # when the UAV gets there
         self._free = np.zeros(k)                                    # when its task ends (arrive + hover)
@@ -198,8 +209,17 @@ class FleetTourParallelEnv(ParallelEnv):
         return ~self._busy() & ~self._done
 
     def _fly(self, j: int, goal: np.ndarray, hover: float) -> None:
+        """UAV j flies from where it is to ``goal`` (straight, or around the no-fly obstacles, as the
+        mission simulator flies: docs/airspace.md) and hovers ``hover`` s there."""
         pos = self._position(j)
-        leg = float(np.hypot(*(goal - pos)))
+        path = None if self._space is None else self._space.path(pos, goal)
+        if path is None or len(path) == 2:
+            leg = float(np.hypot(*(goal - pos)))
+            self._path[j] = self._cum[j] = None
+        else:
+            cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+            leg = float(cum[-1])
+            self._path[j], self._cum[j] = path, cum
         self._from[j], self._to[j] = pos, goal
         self._leg_start[j], self._arrive[j] = self._t, self._t + leg / self._v
         self._free[j] = self._arrive[j] + hover
@@ -209,7 +229,13 @@ class FleetTourParallelEnv(ParallelEnv):
         if self._t >= self._arrive[j] or self._arrive[j] <= self._leg_start[j]:
             return self._to[j].copy()
         f = (self._t - self._leg_start[j]) / (self._arrive[j] - self._leg_start[j])
-        return self._from[j] + f * (self._to[j] - self._from[j])
+        path, cum = self._path[j], self._cum[j]
+        if path is None or cum is None:
+            return self._from[j] + f * (self._to[j] - self._from[j])
+        s = f * cum[-1]                                   # the arc length flown along the polyline
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(cum) - 2)
+        part = (s - cum[i]) / (cum[i + 1] - cum[i]) if cum[i + 1] > cum[i] else 0.0
+        return path[i] + part * (path[i + 1] - path[i])
 
     def _event_values(self, s: Scenario, schedule: EventSchedule) -> list[tuple[float, float]]:
         """R_n and tau_n (eq. 1) of each event's hotspot with its new users (appear, users; 0 for a
@@ -239,8 +265,10 @@ class FleetTourParallelEnv(ParallelEnv):
         """UAV j stops where it is now (its leg or service cut short): it is idle, at a decision."""
         pos = self._position(j)
         if self._t < self._arrive[j]:                    # flying: the rest of the leg is not flown
-            self._distance[j] -= float(np.hypot(*(self._to[j] - pos)))
+            span = self._arrive[j] - self._leg_start[j]
+            self._distance[j] -= (self._arrive[j] - self._t) * self._v if span > 0 else 0.0
         self._from[j] = self._to[j] = pos
+        self._path[j] = self._cum[j] = None
         self._leg_start[j] = self._arrive[j] = self._free[j] = self._t
         self._task[j] = -1
         self._home[j] = False
@@ -249,7 +277,9 @@ class FleetTourParallelEnv(ParallelEnv):
         slot = self._slot[e.hotspot]
         if e.kind == APPEAR:
             self._hot[slot] = e.centre
+            self._centre[slot] = e.centre
             self._rate[slot], self._service[slot] = rate, service
+            self._rate64[slot], self._service64[slot] = rate, service
             self._open[slot] = 1
             for j in np.flatnonzero(self._home & ~self._done):     # on the way home: back to work
                 self._stop(int(j))
@@ -260,6 +290,7 @@ class FleetTourParallelEnv(ParallelEnv):
                 self._stop(int(j))
         elif e.kind == USERS:
             self._rate[slot], self._service[slot] = rate, service
+            self._rate64[slot], self._service64[slot] = rate, service
             for j in np.flatnonzero(self._task == slot):
                 if self._t < self._arrive[j]:                        # not hovering yet: the new users
                     self._task_rate[j] = rate
@@ -301,6 +332,7 @@ class FleetTourParallelEnv(ParallelEnv):
                         self._served += 1
                         self._task[j] = -1
                     self._from[j] = self._to[j]
+                    self._path[j] = self._cum[j] = None
             self._waiting[:] = False
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -330,8 +362,8 @@ class FleetTourParallelEnv(ParallelEnv):
             elif 0 <= slot < self.max_hotspots and self._open[slot]:
                 self._open[slot] = 0
                 self._task[j] = slot
-                self._task_rate[j] = float(self._rate[slot])
-                self._fly(j, self._hot[slot].astype(float), float(self._service[slot]))
+                self._task_rate[j] = float(self._rate64[slot])
+                self._fly(j, self._centre[slot].copy(), float(self._service64[slot]))
             else:
                 penalty[a] = self.invalid_penalty_s
                 refused.add(a)
