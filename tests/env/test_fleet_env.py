@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -183,11 +185,11 @@ def test_on_a_zone_map_every_leg_flies_around_the_zones() -> None:
                     seen.append(env._position(j))
                     env._t = t
     assert np.all(space.inside(np.asarray(seen, dtype=float)) < 0)   # no UAV ever inside a zone
-    for j, a in enumerate(env.possible_agents):
+    for a in env.possible_agents:
         stops = [0, *[r + 1 for r in routes[a]], 0]
-        flown = sum(table[u, v] for u, v in zip(stops[:-1], stops[1:], strict=True))
+        flown = sum(table[u, v] for u, v in itertools.pairwise(stops))
         assert infos[a]["distance_m"] == pytest.approx(flown, rel=1e-9)
     assert env.makespan_s == pytest.approx(max(
-        sum(table[u, v] for u, v in zip(st[:-1], st[1:], strict=True)) / s.uav.speed_mps
+        sum(table[u, v] for u, v in itertools.pairwise(st)) / s.uav.speed_mps
         + sum(s.service_s[r] for r in routes[a])
         for a, st in ((a, [0, *[r + 1 for r in routes[a]], 0]) for a in env.possible_agents)), rel=1e-9)

@@ -3,8 +3,9 @@
 K UAVs (agents ``uav_0`` .. ``uav_{K-1}``) serve the hotspots of one scenario together, all from the
 depot, with the flight and hover model of the mission simulator (speed v, hover tau_n = demand / R_n of
 eq. 1); on a map with no-fly zones (or buildings above the flight altitude) every leg is the shortest
-flight around them, as the simulator flies it (docs/airspace.md), and the positions observed lie on it. Time is continuous: a step ends at the next *decision*, when some UAV has finished a service
-(or at the start) and hotspots are still unclaimed.
+flight around them, as the simulator flies it (docs/airspace.md), and the positions observed lie on
+it. Time is continuous: a step ends at the next *decision*, when some UAV has finished a service (or
+at the start) and hotspots are still unclaimed.
 
 - Observation of each agent (a Dict, padded to ``max_hotspots`` slots): ``uav`` (its own position),
   ``others`` (the other UAVs' positions, in agent order), ``depot``, ``hotspots`` (slot centres),
