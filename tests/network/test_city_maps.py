@@ -95,7 +95,9 @@ def test_the_cli_writes_a_city_that_loads(tmp_path: Path, capsys: pytest.Capture
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["--map", "city", "--appear", "2"], "error: --appear: not available with --map city"),
+    (["--map", "city", "--busy-share", "0.5"], "error: --busy-share: not available with --map city"),
+    (["--map", "city", "--appear", "1001"], "error: appear: 1001 events asked for but only 1000"),
+    (["--map", "city", "--disappear", "4"], "error: disappear: 4 events asked for but only 3 active"),
     (["--map", "city", "--map-size", "9"], "error: --map-size: not available with --map city"),
     (["--zones", "2"], "error: --zones and --zone-ceiling: a generated city's (add --map city)"),
     (["--map", "city", "--zones", "500", "--area", "500x500"], "error: --zones 500: only"),
@@ -106,6 +108,52 @@ def test_cli_city_refusals(tmp_path: Path, capsys: pytest.CaptureFixture, args: 
     code, text, err = run(capsys, "scenario", "--hotspots", "3", *args, "--out", str(out))
     assert code == 2 and text == "" and err.startswith(message), err
     assert err.count("\n") == 1 and not out.exists()
+
+
+def test_city_events_are_in_the_streets_outdoors_and_seeded(tmp_path: Path, capsys: pytest.CaptureFixture
+                                                            ) -> None:
+    import shapely
+
+    from uavai.network.city_maps import STREET_MARGIN_M, CitySpec, city_events, city_scenario
+    from uavai.network.events import APPEAR, DISAPPEAR, USERS
+
+    s = city_scenario(15, 4, spec=CitySpec(zones=3))
+    e = city_events(s, 4, n_appear=4, n_disappear=2, n_users=3)
+    kinds = [x.kind for x in e]
+    assert (kinds.count(APPEAR), kinds.count(DISAPPEAR), kinds.count(USERS)) == (4, 2, 3)
+    blocks = shapely.union_all([shapely.Polygon(b.footprint) for b in s.buildings])
+    zones = shapely.union_all([shapely.Polygon(z.polygon) for z in s.zones])
+    for x in e:
+        if x.kind == APPEAR:
+            assert x.hotspot.startswith("new") and x.hotspot not in s.ids
+            assert blocks.distance(shapely.Point(x.centre)) >= STREET_MARGIN_M - 1e-9
+            assert not zones.contains(shapely.Point(x.centre))
+        if x.kind in (APPEAR, USERS):                   # every user outdoors
+            assert len(x.user_xy) and not shapely.intersects_xy(blocks, *x.user_xy.T).any()
+        assert 0 <= x.time_s <= float(s.service_s.sum())
+    again = city_events(s, 4, n_appear=4, n_disappear=2, n_users=3)
+    assert again.to_list() == e.to_list()
+    # the scenario is the same with or without events; the file carries them; a mission flies them
+    out, plain = tmp_path / "c.json", tmp_path / "p.json"
+    base = ["scenario", "--map", "city", "--hotspots", "15", "--zones", "3", "--seed", "4"]
+    code, _, err = run(capsys, *base, "--appear", "4", "--disappear", "2", "--users-change", "3",
+                       "--out", str(out))
+    assert code == 0 and ", 9 events" in err, err
+    run(capsys, *base, "--out", str(plain))
+    with_events, without = load_scenario(out), load_scenario(plain)
+    assert np.array_equal(with_events.centres, without.centres)
+    from uavai.network.scenario_io import load_scenario_document
+
+    mine = city_events(with_events, 4, n_appear=4, n_disappear=2, n_users=3)   # the file's city, its LoS
+    assert load_scenario_document(out)[1]["events"] == mine.to_list()
+    code, text, err = run(capsys, "mission", str(out), "--method", "optimizer", "--json")
+    assert code == 0, err
+    import json
+
+    flown = json.loads(text)
+    appeared = {x.hotspot for x in mine if x.kind == APPEAR}
+    assert appeared <= set(flown["served"])                # each one appears during the flight, is served
+    assert all(m["reason"] == "vanished before service" for m in flown["missed"])
 
 
 # ------------------------------------------------------------------------------------------- GeoJSON

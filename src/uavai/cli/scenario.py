@@ -143,8 +143,8 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         _geojson_command(n_hotspots, seed, which, area, city_file, city_units, building_height, los_source,
                          altitude, out,
                          {"--map-size": map_size, "--demand-sigma": demand_sigma, "--zones": n_zones,
-                          "--zone-ceiling": zone_ceiling, "--appear": n_appear, "--disappear": n_disappear,
-                          "--users-change": n_users, "--busy-share": busy_share}, uavs)
+                          "--zone-ceiling": zone_ceiling, "--busy-share": busy_share}, uavs,
+                         {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users})
         return
     if which == "city" or n_zones or zone_ceiling is not None:
         dynamics = {"--appear": n_appear, "--disappear": n_disappear, "--users-change": n_users,
@@ -235,7 +235,7 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
     if which != "city":
         raise ScenarioError("--zones and --zone-ceiling: a generated city's (add --map city)")
     given = [name for name, value in (("--map-size", map_size), ("--demand-sigma", demand_sigma or None),
-                                      *dynamics.items()) if value]
+                                      ("--busy-share", dynamics.get("--busy-share"))) if value]
     if given:
         raise ScenarioError(f"{given[0]}: not available with --map city (docs/city.md)")
     if not 1 <= n_hotspots <= MAX_MAP_HOTSPOTS:
@@ -245,17 +245,34 @@ def _city_command(n_hotspots: int, seed: int, which: str, map_size: int | None, 
     spec = CitySpec(environment=city_env, zones=n_zones, zone_ceiling_m=zone_ceiling)
     channel = ChannelParams(los_source=los_source or "buildings")
     scenario = city_scenario(n_hotspots, seed, spec=spec, params=params, uav=uav, channel=channel)
-    save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
+    events = _city_events(scenario, seed, dynamics, uavs)
+    save_scenario(out, scenario, events=events, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of a generated {city_env} city (seed"
                f" {seed}), {len(scenario.buildings)} buildings, {len(scenario.zones)} zones,"
                f" {len(scenario.users.hotspot)} users,"
                f" total sum-rate {scenario.sum_rate_mbps.sum():,.1f} Mbit/s"
+               + (f", {len(events)} events" if events else "")
                + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)
+
+
+def _city_events(scenario, seed: int, dynamics: dict[str, float], uavs: int) -> list[dict] | None:
+    """The events of ``--appear`` / ``--disappear`` / ``--users-change`` among a city's buildings and
+    zones (uavai.network.city_maps.city_events), as the file's list; None without any."""
+    n_appear, n_disappear, n_users = (int(dynamics.get(k) or 0) for k in ("--appear", "--disappear",
+                                                                          "--users-change"))
+    if not (n_appear or n_disappear or n_users):
+        return None
+    from uavai.network.city_maps import city_events
+
+    # with K UAVs the events fall during the fleet's shorter mission: window [0, sum tau_n / K]
+    window = None if uavs == 1 else (0.0, float(scenario.service_s.sum()) / uavs)
+    return city_events(scenario, seed, n_appear=n_appear, n_disappear=n_disappear, n_users=n_users,
+                       window_s=window).to_list()
 
 
 def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,
                      building_height: float, los_source: str | None, altitude: float | None, out: str,
-                     others: dict[str, float | None], uavs: int) -> None:
+                     others: dict[str, float | None], uavs: int, dynamics: dict[str, float]) -> None:
     """``uavai scenario --city FILE.geojson``: buildings and zones of a GeoJSON file, hotspots in its
     streets (uavai.network.city_geojson, docs/city.md)."""
     import numpy as np
@@ -288,11 +305,12 @@ def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, c
     channel = ChannelParams(los_source=los_source or "buildings")
     scenario = people_in_city(n_hotspots, seed, city.buildings, city.zones, params=params, uav=uav,
                               channel=channel)
-    save_scenario(out, scenario, fleet=Fleet.shared(scenario.depot, uavs))
+    events = _city_events(scenario, seed, dynamics, uavs)
+    save_scenario(out, scenario, events=events, fleet=Fleet.shared(scenario.depot, uavs))
     click.echo(f"wrote {out}: {scenario.n} hotspots in the streets of {city_file} ({city.width_m:,.0f} x"
                f" {city.height_m:,.0f} m, seed {seed}), {len(scenario.buildings)} buildings,"
                f" {len(scenario.zones)} zones" + (f", {city.skipped} other features skipped" if city.skipped
                                                    else "")
                + f", {len(scenario.users.hotspot)} users, total sum-rate"
-               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {uavs} UAVs" if uavs > 1 else ""),
-               err=True)
+               f" {scenario.sum_rate_mbps.sum():,.1f} Mbit/s" + (f", {len(events)} events" if events else "")
+               + (f", {uavs} UAVs" if uavs > 1 else ""), err=True)

@@ -24,9 +24,27 @@ import shapely
 
 from uavai.errors import ScenarioError
 from uavai.network.city import MAX_HEIGHT_M, Building, Zone
+from uavai.network.events import (
+    APPEAR,
+    DISAPPEAR,
+    MAX_FRESH,
+    USERS,
+    Event,
+    EventSchedule,
+    default_window_s,
+    events_rng,
+    fresh_ids,
+)
 from uavai.network.maps import hotspot_id
 from uavai.network.scenario import Scenario, Users, draw_users
-from uavai.params import MAX_HOTSPOTS, ChannelParams, ScenarioParams, UAVParams, is_finite_number
+from uavai.params import (
+    MAX_HOTSPOTS,
+    ChannelParams,
+    ScenarioParams,
+    UAVParams,
+    check_int,
+    is_finite_number,
+)
 
 
 @dataclass(frozen=True)
@@ -258,5 +276,48 @@ def people_in_city(n_hotspots: int, seed: int, buildings: tuple[Building, ...], 
                     buildings=buildings, zones=zones)
 
 
-__all__ = ["CITY_ENVIRONMENTS", "MIN_BUILDING_M", "STREET_MARGIN_M", "BuiltUp", "CitySpec", "city_layout",
+def city_events(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear: int = 0, n_users: int = 0,
+                window_s: tuple[float, float] | None = None) -> EventSchedule:
+    """A random schedule of events for a scenario among buildings and zones (``uavai scenario --map city
+    --appear K --disappear J --users-change U``, docs/city.md): the K appearing hotspots are fresh ones
+    (``new000``, ...) placed in the streets as the scenario's own (uniform, at least
+    :data:`STREET_MARGIN_M` from a building, outside every zone), with their users outdoors
+    (:func:`outdoor_users`); J active hotspots disappear; U other active hotspots get new users,
+    outdoors. Times uniform over ``window_s`` (default
+    :func:`~uavai.network.events.default_window_s`); drawn from
+    :func:`~uavai.network.events.events_rng` (``seed``), so adding events never changes the scenario."""
+    p = scenario.params
+    for name, k, limit, pool in (("appear", n_appear, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
+                                 ("disappear + users" if n_users else "disappear", n_disappear + n_users,
+                                  scenario.n, "active hotspots")):
+        check_int(f"{name}:", k, error=ScenarioError, numpy=True)
+        if k > limit:
+            raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
+    lo, hi = window_s if window_s is not None else default_window_s(scenario)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+        raise ScenarioError(f"event window: expected 0 <= start <= end, got ({lo!r}, {hi!r})")
+    rng = events_rng(seed)
+    centres = street_points(n_appear, rng, p, _obstacles(scenario.buildings, scenario.zones, STREET_MARGIN_M))
+    old = rng.choice(scenario.n, size=n_disappear + n_users, replace=False)
+    times = rng.uniform(lo, hi, n_appear + n_disappear + n_users)
+    events: list[Event] = []
+    fresh = outdoor_users(centres, rng, p, scenario.buildings)
+    for k, hid in enumerate(fresh_ids(scenario.ids, n_appear)):
+        mine = fresh.hotspot == k
+        events.append(Event(times[k], APPEAR, hid, centres[k], fresh.xy[mine], fresh.demand_mbit[mine]))
+    for k, i in enumerate(old[:n_disappear]):
+        events.append(Event(times[n_appear + k], DISAPPEAR, scenario.ids[i]))
+    changed = old[n_disappear:]
+    redrawn = outdoor_users(scenario.centres[changed], rng, p, scenario.buildings)
+    for k, i in enumerate(changed):
+        mine = redrawn.hotspot == k
+        events.append(Event(times[n_appear + n_disappear + k], USERS, scenario.ids[i], None,
+                            redrawn.xy[mine], redrawn.demand_mbit[mine]))
+    schedule = EventSchedule(tuple(events))
+    schedule.check(scenario.ids, scenario)
+    return schedule
+
+
+__all__ = ["CITY_ENVIRONMENTS", "MIN_BUILDING_M", "STREET_MARGIN_M", "BuiltUp", "CitySpec", "city_events",
+           "city_layout",
            "city_scenario", "outdoor_users", "people_in_city", "street_points"]
