@@ -135,3 +135,145 @@ def test_numbas_error_colouring_is_off_unless_the_user_set_it() -> None:
     kept = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                           check=True, env=mine).stdout.split()
     assert kept[0] == "0"
+
+
+KERNELS = '''
+from uavai.jit import njit
+
+@njit(cache=True)
+def double(x):
+    return 2 * x
+
+@njit(cache=True)
+def square(x):
+    return x * x
+'''
+
+LOAD_ALL = """
+import json, os, sys, time
+sys.path.insert(0, sys.argv[1])
+from uavai import jit
+import kmod
+jit.announce_compiling(7)
+pids = []
+def step(kernel, value):
+    def run():
+        kernel(value)
+        pids.append(os.getpid())
+    return run
+steps = [jit.WarmUp("double", step(kmod.double, 3), 2.0),
+         jit.WarmUp("square", step(kmod.square, 3), 1.0),
+         jit.WarmUp("square float", step(kmod.square, 1.5), 1.0, ("square",))]
+compiled = jit.load_all(steps, processes=2)
+print(json.dumps({"compiled": sorted(compiled), "here": pids.count(os.getpid()),
+                  "hits": sum(sum(k.stats.cache_hits.values()) for k in (kmod.double, kmod.square)),
+                  "values": [kmod.double(3), kmod.square(3), kmod.square(1.5)]}))
+"""
+
+
+def _load_all(tmp_path: Path) -> tuple[dict, str]:
+    (tmp_path / "kmod.py").write_text(KERNELS, encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": SRC, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    env.pop("UAVAI_KERNELS", None)
+    out = subprocess.run([sys.executable, "-c", LOAD_ALL, str(tmp_path)], capture_output=True, text=True,
+                         env=env, timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1]), out.stderr
+
+
+@pytest.mark.skipif(not uavai.jit.fast_loading() or not hasattr(os, "fork"),
+                    reason="compiling in child processes needs fork and the tested numba")
+def test_cold_warm_ups_compile_in_children_and_load_here(tmp_path) -> None:
+    """An empty cache: every warm-up compiles in a forked child (the one after its ``after``), this
+    process then loads what they wrote (cache hits, nothing compiled here), says so once; a second
+    process finds them all cached: no child, no notice, the same values."""
+    cold, said = _load_all(tmp_path)
+    assert cold["compiled"] == ["double", "square", "square float"]
+    assert cold["hits"] == 3 and cold["values"] == [6, 9, 2.25]
+    assert cold["here"] == 3                       # each warm-up ran here too (loading)
+    assert said.count("compiling kernels, once per install: ~7 s") == 1
+    warm, said = _load_all(tmp_path)
+    assert warm["compiled"] == [] and warm["hits"] == 3 and warm["values"] == cold["values"]
+    assert "compiling" not in said
+
+
+@pytest.mark.skipif(uavai.jit.interpreting(), reason="kernels interpreted")
+def test_load_all_runs_serially_with_one_process(monkeypatch) -> None:
+    ran = []
+    steps = [uavai.jit.WarmUp(str(i), lambda i=i: ran.append(i)) for i in range(3)]
+    assert uavai.jit.load_all(steps, processes=1) == [] and ran == [0, 1, 2]
+
+
+INTERRUPTED = """
+import os, sys, time
+sys.path.insert(0, sys.argv[1])
+from uavai import jit
+import kmod
+def slow():
+    kmod.double(3)                      # not cached: the probe stops here
+    with open(os.path.join(sys.argv[1], "child-%d" % os.getpid()), "w"):
+        pass
+    time.sleep(60)
+jit.load_all([jit.WarmUp("a", slow), jit.WarmUp("b", slow)], processes=2)
+"""
+
+
+@pytest.mark.skipif(not uavai.jit.fast_loading() or not hasattr(os, "fork"),
+                    reason="compiling in child processes needs fork and the tested numba")
+def test_a_ctrl_c_while_children_compile_leaves_no_process(tmp_path) -> None:
+    import signal
+    import time
+
+    psutil = pytest.importorskip("psutil")
+    (tmp_path / "kmod.py").write_text(KERNELS, encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": SRC, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    env.pop("UAVAI_KERNELS", None)
+    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED, str(tmp_path)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while len(list(tmp_path.glob("child-*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    children = [int(p.name.split("-")[1]) for p in tmp_path.glob("child-*")]
+    assert len(children) == 2
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    time.sleep(0.5)
+    assert not [p for p in children if psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"]
+
+
+def test_the_cache_lock_is_exclusive(tmp_path) -> None:
+    """numba's cache is written under an exclusive lock (two writers of one function's index would
+    number their object code alike): a second process cannot take it while it is held."""
+    fcntl = pytest.importorskip("fcntl")
+    with uavai.jit._cache_lock(str(tmp_path)):
+        code = ("import fcntl, sys; f = open(sys.argv[1], 'a+b')\n"
+                "try:\n fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB); print('taken')\n"
+                "except BlockingIOError:\n print('held')")
+        held = subprocess.run([sys.executable, "-c", code, str(tmp_path / "uavai-cache.lock")],
+                              capture_output=True, text=True, timeout=60, check=True).stdout.strip()
+    assert held == "held"
+    with open(tmp_path / "uavai-cache.lock", "a+b") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)          # released when the block ended
+
+
+@pytest.mark.skipif(not uavai.jit.fast_loading(), reason="numba release not tested with the fast loading")
+def test_a_kernel_is_written_to_the_cache_under_the_lock(tmp_path, monkeypatch) -> None:
+    import contextlib
+    import importlib.util
+
+    folders = []
+    lock = uavai.jit._cache_lock
+
+    @contextlib.contextmanager
+    def recording(folder):
+        folders.append(folder)
+        with lock(folder):
+            yield
+
+    monkeypatch.setattr(uavai.jit, "_cache_lock", recording)
+    (tmp_path / "kmod_lock.py").write_text(KERNELS, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("kmod_lock", tmp_path / "kmod_lock.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.double(4) == 8
+    assert folders and (Path(folders[0]) / "uavai-cache.lock").exists()

@@ -40,9 +40,11 @@ interpreter, numba never imported. The environment variable ``UAVAI_KERNELS`` ov
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 #: numba releases (major, minor) whose cache loading this module was tested with.
@@ -133,9 +135,38 @@ def _fast_load_cache_class() -> type:
 
             rtsys.initialize(target_context)            # the runtime: allocation, reference counts
             with self._guard_against_spurious_io_errors():
-                return self._load_overload(sig, target_context)
+                loaded = self._load_overload(sig, target_context)
+            if loaded is None and _probing:
+                raise ColdCache(self._name)
+            return loaded
+
+        def save_overload(self, sig: Any, data: Any) -> None:
+            with _cache_lock(self.cache_path):
+                super().save_overload(sig, data)
 
     return FastLoadCache
+
+
+@contextlib.contextmanager
+def _cache_lock(folder: str) -> Iterator[None]:
+    """An exclusive lock on numba's cache folder ``folder`` (a lock file in it) while a kernel is
+    written: numba reads a function's index, adds the new signature and writes the index back, so
+    two processes writing two signatures of one function at once could each number its object code
+    the same and leave the index naming the other one's code. Without ``fcntl`` (Windows) or a
+    writable folder: no lock (numba's own behaviour)."""
+    try:
+        import fcntl
+
+        os.makedirs(folder, exist_ok=True)
+        fh = open(os.path.join(folder, "uavai-cache.lock"), "a+b")    # held while writing
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+    finally:
+        fh.close()                                   # closing releases the lock
 
 
 def _compile_unliteral(kernel: Any) -> None:
@@ -197,6 +228,181 @@ def _listen() -> None:
     _listening = True
 
 
+class ColdCache(BaseException):
+    """A kernel was not in numba's cache while :func:`load_all` probed (a BaseException, so that no
+    ``except Exception`` of the code between the warm-up and the kernel takes it for an error)."""
+
+
+_probing = False                       # :func:`load_all` is probing: a cache miss raises ColdCache
+
+
+@dataclass(frozen=True)
+class WarmUp:
+    """A warm-up for :func:`load_all`: ``run`` calls kernels on a tiny problem, so that they are
+    loaded (or compiled) in the process; ``cost_s``: its compiling's CPU seconds on an empty cache
+    (the schedule's weight); ``after``: the warm-ups whose kernels it calls (compiled before it)."""
+    name: str
+    run: Callable[[], None]
+    cost_s: float = 1.0
+    after: tuple[str, ...] = ()
+
+
+def usable_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:                               # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _loads(warm_up: WarmUp) -> bool:
+    """Run ``warm_up`` while probing: True if every kernel it ran was in numba's cache (and is now
+    loaded here), False at its first kernel that is not (nothing compiled)."""
+    global _probing
+    _probing = True
+    try:
+        warm_up.run()
+        return True
+    except ColdCache:
+        return False
+    finally:
+        _probing = False
+
+
+def load_all(warm_ups: Sequence[WarmUp], processes: int | None = None) -> list[str]:
+    """Run every warm-up of ``warm_ups`` in this process (in order). A warm-up whose kernels are all
+    in numba's cache loads them and compiles nothing (a warm run costs what the warm-ups alone cost).
+    When some are not (a fresh install, a changed source file), those warm-ups are compiled first in
+    child processes forked from this one, up to ``processes`` at once (default: :func:`usable_cores`),
+    each writing numba's cache, a warm-up's ``after`` before it; this process then runs them, loading
+    what the children wrote (and compiling whatever a child did not write). Says that it compiles
+    (:func:`announce_compiling`) once, before the children start. The same object code runs either
+    way. Serially, as numba always does, when kernels are interpreted, on a numba release the cache
+    loading was not tested with, without ``os.fork`` or with one process. Returns the names of the
+    warm-ups compiled in children."""
+    procs = usable_cores() if processes is None else processes
+    if _interpreting or procs < 2 or not hasattr(os, "fork") or not fast_loading():
+        for w in warm_ups:
+            w.run()
+        return []
+    cold = [w for w in warm_ups if not _loads(w)]
+    compiled: list[str] = []
+    if len(cold) > 1:
+        _say_compiling()
+        compiled = _compile_in_children(cold, procs)
+    for w in cold:
+        w.run()
+    return compiled
+
+
+def _say_compiling() -> None:
+    """Say now that kernels compile (when :func:`announce_compiling` was asked to), not again in
+    this process or in the processes forked from it."""
+    global _announced
+    if _announce_s is not None and not _announced:
+        import sys
+
+        _announced = True
+        print(f"compiling kernels, once per install: ~{_announce_s:.0f} s", file=sys.stderr, flush=True)
+
+
+def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
+    """Run ``cold`` in up to ``procs`` child processes forked from this one, each taking the next
+    warm-up whose ``after`` are done (largest ``cost_s`` first) when it is free; the names of those
+    that ended well. The children are forked once numba's compiler is initialised here (each would
+    initialise it again) and keep what they compiled for their next warm-ups. On any exception here
+    (a Ctrl-C) the children are killed and reaped before it propagates."""
+    import multiprocessing
+    import threading
+    from multiprocessing.connection import wait
+
+    _initialise_compiler()
+    context = multiprocessing.get_context("fork")
+    # the kernel's parent-death signal fires when the forking *thread* ends: armed from the main one
+    main_thread = threading.current_thread() is threading.main_thread()
+    names = {w.name for w in cold}
+    pending = list(range(len(cold)))
+    done: set[str] = set()
+    compiled: list[str] = []
+    children: list[tuple[Any, Any]] = []
+    busy: dict[Any, int] = {}                       # connection -> the warm-up its child runs
+    try:
+        for _ in range(min(procs, len(cold))):
+            here, there = context.Pipe()
+            child = context.Process(target=_child, args=(cold, there, os.getpid(), main_thread),
+                                    daemon=True, name="uavai-compile")
+            child.start()
+            there.close()
+            children.append((child, here))
+        idle = [here for _, here in children]
+        while pending or busy:
+            ready = sorted((i for i in pending if all(a in done or a not in names for a in cold[i].after)),
+                           key=lambda i: -cold[i].cost_s)
+            while ready and idle:
+                i = ready.pop(0)
+                conn = idle.pop()
+                conn.send(i)
+                busy[conn] = i
+                pending.remove(i)
+            if not busy:                    # ``after`` names a warm-up that never runs: the rest here
+                break
+            for conn in wait(list(busy)):
+                i = busy.pop(conn)
+                done.add(cold[i].name)
+                try:
+                    ok = conn.recv()
+                except (EOFError, OSError):           # the child died: the rest of its work here
+                    continue
+                if ok:
+                    compiled.append(cold[i].name)
+                idle.append(conn)
+        for _, here in children:
+            try:
+                here.send(None)
+            except OSError:
+                pass
+        for child, _ in children:
+            child.join()
+    except BaseException:
+        for child, _ in children:
+            child.kill()
+        for child, _ in children:
+            child.join()
+        raise
+    return compiled
+
+
+def _initialise_compiler() -> None:
+    """Compile a trivial function (not cached): numba initialises its typing and target contexts
+    once here, so that the children forked after it inherit them."""
+    import numba
+
+    numba.njit(lambda x: x + 1)(1)
+
+
+def _child(warm_ups: Sequence[WarmUp], conn: Any, parent: int, kernel_signal: bool) -> None:
+    """A compiling child: ignores Ctrl-C (the parent's to handle), dies with the parent, runs the
+    warm-ups the parent sends (their index; None: exit), answering whether each ended well (numba
+    writes what it compiles to its cache); an error is not reported here (the parent compiles
+    whatever is missing)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from uavai.workers import die_with_parent
+
+    die_with_parent(parent, kernel_signal)
+    while True:
+        i = conn.recv()
+        if i is None:
+            return
+        try:
+            warm_ups[i].run()
+            ok = True
+        except Exception:                                # the parent compiles it again
+            ok = False
+        conn.send(ok)
+
+
 def njit(*args: Any, **options: Any) -> Any:
     """``numba.njit`` (same arguments); with ``cache=True`` the kernel loads from the cache as the
     module docstring says; while :func:`interpreting`, the function itself."""
@@ -235,5 +441,5 @@ def overload(target: Callable, **options: Any) -> Callable[[Callable], Callable]
     return decorate
 
 
-__all__ = ["MODE_VARIABLE", "TESTED_NUMBA", "announce_compiling", "fast_loading", "interpret", "interpreting",
-           "njit", "overload"]
+__all__ = ["MODE_VARIABLE", "TESTED_NUMBA", "ColdCache", "WarmUp", "announce_compiling", "fast_loading",
+           "interpret", "interpreting", "load_all", "njit", "overload", "usable_cores"]

@@ -34,7 +34,7 @@ POLL_S = 0.25
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent_pid: int, kernel_signal: bool) -> None:
+def die_with_parent(parent_pid: int, kernel_signal: bool) -> None:
     """In a worker: end this process when the process ``parent_pid`` ends."""
     if kernel_signal and sys.platform.startswith("linux"):
         try:
@@ -63,7 +63,7 @@ def _initializer(parent_pid: int, kernel_signal: bool, initializer: Callable[...
     # a Ctrl-C at the terminal reaches every process of the group: the parent stops the pool (and
     # prints one line), a worker does not print a KeyboardInterrupt traceback of its own
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent(parent_pid, kernel_signal)
+    die_with_parent(parent_pid, kernel_signal)
     if initializer is not None:
         initializer(*initargs)
 
@@ -106,4 +106,4 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
     pool.shutdown(wait=True)
 
 
-__all__ = ["POLL_S", "worker_pool"]
+__all__ = ["POLL_S", "die_with_parent", "worker_pool"]

@@ -515,7 +515,7 @@ def reproduce(out_dir: str | os.PathLike, config: ReproduceConfig, *, workers: i
     remove_stale_temporaries(out)
     checked = _check_folder(out, config)
     start = time.perf_counter()
-    load_kernels(config)
+    load_kernels(config, workers)
     timings = {"kernels": time.perf_counter() - start}
     if workers == 1:
         return _reproduce(out, config, workers, cache_dir, progress, command, log, None, start, timings,
@@ -551,20 +551,39 @@ def _check_folder(out: Path, config: ReproduceConfig) -> tuple[dict[str, Any], b
     return wanted, resumed
 
 
-def load_kernels(config: ReproduceConfig) -> None:
+def load_kernels(config: ReproduceConfig, workers: int | None = None) -> list[str]:
     """Load (or compile) in this process the numba kernels that every stage uses: the optimizer's (it
     is the reference of every instance) and, when a method needs the world model, the active-inference
-    insertion and local search. This process needs them too (the ablation and the fleet run here)."""
+    insertion and local search, the in-flight filter's and the fleet's. This process needs them too
+    (the ablation and the fleet run here), and the workers forked after it inherit them. On a fresh
+    install they compile in up to ``workers`` processes at once (:func:`uavai.jit.load_all`); returns
+    the warm-ups compiled so."""
+    from uavai.jit import load_all
+
+    return load_all(kernel_warm_ups(config), processes=workers)
+
+
+def kernel_warm_ups(config: ReproduceConfig) -> list[Any]:
+    """:func:`load_kernels`' warm-ups (:class:`uavai.jit.WarmUp`), with their compiling's CPU on an
+    empty cache (docs/lab/2026-12-25-first-run-2.md) and the warm-ups whose kernels each one calls:
+    the local search (``ils``) is called by the prize search, active inference's tours and the
+    fleet's routes, so it compiles first; the rest is independent of it and of each other."""
+    from uavai.jit import WarmUp
     from uavai.routing import warm_up
 
-    warm_up("default", budget=True)             # budgets: the deadline experiment's optimizer
+    steps = [WarmUp("ils", lambda: warm_up("ils"), 19.0),
+             WarmUp("exact", lambda: warm_up("exact"), 1.2),
+             WarmUp("prize", lambda: warm_up("default", budget=True), 11.0, ("ils", "exact"))]
     if config.needs_model:
-        from uavai.planners.active_inference import warm_up as warm_up_active_inference
+        from uavai.planners import active_inference
 
-        warm_up_active_inference()
-        _warm_filter()                          # the deadline experiment's in-flight belief
+        steps += [WarmUp("insertion", active_inference.warm_up_insertion, 7.0),
+                  WarmUp("active inference", active_inference.warm_up, 1.0, ("ils", "insertion")),
+                  WarmUp("filter", _warm_filter, 2.6),  # the deadline experiment's in-flight belief
+                  WarmUp("full tables", active_inference.warm_up_full_tables, 3.6)]  # the city's ain
     if any(m in FLEET_WARM_METHODS for m in config.experiment.methods):
-        _warm_fleet()                           # the fleet experiment's optimizer and local search
+        steps.append(WarmUp("fleet", _warm_fleet, 7.4, ("ils", "exact")))   # the fleet experiment's
+    return steps
 
 
 #: Methods whose fleet planner runs the fleet optimizer's kernels (the fleet experiment).

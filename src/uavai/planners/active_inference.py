@@ -703,10 +703,37 @@ def warm_up() -> None:
     plan or replan measures planning, not loading (~0.3 s). The insertion's kernel is loaded for the
     factored pooled tables that ``ain`` plans and replans on (:func:`insert_least_surprise_parts`),
     not for full (n, n) tables (another compiled version of the same kernel, 4-6 s of compiling on a
-    fresh install, that no default planner runs)."""
+    fresh install, that no default planner runs). In two parts: :func:`warm_up_insertion` (no kernel
+    of the local search) and the local search on the tiny tour."""
     global _WARM
     if _WARM:
         return
+    seq, cost, pts = _warm_insertion()
+    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
+    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
+    optimise_points(pts, seq[:-1], max_kicks=5, seed=0)
+    optimise_points(pts, np.arange(9), fixed_edge=(8, 0), seed=0)
+    _WARM = True
+
+
+def warm_up_insertion() -> None:
+    """The part of :func:`warm_up` that runs none of the local search's kernels: the insertion, the
+    probable words and their distances (compiled apart from the local search on a fresh install)."""
+    _warm_insertion()
+
+
+def warm_up_full_tables() -> None:
+    """Load the insertion's kernel for full (n, n) pooled tables (:func:`insert_least_surprise`): what
+    ``ain`` plans on around no-fly zones (the flights around them are not factored), not loaded by
+    :func:`warm_up`."""
+    pts = np.random.default_rng(0).random((9, 2))
+    cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    mean = np.stack([np.zeros_like(cost), cost], axis=-1)
+    cov = np.broadcast_to(1e-3 * np.eye(2), (9, 9, 2, 2)).copy()
+    insert_least_surprise(mean, cov, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
+
+
+def _warm_insertion() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(0)
     pts = rng.random((9, 2))
     cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
@@ -716,14 +743,10 @@ def warm_up() -> None:
     lc = np.broadcast_to(1e-3 * np.eye(2), (9, 2, 2)).copy()
     seq = insert_least_surprise_parts(pts, lm, lc, 1.0, np.array([0, 1, 0]), np.arange(2, 9), 1e-4)
     insert_by_surprise(mean, cov, np.array([0, 1, 0]), [2], 1e-4)
-    improve_tour(cost, seq[:-1], max_kicks=5, seed=0)
-    improve_path(cost, np.arange(9), max_kicks=0, seed=0)
-    optimise_points(pts, seq[:-1], max_kicks=5, seed=0)
-    optimise_points(pts, np.arange(9), fixed_edge=(8, 0), seed=0)
     if COMPILED:                                         # the reference word's kernels (eqs. 5-6)
         _draw_words(np.full((3, 2), 0.5), rng.random((2, 2)))
     warm_up_word_distance()
-    _WARM = True
+    return seq, cost, pts
 
 
 def world_of(bundle: Any) -> WorldModel:
