@@ -308,7 +308,8 @@ def _say_compiling() -> None:
 
 def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
     """Run ``cold`` in up to ``procs`` child processes forked from this one, each taking the next
-    warm-up whose ``after`` are done (largest ``cost_s`` first) when it is free; the names of those
+    warm-up whose ``after`` are done (the longest chain first, :func:`_ranks`) when it is free; the
+    names of those
     that ended well. The children are forked once numba's compiler is initialised here (each would
     initialise it again) and keep what they compiled for their next warm-ups. On any exception here
     (a Ctrl-C) the children are killed and reaped before it propagates."""
@@ -321,6 +322,7 @@ def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
     # the kernel's parent-death signal fires when the forking *thread* ends: armed from the main one
     main_thread = threading.current_thread() is threading.main_thread()
     names = {w.name for w in cold}
+    rank = _ranks(cold)
     pending = list(range(len(cold)))
     done: set[str] = set()
     compiled: list[str] = []
@@ -337,7 +339,7 @@ def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
         idle = [here for _, here in children]
         while pending or busy:
             ready = sorted((i for i in pending if all(a in done or a not in names for a in cold[i].after)),
-                           key=lambda i: -cold[i].cost_s)
+                           key=lambda i: -rank[i])
             while ready and idle:
                 i = ready.pop(0)
                 conn = idle.pop()
@@ -370,6 +372,20 @@ def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
             child.join()
         raise
     return compiled
+
+
+def _ranks(warm_ups: Sequence[WarmUp]) -> list[float]:
+    """Each warm-up's ``cost_s`` plus the longest chain of warm-ups after it (list scheduling's
+    priority: the warm-ups that others wait for first)."""
+    memo: dict[str, float] = {}
+
+    def rank(w: WarmUp, seen: frozenset[str]) -> float:
+        if w.name not in memo:
+            later = [v for v in warm_ups if w.name in v.after and v.name not in seen]
+            memo[w.name] = w.cost_s + max((rank(v, seen | {w.name}) for v in later), default=0.0)
+        return memo[w.name]
+
+    return [rank(w, frozenset()) for w in warm_ups]
 
 
 def _initialise_compiler() -> None:

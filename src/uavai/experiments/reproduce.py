@@ -566,12 +566,14 @@ def load_kernels(config: ReproduceConfig, workers: int | None = None) -> list[st
 def kernel_warm_ups(config: ReproduceConfig) -> list[Any]:
     """:func:`load_kernels`' warm-ups (:class:`uavai.jit.WarmUp`), with their compiling's CPU on an
     empty cache (docs/lab/2026-12-25-first-run-2.md) and the warm-ups whose kernels each one calls:
-    the local search (``ils``) is called by the prize search, active inference's tours and the
-    fleet's routes, so it compiles first; the rest is independent of it and of each other."""
+    the local search (``ils``, after its prize-collecting steps, ``moves``) is called by the prize
+    search, active inference's tours and the fleet's routes, so it compiles first; the rest is
+    independent of it and of each other."""
     from uavai.jit import WarmUp
     from uavai.routing import warm_up
 
-    steps = [WarmUp("ils", lambda: warm_up("ils"), 19.0),
+    steps = [WarmUp("ils", lambda: warm_up("ils"), 14.0, ("moves",)),
+             WarmUp("moves", _warm_moves, 5.0),
              WarmUp("exact", lambda: warm_up("exact"), 1.2),
              WarmUp("prize", lambda: warm_up("default", budget=True), 11.0, ("ils", "exact"))]
     if config.needs_model:
@@ -588,6 +590,18 @@ def kernel_warm_ups(config: ReproduceConfig) -> list[Any]:
 
 #: Methods whose fleet planner runs the fleet optimizer's kernels (the fleet experiment).
 FLEET_WARM_METHODS = ("optimizer", "ain", "ql")
+
+
+def _warm_moves() -> None:
+    """The ``ils`` solver's prize-collecting steps (budget, drop, add, swap: their kernels) on a tiny
+    route, without the tour's local search (compiled apart from it on a fresh install)."""
+    from uavai.routing import Problem
+    from uavai.routing.prize.step import prize_collect
+
+    rng = np.random.default_rng(0)
+    for start in (None, np.array([10.0, 10.0])):
+        p = Problem(np.full(2, 500.0), rng.uniform(0, 1000, (16, 2)), np.full(16, 50.0), np.ones(16), start=start)
+        prize_collect(p, np.arange(16))
 
 
 def _warm_filter() -> None:
