@@ -600,8 +600,9 @@ def _warm_moves() -> None:
 
     rng = np.random.default_rng(0)
     for start in (None, np.array([10.0, 10.0])):
-        p = Problem(np.full(2, 500.0), rng.uniform(0, 1000, (16, 2)), np.full(16, 50.0), np.ones(16), start=start)
-        prize_collect(p, np.arange(16))
+        hotspots = rng.uniform(0, 1000, (16, 2))
+        prize_collect(Problem(np.full(2, 500.0), hotspots, np.full(16, 50.0), np.ones(16), start=start),
+                      np.arange(16))
 
 
 def _warm_filter() -> None:
