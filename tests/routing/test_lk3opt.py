@@ -163,8 +163,9 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert rules.LK_FROM == 500
     assert not rules.default_lk(499) and rules.default_lk(500)
     assert rules.default_kicks(498) == rules.KICKS_PER_NODE * 498
-    assert rules.default_kicks(499) == 5 * 499
-    assert rules.default_kicks(1000) == 5000
+    assert rules.default_kicks(499) == 6 * 499          # random-walk kicks from 500 to 1500 nodes
+    assert rules.default_kicks(1000) == 6000
+    assert rules.default_kicks(1499) == round(rules.lk_kicks_per_node(1499) * 1499) > 5 * 1499
     assert rules.default_kicks(10_000) == 75_000
     assert rules.default_kicks(100, lk=True) == 500
     assert rules._lk_options(None, 499) == {}
@@ -172,6 +173,31 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     # blocks of 50 up to 1000 hotspots (the tours of the fifth round), growing to 100 at 10,000
     assert rules._lk_options(None, 1001)["kick_block"] == 50 == core.KICK_BLOCK
     assert [rules.lk_kick_block(m) for m in (500, 1001, 5001, 10_001, 100_001)] == [50, 50, 81, 100, 100]
+
+
+def test_walk_kicks_from_lk_from_to_walk_to_nodes() -> None:
+    assert [rules.lk_kick(m) for m in (100, 499, 500, 1001, 1500, 1501, 10_001)] == \
+        ["bridge", "bridge", "walk", "walk", "walk", "bridge", "bridge"]
+    assert rules._lk_options(None, 1001)["kick"] == "walk"
+    assert rules._lk_options(None, 2001)["kick"] == "bridge"
+    assert rules.lk_kicks_per_node(999) == rules.WALK_KICKS_PER_NODE == 6.0
+    assert rules.lk_kicks_per_node(99) == 5.0 and rules.lk_kicks_per_node(10_000) == 7.5
+
+
+def test_walk_kick_gives_valid_repeatable_tours_and_keeps_a_fixed_edge() -> None:
+    """The random-walk double bridge: a permutation never longer than the local optimum it starts
+    from, the same for the same seed, another for another seed; a fixed edge stays."""
+    xy = points(600, 5)
+    run = dict(max_kicks=1500, accept=0.3, lk_depth=25, kick="walk", greedy_tail=0.3)
+    start = optimise_points(xy, None, lk_depth=25)
+    a = optimise_points(xy, start, seed=3, **run)
+    assert is_permutation(a, 600) and tour_length_xy(xy, a) < tour_length_xy(xy, start) - 1e-6
+    assert np.array_equal(optimise_points(xy, start, seed=3, **run), a)
+    assert not np.array_equal(optimise_points(xy, start, seed=4, **run), a)
+    u, v = int(start[10]), int(start[11])
+    fixed = optimise_points(xy, start, seed=3, fixed_edge=(u, v), **run)
+    i = int(np.flatnonzero(fixed == u)[0])
+    assert v in (fixed[(i + 1) % 600], fixed[i - 1])
 
 
 def test_kick_block_sets_the_largest_block_of_a_kick() -> None:

@@ -65,10 +65,15 @@ CANDIDATES = ("nearest", "alpha")
 """Candidate lists of :func:`optimise_points`: the K nearest points, or the 5 alpha-nearest
 (:mod:`uavai.routing.kernels.candidates`)."""
 
-KICKS = ("segment", "bridge")
+KICKS = ("segment", "bridge", "walk")
 """Kicks of :func:`optimise_points`: two adjacent blocks swapped (A B C D -> A C B D, three edges
-change: an Or-3opt move), or three adjacent blocks in reverse order (A B C D E -> A D C B E, a
-double bridge: four edges change)."""
+change: an Or-3opt move), three adjacent blocks in reverse order (A B C D E -> A D C B E, a
+double bridge: four edges change), or a double bridge cut after a random node and the ends of three
+random walks of :data:`WALK_STEPS` steps from it on the candidate lists (:func:`_walk_bridge`)."""
+
+WALK_STEPS = 40
+"""Steps of each random walk of the ``"walk"`` kick (docs/optimizer.md, "N = 1000: the random-walk
+kick": 10 and 20 steps gave worse tours at N = 1000, 60 no better)."""
 
 KICK_BLOCK = 50
 """Blocks of a kick: 1 to 50 nodes each by default (``optimise_points(kick_block=)``; docs/optimizer.md,
@@ -305,6 +310,81 @@ def _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, blocks, queue
 
 
 @njit(cache=True)
+def _walk_bridge(cost, xy, neigh, tour, pos, state, fa, fb, steps, queue, inq, ht, jr, jn, buf) -> float:
+    """A double bridge whose four cut edges (x, succ(x)) start at a random node v and at the ends of
+    three random walks of ``steps`` steps from v on the candidate lists (the "random-walk kick" of
+    Applegate, Cook & Rohe 2003): the new edges join nodes near each other in the plane, however far
+    apart they lie in the tour. The tour S0 S1 S2 S3 (cut after each of the four nodes) becomes
+    S0 S3 S2 S1: the longest segment stays in place, the other three move (orientations kept).
+
+    Queues the eight endpoints and returns the length change (inf when two cuts coincide or one
+    would remove the fixed edge: then nothing changes). ``buf``: scratch of n entries."""
+    n = len(tour)
+    k = neigh.shape[1]
+    v = np.int64(_randint(state, n))
+    q = np.empty(4, dtype=np.int64)
+    q[0] = pos[v]
+    for j in range(1, 4):
+        w = v
+        for _ in range(steps):
+            w = neigh[w, np.int64(_randint(state, k))]
+        q[j] = pos[w]
+    q.sort()
+    for j in range(3):
+        if q[j] == q[j + 1]:
+            return np.inf
+    ln = np.empty(4, dtype=np.int64)               # segment j: positions q[j] + 1 .. q[j + 1] (wrapping)
+    for j in range(3):
+        ln[j] = q[j + 1] - q[j]
+    ln[3] = n - (q[3] - q[0])
+    f = 0
+    for j in range(1, 4):
+        if ln[j] > ln[f]:
+            f = j
+    # after the kept segment f come the blocks f + 1, f + 2, f + 3 (mod 4); they become reversed in order
+    first = np.empty(3, dtype=np.int64)
+    last = np.empty(3, dtype=np.int64)
+    for j in range(3):
+        b = (f + 1 + j) % 4
+        first[j] = tour[_wrap(q[b] + 1, n)]
+        last[j] = tour[q[(b + 1) % 4]]
+    start = q[(f + 1) % 4]
+    before = tour[start]
+    after = tour[_wrap(q[f] + 1, n)]
+    if _is_fixed(before, first[0], fa, fb) or _is_fixed(last[2], after, fa, fb):
+        return np.inf
+    for j in range(2):
+        if _is_fixed(last[j], first[j + 1], fa, fb):
+            return np.inf
+    delta = _c(cost, xy, before, first[2]) + _c(cost, xy, last[2], first[1]) \
+        + _c(cost, xy, last[1], first[0]) + _c(cost, xy, last[0], after)
+    delta -= _c(cost, xy, before, first[0]) + _c(cost, xy, last[0], first[1]) \
+        + _c(cost, xy, last[1], first[2]) + _c(cost, xy, last[2], after)
+    m = 0
+    for j in range(2, -1, -1):
+        b = (f + 1 + j) % 4
+        p = _wrap(q[b] + 1, n)
+        for _ in range(ln[b]):
+            buf[m] = tour[p]
+            m += 1
+            p += 1
+            if p == n:
+                p = 0
+    p = _wrap(start + 1, n)
+    for kk in range(m):
+        _put(tour, pos, p, buf[kk], jr, jn)
+        p += 1
+        if p == n:
+            p = 0
+    _push(queue, inq, ht, before)
+    for j in range(3):
+        _push(queue, inq, ht, first[j])
+        _push(queue, inq, ht, last[j])
+    _push(queue, inq, ht, after)
+    return delta
+
+
+@njit(cache=True)
 def _descend(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko) -> None:
     """Local search from every node, in sweeps until one finds nothing (a reversal can make a move
     feasible at a node whose bit is off; the last sweep makes the tour a true local optimum)."""
@@ -338,6 +418,8 @@ def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, 
     """
     n = len(tour)
     max_block = min(block, (n - 2) // 3) if kick == 0 else min(block, (n - 2) // 4)
+    if kick == 2:
+        max_block = n // 3 + 1                       # the walk kick's scratch: n entries
     queue = np.empty(n, dtype=np.int64)
     inq = np.zeros(n, dtype=np.bool_)
     ht = np.zeros(2, dtype=np.int64)
@@ -353,8 +435,12 @@ def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, 
         stats[0] += 1
         stats[1] += 1
         jn[0] = 0
-        delta = _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, 2 if kick == 0 else 3,
-                                queue, inq, ht, jr, jn, buf)
+        if kick == 2:
+            delta = _walk_bridge(cost, xy, neigh, tour, pos, state, fa, fb, WALK_STEPS, queue, inq, ht, jr,
+                                 jn, buf)
+        else:
+            delta = _reverse_blocks(cost, xy, tour, pos, state, fa, fb, max_block, 2 if kick == 0 else 3,
+                                    queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
         delta -= _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
@@ -806,7 +892,10 @@ def optimise_points(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks
     reversals included, the first with a gain taken; else the best non-closing one applied and the
     chain continued, at most ``lk_depth`` 3-opt moves, undone when it does not close with a gain).
     ``kick``: ``"segment"`` (two adjacent blocks of 1-50 nodes swapped, the default) or ``"bridge"``
-    (three adjacent blocks of 1-50 nodes in reverse order, a double bridge; :data:`KICKS`).
+    (three adjacent blocks of 1-50 nodes in reverse order, a double bridge) or ``"walk"`` (a double
+    bridge cut after a random node and the ends of three random walks of :data:`WALK_STEPS` steps from
+    it on the candidate lists: near nodes in the plane, anywhere in the tour; ``kick_block`` unused;
+    :data:`KICKS`).
     ``greedy_tail`` in [0, 1]: the last ``round(greedy_tail * max_kicks)`` kicks keep a kicked tour
     only when it is not longer (``accept`` = 0 for them): the walk ends in a descent from its current
     tour (counted on ``max_kicks``; a time limit or the stall rule may stop the kicks before it).

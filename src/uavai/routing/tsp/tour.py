@@ -25,13 +25,26 @@ def default_kicks(n: int, lk: bool | None = None) -> int:
 
 
 def lk_kicks_per_node(n: int) -> float:
-    """Kicks per node of the ILS with the LK step: 5 (n / 1000)^0.18, clipped to [5, 7.5] (5 up to
+    """Kicks per node of the ILS with the LK step: with random-walk kicks (:func:`lk_kick` of the
+    n + 1 nodes) :data:`WALK_KICKS_PER_NODE`; else 5 (n / 1000)^0.18, clipped to [5, 7.5] (5 up to
     1000 nodes, 6.7 at 5000, 7.5 from about 9500), with blocks of :func:`lk_kick_block` nodes: at
     n = 10,000 blocks of up to 100 nodes and 7.5 kicks per node gave tours 0.022 % shorter than blocks
     of 50 and 11 per node (4 seeds, paired; 0.114 % above LKH-3 on seeds 0-1, against 0.139 %) in
     about the same CPU, a kick of larger blocks costing more (about 330 against 230 microseconds;
     docs/optimizer.md, sixth round)."""
+    if lk_kick(n + 1) == "walk":
+        return WALK_KICKS_PER_NODE
     return min(7.5, max(5.0, 5.0 * (n / 1000.0) ** 0.18))
+
+
+def lk_kick(m: int) -> str:
+    """The kick of the ILS with the LK step on ``m`` nodes: ``"walk"`` (a double bridge cut after a
+    random node and the ends of three random walks from it, ``optimise_points(kick="walk")``) from
+    :data:`LK_FROM` to :data:`WALK_TO` nodes, else ``"bridge"`` (three adjacent blocks of up to
+    :func:`lk_kick_block` nodes). Below :data:`LK_FROM` (the first tour of ``ils`` from
+    :data:`TOUR_LK_FROM` nodes) ``"bridge"``: at 100 nodes the walk kick lost the tail at the stall
+    rule's CPU (docs/optimizer.md, "The random-walk kick")."""
+    return "walk" if LK_FROM is not None and LK_FROM <= m <= WALK_TO else "bridge"
 
 
 def lk_kick_block(n: int) -> int:
@@ -87,6 +100,14 @@ with segment swaps ended above 0.1 % of the best tour on 21 of 150 runs (max 3.6
 with 10,000 kicks; the LK step with double bridges on none (docs/optimizer.md, "The tail at N = 100").
 The prize step's re-orders and warm starts (``initial``) keep :data:`LK_FROM`: they are short and
 called many times (in-flight replanning), their CPU matters more than their tail. None: never."""
+WALK_TO = 1500
+"""Random-walk kicks up to this many nodes: at equal CPU measured better than the double bridge of
+adjacent blocks at 500 and 1000 nodes, not at 2000 and 10,000 (docs/optimizer.md, "The random-walk
+kick"; there the LK step's 250-position window, which keeps its flips short on the array tour, no
+longer covers the tour, and the walk's new edges join nodes far apart in it)."""
+WALK_KICKS_PER_NODE = 6.0
+"""Kicks per node with random-walk kicks: a walk kick costs less to repair than a double bridge of
+blocks of up to 50 nodes, and 6 per node took about the CPU of 5 per node of those (N = 1000)."""
 LK_DEPTH = 25
 """Most 3-opt basis moves in one LK chain."""
 GREEDY_TAIL = 0.3
@@ -132,10 +153,11 @@ def reorder(d: np.ndarray, route: np.ndarray, n: int, *, kicks: int, seed: int, 
 
 def _lk_options(lk: bool | None, m: int) -> dict:
     """The ``optimise_points`` options of the LK step (``lk``; None: :func:`default_lk` of ``m``): depth
-    :data:`LK_DEPTH`, double-bridge kicks of blocks of up to :func:`lk_kick_block` nodes, the last
-    :data:`GREEDY_TAIL` of the kicks greedy."""
+    :data:`LK_DEPTH`, the kick :func:`lk_kick` (double bridges of blocks of up to
+    :func:`lk_kick_block` nodes, or random-walk double bridges), the last :data:`GREEDY_TAIL` of the
+    kicks greedy."""
     if default_lk(m) if lk is None else lk:
-        return {"lk_depth": LK_DEPTH, "kick": "bridge", "greedy_tail": GREEDY_TAIL,
+        return {"lk_depth": LK_DEPTH, "kick": lk_kick(m), "greedy_tail": GREEDY_TAIL,
                 "kick_block": lk_kick_block(m)}
     return {}
 
