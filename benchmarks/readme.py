@@ -62,6 +62,15 @@ def timed(label: str, command: str, cwd: Path, env: dict[str, str]) -> tuple[flo
     return wall, cpu
 
 
+def _stages(report: Path) -> str:
+    """The report's own split of its wall time ("kernels N s, model ... s, ...")."""
+    try:
+        found = re.search(r" in \d+ s \((.*)\) with \d+ worker", report.read_text(encoding="utf-8"))
+    except OSError:
+        return "(no report)"
+    return f"the report's stages: {found.group(1)}" if found else "(no stages in the report)"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tests", action="store_true", help="also run the README's second command (minutes)")
@@ -89,6 +98,7 @@ def main() -> int:
         w1, c1 = timed("1. install (" + install.split("&& pip")[1].strip()[:40] + ")", install, clone, env)
         w2, c2 = timed("1. " + run + " (empty caches)", activate + run, clone, env)
         print(f"{'   README command 1 in all':58s} {w1 + w2:7.1f} s wall {c1 + c2:7.1f} s CPU")
+        print("   " + _stages(clone / "results-quick" / "report.md"))
         timed("2. the same, caches warm (--out results-again)", activate + run.replace("results-quick",
                                                                                        "results-again"),
               clone, env)

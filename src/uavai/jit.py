@@ -20,15 +20,28 @@ Compiling, said once. A command that has to compile kernels (numba's cache empty
 a changed source file) says so on stderr once, ``compiling kernels, once per install: ~N s``
 (:func:`announce_compiling`, through numba's event API, the ``numba:compile`` event).
 
+Compiling in parallel, on a fresh install. :func:`load_all` runs a command's warm-ups (tiny problems
+that call its kernels): those whose kernels are all in numba's cache just load them. The others are
+compiled in child processes forked from the command, one warm-up at a time per child, up to one child
+per core, a warm-up after those whose kernels it calls from Python (its ``after``), so that a child
+loads those from the cache instead of compiling them again; then the command loads what the children
+wrote. A child ignores Ctrl-C and dies with the command; a Ctrl-C kills and reaps the children. numba's
+cache is written under an exclusive lock on its folder (``fcntl.flock``): numba reads a function's index,
+adds a signature and writes the index back, so two processes writing two signatures of one function at
+once could otherwise number their object code alike and leave the index naming the other one's code.
+
 What this depends on in numba. Documented: ``numba.njit``, ``cache=True``, ``numba.core.event``,
 ``numba.extending.overload``, the ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING`` setting (set before numba
 is imported unless the user set it: numba's typing raises and catches errors by the thousand while it
 compiles, and colouring each message wrapped the process's streams every time). Not documented:
 ``numba.core.caching.FunctionCache`` (its ``_load_overload`` and ``_guard_against_spurious_io_errors``),
-``numba.core.runtime.rtsys`` and the dispatcher's ``get_call_template(args, kws)``. On a numba release
-not in :data:`TESTED_NUMBA` (or one without those names) neither the fast loading nor the literal-free
-calls are used: kernels compile and load as numba does by default, slower on a fresh install (more
-specialisations) and by about 0.5 s per process when loading, with the same results.
+``numba.core.runtime.rtsys``, the dispatcher's ``get_call_template(args, kws)``, and that numba's
+cache writes a function's index and object code as files in one folder (``Cache.cache_path``) and
+looks the cache up before it compiles (``load_overload`` returning None on a miss: :func:`load_all`'s
+probe). On a numba release not in :data:`TESTED_NUMBA` (or one without those names) neither the fast
+loading, the literal-free calls nor the parallel compiling are used: kernels compile (serially) and
+load as numba does by default, slower on a fresh install (more specialisations, one process) and by
+about 0.5 s per process when loading, with the same results.
 
 Interpreted kernels. Importing numba and loading kernels costs about 0.4 s per process, compiling them
 on a fresh install 10-15 s; a one-off solve of a few dozen hotspots needs tens of milliseconds of the
