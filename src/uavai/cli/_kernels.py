@@ -40,10 +40,11 @@ def interpret_if_small(n_hotspots: int, budget: bool, limit: int = INTERPRET_MAX
     return jit.interpreting()
 
 
-#: Seconds of CPU a command spends compiling numba's kernels on a fresh install (empty numba cache),
-#: measured (docs/lab/2026-12-25-first-run.md); said once on stderr when it compiles
+#: Seconds a command spends compiling numba's kernels on a fresh install (empty numba cache) on an
+#: idle 2-core machine, measured (docs/lab/2026-12-25-first-run-2.md: ``reproduce`` 24 s of wall in
+#: two processes, a first ``solve`` of 1000 hotspots 15 s); said once on stderr when it compiles
 #: (:func:`uavai.jit.announce_compiling`). Other commands: :data:`COMPILE_DEFAULT_S`.
-COMPILE_S = {"reproduce": 45, "solve": 30, "plan": 15, "mission": 30, "train": 5, "sweep": 60}
+COMPILE_S = {"reproduce": 25, "solve": 20, "plan": 15, "mission": 30, "train": 5, "sweep": 60}
 COMPILE_DEFAULT_S = 20
 
 
