@@ -72,8 +72,9 @@ double bridge: four edges change), or a double bridge cut after a random node an
 random walks of :data:`WALK_STEPS` steps from it on the candidate lists (:func:`_walk_bridge`)."""
 
 WALK_STEPS = 40
-"""Steps of each random walk of the ``"walk"`` kick (docs/optimizer.md, "N = 1000: the random-walk
-kick": 10 and 20 steps gave worse tours at N = 1000, 60 no better)."""
+"""Steps of each random walk of the ``"walk"`` kick: at N = 1000 and about equal CPU (seeds 0-9), walks
+of 20 steps (8 kicks per node) gave tours 0.094 % above the best known (median), 60 steps (5 per node)
+0.057 %, 40 steps (6 per node) 0.039 % (docs/optimizer.md, "The random-walk kick")."""
 
 KICK_BLOCK = 50
 """Blocks of a kick: 1 to 50 nodes each by default (``optimise_points(kick_block=)``; docs/optimizer.md,
