@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -20,9 +21,17 @@ def run(tmp_path, *extra: str) -> int:
                  "--methods", ",".join(METHODS), "--no-progress", *extra])
 
 
-def test_pipeline_writes_every_output(tmp_path) -> None:
-    assert run(tmp_path) == 0
-    out = tmp_path / "out"
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    """A folder with one finished reproduction (``out/``, ``cache/``): both tests below read it, the
+    second on a copy of its own (one end-to-end run instead of two)."""
+    folder = tmp_path_factory.mktemp("smoke")
+    assert run(folder) == 0
+    return folder
+
+
+def test_pipeline_writes_every_output(first_run) -> None:
+    out = first_run / "out"
     rows = read_results(out / "results.csv")
     assert len(rows) == 2 * 2 * len(METHODS)
     assert (out / "results.csv").read_text().splitlines()[0].split(",") == list(COLUMNS)
@@ -57,8 +66,8 @@ def test_pipeline_writes_every_output(tmp_path) -> None:
     assert run_json["run"]["hotspots"] == [4, 7]
 
 
-def test_rerun_resumes_and_other_parameters_are_refused(tmp_path, capsys) -> None:
-    assert run(tmp_path) == 0
+def test_rerun_resumes_and_other_parameters_are_refused(first_run, tmp_path, capsys) -> None:
+    shutil.copytree(first_run, tmp_path, dirs_exist_ok=True)     # a finished run, as run(tmp_path) leaves it
     first = (tmp_path / "out" / "results.csv").read_text()
     dynamic = tmp_path / "out" / "dynamic.csv"
     dyn_first = dynamic.read_text() if dynamic.exists() else None
