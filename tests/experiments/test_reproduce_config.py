@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -15,11 +16,11 @@ def untimed(rows):
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
 
 
-def test_parquet_beside_csv_and_rerun_from_run_json(tmp_path, capsys) -> None:
-    first = tmp_path / "first"
+def test_parquet_beside_csv_and_rerun_from_run_json(tiny_reproduction, tmp_path, capsys) -> None:
+    """``tiny_reproduction`` (tests/experiments/conftest.py): a finished run with seed 3."""
+    shutil.copytree(tiny_reproduction.folder / "cache", tmp_path / "cache")
+    first = tiny_reproduction.folder / "out"
     args = ["--cache", str(tmp_path / "cache"), "--workers", "1", "--no-progress"]
-    assert main(["reproduce", "--out", str(first), "--examples", "30", "--hotspots", "4,6",
-                 "--instances", "2", "--methods", "optimizer,ain", "--seed", "3", *args]) == 0
     rows = read_results(first / "results.csv")
     columns = experiment_columns("static")
     names = [c for c, _ in columns]

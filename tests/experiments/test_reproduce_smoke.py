@@ -15,23 +15,9 @@ from uavai.planners import PLANNERS
 METHODS = [m for m in PAPER_METHODS if m in PLANNERS]   # every paper method registered in this version
 
 
-def run(tmp_path, *extra: str) -> int:
-    return main(["reproduce", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"),
-                 "--examples", "40", "--hotspots", "4,7", "--instances", "2", "--workers", "1",
-                 "--methods", ",".join(METHODS), "--no-progress", *extra])
-
-
-@pytest.fixture(scope="module")
-def first_run(tmp_path_factory):
-    """A folder with one finished reproduction (``out/``, ``cache/``): both tests below read it, the
-    second on a copy of its own (one end-to-end run instead of two)."""
-    folder = tmp_path_factory.mktemp("smoke")
-    assert run(folder) == 0
-    return folder
-
-
-def test_pipeline_writes_every_output(first_run) -> None:
-    out = first_run / "out"
+def test_pipeline_writes_every_output(tiny_reproduction) -> None:
+    """``tiny_reproduction`` (tests/experiments/conftest.py): one finished run of every paper method."""
+    out = tiny_reproduction.folder / "out"
     rows = read_results(out / "results.csv")
     assert len(rows) == 2 * 2 * len(METHODS)
     assert (out / "results.csv").read_text().splitlines()[0].split(",") == list(COLUMNS)
@@ -66,8 +52,9 @@ def test_pipeline_writes_every_output(first_run) -> None:
     assert run_json["run"]["hotspots"] == [4, 7]
 
 
-def test_rerun_resumes_and_other_parameters_are_refused(first_run, tmp_path, capsys) -> None:
-    shutil.copytree(first_run, tmp_path, dirs_exist_ok=True)     # a finished run, as run(tmp_path) leaves it
+def test_rerun_resumes_and_other_parameters_are_refused(tiny_reproduction, tmp_path, capsys) -> None:
+    shutil.copytree(tiny_reproduction.folder, tmp_path, dirs_exist_ok=True)   # a finished run of run()
+    run = tiny_reproduction.run
     first = (tmp_path / "out" / "results.csv").read_text()
     dynamic = tmp_path / "out" / "dynamic.csv"
     dyn_first = dynamic.read_text() if dynamic.exists() else None
@@ -76,7 +63,7 @@ def test_rerun_resumes_and_other_parameters_are_refused(first_run, tmp_path, cap
     if dyn_first is not None:                                   # its timing columns would differ if rerun
         assert dynamic.read_text() == dyn_first
     capsys.readouterr()
-    assert run(tmp_path, "--seed", "3") == 2
+    assert run(tmp_path, "--seed", "4") == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "other parameters" in err and len(err.strip().splitlines()) == 1
 
