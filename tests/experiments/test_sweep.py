@@ -276,7 +276,8 @@ def test_local_dask_cluster_gives_the_serial_table(tmp_path: Path) -> None:
 
     runner._LOADED.clear()
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None, worker_dashboard_address=None) as cluster, \
+                                  dashboard_address="127.0.0.1:0",
+                                  worker_dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         info = ExecutorInfo(client.get_executor(pure=False), "test", client, 2)
         dask_run = run_sweep(config, tmp_path / "dask", executor=info.executor, cache_dir=tmp_path / "cache",
@@ -314,7 +315,8 @@ def test_workers_are_warmed_up_on_every_point_before_the_first_task(tmp_path: Pa
     # on a Dask cluster, warm_up loads each context's model and warms each method in every worker
     runner._LOADED.clear()
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None, worker_dashboard_address=None) as cluster, \
+                                  dashboard_address="127.0.0.1:0",
+                                  worker_dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         ExecutorInfo(client.get_executor(pure=False), "test", client, 1).warm_up(contexts, methods)
         warmed = client.run(lambda: {c: sorted(r._warm) for c, r in runner._LOADED.items()})

@@ -1,9 +1,20 @@
-"""Fixtures of the fuzz suite: one small trained model file and one valid scenario document."""
+"""Fixtures of the fuzz suite: the kernels loaded, one small trained model file and a folder."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Load (on an empty numba cache: compile) the kernels of every command in this process before the
+    first case: a case's time limit (``fuzz_harness.TIME_LIMIT_S``) is for the command, not for numba's
+    once-per-install compiling, which a loaded machine can stretch past it (and an alarm raised inside
+    numba's compiler leaves that kernel unusable for the next cases)."""
+    from uavai.experiments.reproduce import ReproduceConfig, load_kernels
+
+    load_kernels(ReproduceConfig.quick())
 
 
 @pytest.fixture(scope="session")
