@@ -11,10 +11,10 @@ def compiled_kernels() -> None:
     """Load (on an empty numba cache: compile) the kernels of every command in this process before the
     first case: a case's time limit (``fuzz_harness.TIME_LIMIT_S``) is for the command, not for numba's
     once-per-install compiling, which a loaded machine can stretch past it (and an alarm raised inside
-    numba's compiler leaves that kernel unusable for the next cases)."""
+    numba's compiler leaves that kernel unusable for the next cases). Here, serially (one process)."""
     from uavai.experiments.reproduce import ReproduceConfig, load_kernels
 
-    load_kernels(ReproduceConfig.quick())
+    load_kernels(ReproduceConfig.quick(), workers=1)
 
 
 @pytest.fixture(scope="session")
