@@ -227,8 +227,11 @@ def test_a_ctrl_c_while_children_compile_leaves_no_process(tmp_path) -> None:
     (tmp_path / "kmod.py").write_text(KERNELS, encoding="utf-8")
     env = {**os.environ, "PYTHONPATH": SRC, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     env.pop("UAVAI_KERNELS", None)
+    # SIGINT at its default action in the child (Python then raises KeyboardInterrupt), even when this
+    # process ignores it: a shell without job control starts a background job so, and children inherit it
     proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED, str(tmp_path)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while len(list(tmp_path.glob("child-*"))) < 2 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.1)
