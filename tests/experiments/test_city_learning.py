@@ -93,3 +93,23 @@ def test_the_verdict_reads_the_paired_differences():
     assert "no difference significant at 5 % at any N" in same
     assert "flies the same routes" in same                 # ain/sees-zones equal to ain/learned
     assert "flies the same routes" not in verdict(_rows({"ain/sees-zones": 3.0}))
+
+
+def test_cached_models_give_the_rows_of_trained_ones(tmp_path, models):
+    from uavai.experiments.city_learning import cached_city_models
+
+    first = cached_city_models(CFG, tmp_path, "code-a")             # trains, keeps two files
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert len(files) == 2 and all(f.startswith("city-") for f in files)
+    again = cached_city_models(CFG, tmp_path, "code-a")             # loads them
+    for name in ("city", "open-field", "prior"):
+        for key, value in models[name].to_arrays().items():
+            assert np.array_equal(again[name].to_arrays()[key], value), (name, key)
+            assert np.array_equal(first[name].to_arrays()[key], value), (name, key)
+    assert run_city_learning(CFG, again) == run_city_learning(CFG, models)
+    cached_city_models(CFG, tmp_path, "code-b")                     # other code: a new entry
+    assert len(list(tmp_path.iterdir())) == 4
+    broken = tmp_path / files[0]
+    broken.write_bytes(b"not a model")                              # unreadable: trained again
+    cached_city_models(CFG, tmp_path, "code-a")
+    assert broken.read_bytes() != b"not a model"

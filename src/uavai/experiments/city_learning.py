@@ -260,14 +260,43 @@ def reproduce_config(config: Any) -> CityLearningConfig:
     return CityLearningConfig(zones=40, examples=2000, sizes=(10, 20), instances=20, seed=config.seed)
 
 
-def city_section(out_dir: Any, config: Any) -> tuple[str, list[tuple[str, str]]]:
-    """``city_learning.csv`` and the report's Markdown (the models trained here, in this process)."""
+def cached_city_models(config: CityLearningConfig, cache: Any, code: str) -> dict[str, Any]:
+    """:func:`train_city_models`, the ``city`` and ``open-field`` world models kept in the folder
+    ``cache`` under the digest of ``config`` and ``code`` (the digest of the code that shapes them), so
+    that a rerun loads them instead of training them again; an unreadable entry is trained again."""
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from uavai.errors import ModelFileError
+    from uavai.learning.model_io import load_model, save_model
+    from uavai.learning.world_model import prior_only
+
+    key = {"kind": "city-learning", "zones": config.zones, "examples": config.examples,
+           "seed": config.seed, "code": code}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    paths = {name: Path(cache) / f"city-{name}-{digest}.npz" for name in ("city", "open-field")}
+    try:
+        worlds = {name: load_model(path).world for name, path in paths.items()}
+    except ModelFileError:
+        models = train_city_models(config)
+        Path(cache).mkdir(parents=True, exist_ok=True)
+        for name, path in paths.items():
+            save_model(path, models[name], meta={"trained_by": "uavai reproduce (city learning)"})
+        return models
+    return {"city": worlds["city"], "open-field": worlds["open-field"], "prior": prior_only(worlds["city"])}
+
+
+def city_section(out_dir: Any, config: Any, cache: Any = None, *, code: str = ""
+                 ) -> tuple[str, list[tuple[str, str]]]:
+    """``city_learning.csv`` and the report's Markdown; the models trained here, in this process, or
+    with ``cache`` (a folder) loaded from it when a run of the same ``code`` digest trained them."""
     from pathlib import Path
 
     from uavai.experiments.rows import write_rows
 
     cfg = reproduce_config(config)
-    models = train_city_models(cfg)
+    models = train_city_models(cfg) if cache is None else cached_city_models(cfg, cache, code)
     rows = run_city_learning(cfg, models)
     write_rows(Path(out_dir) / "city_learning.csv", COLUMNS, rows)
     body = (f"Learning in the city (docs/world_model.md): the training map with {cfg.zones} random no-fly"
@@ -285,6 +314,7 @@ __all__ = [
     "METHODS",
     "CityLearningConfig",
     "ZoneBlind",
+    "cached_city_models",
     "city_map",
     "city_section",
     "edge_figures",

@@ -172,12 +172,18 @@ def package_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def training_code_digest() -> str:
-    """SHA-256 (16 hex digits) of the source of :data:`TRAINING_MODULES` (missing ones skipped)."""
+#: Modules whose code shapes the city section's models too: the zones, the flights around them.
+CITY_MODULES = (*TRAINING_MODULES, "uavai.network.airspace", "uavai.network.city", "uavai.experiments.zoned",
+                "uavai.experiments.city_learning")
+
+
+def training_code_digest(modules: tuple[str, ...] = TRAINING_MODULES) -> str:
+    """SHA-256 (16 hex digits) of the source of ``modules`` (default :data:`TRAINING_MODULES`; missing
+    ones skipped)."""
     import importlib.util
 
     h = hashlib.sha256()
-    for name in TRAINING_MODULES:
+    for name in modules:
         spec = importlib.util.find_spec(name)
         if spec is None or spec.origin is None:
             continue
@@ -423,7 +429,7 @@ def world_model_sections(out: Path, config: ReproduceConfig, rows: Sequence[dict
     out_sections.append(("Busy hours: where the order of visits matters", body))
     from uavai.experiments.city_learning import city_section
 
-    body, _ = city_section(out, config)
+    body, _ = city_section(out, config, cache, code=training_code_digest(CITY_MODULES))
     out_sections.append(("Learning in the city: do learned edge times help?", body))
     return out_sections
 
