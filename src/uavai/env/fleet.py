@@ -162,18 +162,12 @@ class FleetTourParallelEnv(ParallelEnv):
                                  f"more than max_hotspots = {self.max_hotspots}")
         m = self.max_hotspots
         self._slot = {h: i for i, h in enumerate([*s.ids, *fresh])}
-        self._hot = np.zeros((m, 2), dtype=np.float32)
-        self._hot[:n] = s.centres
-        self._centre = np.zeros((m, 2))                            # the same in float64: where UAVs fly
-        self._centre[:n] = s.centres
-        self._rate = np.zeros(m, dtype=np.float32)
+        self._hot = np.zeros((m, 2))                 # centres, R_n, tau_n in float64 (the dynamics');
+        self._hot[:n] = s.centres                    # the observations are their float32 copies
+        self._rate = np.zeros(m)
         self._rate[:n] = s.sum_rate_mbps
-        self._service = np.zeros(m, dtype=np.float32)
+        self._service = np.zeros(m)
         self._service[:n] = s.service_s
-        self._rate64 = np.zeros(m)                                  # R_n and tau_n in float64: the dynamics
-        self._rate64[:n] = s.sum_rate_mbps
-        self._service64 = np.zeros(m)
-        self._service64[:n] = s.service_s
         self._open = np.zeros(m, dtype=np.int8)
         self._open[:n] = 1
         self._events = [(e, *v) for e, v in zip(schedule, self._event_values(s, schedule), strict=True)]
@@ -266,8 +260,7 @@ class FleetTourParallelEnv(ParallelEnv):
         """UAV j stops where it is now (its leg or service cut short): it is idle, at a decision."""
         pos = self._position(j)
         if self._t < self._arrive[j]:                    # flying: the rest of the leg is not flown
-            span = self._arrive[j] - self._leg_start[j]
-            self._distance[j] -= (self._arrive[j] - self._t) * self._v if span > 0 else 0.0
+            self._distance[j] -= (self._arrive[j] - self._t) * self._v
         self._from[j] = self._to[j] = pos
         self._path[j] = self._cum[j] = None
         self._leg_start[j] = self._arrive[j] = self._free[j] = self._t
@@ -278,9 +271,7 @@ class FleetTourParallelEnv(ParallelEnv):
         slot = self._slot[e.hotspot]
         if e.kind == APPEAR:
             self._hot[slot] = e.centre
-            self._centre[slot] = e.centre
             self._rate[slot], self._service[slot] = rate, service
-            self._rate64[slot], self._service64[slot] = rate, service
             self._open[slot] = 1
             for j in np.flatnonzero(self._home & ~self._done):     # on the way home: back to work
                 self._stop(int(j))
@@ -291,7 +282,6 @@ class FleetTourParallelEnv(ParallelEnv):
                 self._stop(int(j))
         elif e.kind == USERS:
             self._rate[slot], self._service[slot] = rate, service
-            self._rate64[slot], self._service64[slot] = rate, service
             for j in np.flatnonzero(self._task == slot):
                 if self._t < self._arrive[j]:                        # not hovering yet: the new users
                     self._task_rate[j] = rate
@@ -363,8 +353,8 @@ class FleetTourParallelEnv(ParallelEnv):
             elif 0 <= slot < self.max_hotspots and self._open[slot]:
                 self._open[slot] = 0
                 self._task[j] = slot
-                self._task_rate[j] = float(self._rate64[slot])
-                self._fly(j, self._centre[slot].copy(), float(self._service64[slot]))
+                self._task_rate[j] = float(self._rate[slot])
+                self._fly(j, self._hot[slot].copy(), float(self._service[slot]))
             else:
                 penalty[a] = self.invalid_penalty_s
                 refused.add(a)
@@ -387,10 +377,10 @@ class FleetTourParallelEnv(ParallelEnv):
             "uav": pos[j],
             "others": np.delete(pos, j, axis=0).reshape(-1, 2),
             "depot": self._scenario.depot.astype(np.float32),
-            "hotspots": self._hot.copy(),
+            "hotspots": self._hot.astype(np.float32),
             "open": self._open.copy(),
-            "sum_rate_mbps": self._rate.copy(),
-            "service_s": self._service.copy(),
+            "sum_rate_mbps": self._rate.astype(np.float32),
+            "service_s": self._service.astype(np.float32),
             "elapsed_s": np.array([self._t], dtype=np.float32),
         }
 
