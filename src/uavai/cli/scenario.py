@@ -180,10 +180,9 @@ def scenario_command(n_hotspots: int, seed: int, which: str, map_size: int | Non
         from uavai.network.events import generate_events_for
 
         hmap = None if which == "test" else spec.build(params, spec.size_for(n_hotspots, params))
-        # with K UAVs the events fall during the fleet's shorter mission: window [0, sum tau_n / K]
-        window = None if uavs == 1 else (0.0, float(scenario.service_s.sum()) / uavs)
         events = generate_events_for(scenario, seed, n_appear=n_appear, n_disappear=n_disappear,
-                                     n_users=n_users, hmap=hmap, window_s=window).to_list()
+                                     n_users=n_users, hmap=hmap,
+                                     window_s=_fleet_window(scenario, uavs)).to_list()
     if busy_share > 0:
         import numpy as np
 
@@ -264,10 +263,14 @@ def _city_events(scenario, seed: int, dynamics: dict[str, float], uavs: int) -> 
         return None
     from uavai.network.city_maps import city_events
 
-    # with K UAVs the events fall during the fleet's shorter mission: window [0, sum tau_n / K]
-    window = None if uavs == 1 else (0.0, float(scenario.service_s.sum()) / uavs)
     return city_events(scenario, seed, n_appear=n_appear, n_disappear=n_disappear, n_users=n_users,
-                       window_s=window).to_list()
+                       window_s=_fleet_window(scenario, uavs)).to_list()
+
+
+def _fleet_window(scenario, uavs: int) -> tuple[float, float] | None:
+    """The events' window: the default (None) for one UAV; with K UAVs the fleet's shorter mission,
+    [0, sum tau_n / K]."""
+    return None if uavs == 1 else (0.0, float(scenario.service_s.sum()) / uavs)
 
 
 def _geojson_command(n_hotspots: int, seed: int, which: str, area: str | None, city_file: str, units: str,

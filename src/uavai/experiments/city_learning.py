@@ -239,9 +239,8 @@ def verdict(rows: Sequence[Row], alpha: float = 0.05) -> str:
     vs_open = _reading(rows, "ain/learned", "ain/open-field", ns, alpha)
     head = ("the learned edge times shorten the flights" if vs_prior == "shorter"
             else "the learned edge times do not shorten the flights")
-    same_as_zones = all(paired_flight(rows, "ain/sees-zones", "ain/learned", n_hotspots=n)["wins"] == 0
-                        and paired_flight(rows, "ain/sees-zones", "ain/learned", n_hotspots=n)["losses"] == 0
-                        for n in ns)
+    told = [paired_flight(rows, "ain/sees-zones", "ain/learned", n_hotspots=n) for n in ns]
+    same_as_zones = all(c["wins"] == 0 and c["losses"] == 0 for c in told)
     tail = ("; the planner told the zones flies the same routes as the one that learned the edges on every"
             " instance" if same_as_zones else "")
     return (f"{head} (N = {where}): against the model-free planner {words[vs_prior]}, against the model"
