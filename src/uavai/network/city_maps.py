@@ -26,12 +26,12 @@ from uavai.errors import ScenarioError
 from uavai.network.city import MAX_HEIGHT_M, Building, Zone
 from uavai.network.events import (
     APPEAR,
-    DISAPPEAR,
     MAX_FRESH,
-    USERS,
     Event,
     EventSchedule,
-    default_window_s,
+    active_events,
+    check_event_counts,
+    event_window,
     events_rng,
     fresh_ids,
 )
@@ -42,7 +42,6 @@ from uavai.params import (
     ChannelParams,
     ScenarioParams,
     UAVParams,
-    check_int,
     is_finite_number,
 )
 
@@ -287,15 +286,10 @@ def city_events(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear
     :func:`~uavai.network.events.default_window_s`); drawn from
     :func:`~uavai.network.events.events_rng` (``seed``), so adding events never changes the scenario."""
     p = scenario.params
-    for name, k, limit, pool in (("appear", n_appear, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
-                                 ("disappear + users" if n_users else "disappear", n_disappear + n_users,
-                                  scenario.n, "active hotspots")):
-        check_int(f"{name}:", k, error=ScenarioError, numpy=True)
-        if k > limit:
-            raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
-    lo, hi = window_s if window_s is not None else default_window_s(scenario)
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
-        raise ScenarioError(f"event window: expected 0 <= start <= end, got ({lo!r}, {hi!r})")
+    check_event_counts((("appear", n_appear, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
+                        ("disappear + users" if n_users else "disappear", n_disappear + n_users,
+                         scenario.n, "active hotspots")))
+    lo, hi = event_window(scenario, window_s)
     rng = events_rng(seed)
     centres = street_points(n_appear, rng, p, _obstacles(scenario.buildings, scenario.zones, STREET_MARGIN_M))
     old = rng.choice(scenario.n, size=n_disappear + n_users, replace=False)
@@ -305,14 +299,8 @@ def city_events(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear
     for k, hid in enumerate(fresh_ids(scenario.ids, n_appear)):
         mine = fresh.hotspot == k
         events.append(Event(times[k], APPEAR, hid, centres[k], fresh.xy[mine], fresh.demand_mbit[mine]))
-    for k, i in enumerate(old[:n_disappear]):
-        events.append(Event(times[n_appear + k], DISAPPEAR, scenario.ids[i]))
-    changed = old[n_disappear:]
-    redrawn = outdoor_users(scenario.centres[changed], rng, p, scenario.buildings)
-    for k, i in enumerate(changed):
-        mine = redrawn.hotspot == k
-        events.append(Event(times[n_appear + n_disappear + k], USERS, scenario.ids[i], None,
-                            redrawn.xy[mine], redrawn.demand_mbit[mine]))
+    redrawn = outdoor_users(scenario.centres[old[n_disappear:]], rng, p, scenario.buildings)
+    events += active_events(scenario, old, times[n_appear:], n_disappear, redrawn)
     schedule = EventSchedule(tuple(events))
     schedule.check(scenario.ids, scenario)
     return schedule

@@ -292,16 +292,11 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     p = params or scenario.params
     active = set(scenario.ids)
     idle = [i for i, h in enumerate(hmap.ids) if h not in active]
-    for name, k, limit, pool in (("appear", n_appear, len(idle), "inactive hotspots of the map"),
-                                 ("fresh", n_fresh, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
-                                 ("disappear + users" if n_users else "disappear", n_disappear + n_users,
-                                  scenario.n, "active hotspots")):
-        check_int(f"{name}:", k, error=ScenarioError, numpy=True)
-        if limit is not None and k > limit:
-            raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
-    lo, hi = window_s if window_s is not None else default_window_s(scenario)
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
-        raise ScenarioError(f"event window: expected 0 <= start <= end, got ({lo!r}, {hi!r})")
+    check_event_counts((("appear", n_appear, len(idle), "inactive hotspots of the map"),
+                        ("fresh", n_fresh, MAX_FRESH, "fresh hotspots allowed (MAX_FRESH)"),
+                        ("disappear + users" if n_users else "disappear", n_disappear + n_users,
+                         scenario.n, "active hotspots")))
+    lo, hi = event_window(scenario, window_s)
     new = np.sort(rng.choice(np.asarray(idle, dtype=np.int64), size=n_appear, replace=False))
     old = rng.choice(scenario.n, size=n_disappear + n_users, replace=False)
     times = rng.uniform(lo, hi, n_appear + n_disappear + n_users)
@@ -311,14 +306,9 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
         mine = new_users.hotspot == k
         events.append(Event(times[k], APPEAR, hmap.ids[i], hmap.centres[i],
                             new_users.xy[mine], new_users.demand_mbit[mine]))
-    for k, i in enumerate(old[:n_disappear]):
-        events.append(Event(times[n_appear + k], DISAPPEAR, scenario.ids[i]))
     changed = old[n_disappear:]
     redrawn = draw_users(scenario.centres[changed], rng, p, intensity=scenario.intensities[changed])
-    for k, i in enumerate(changed):
-        mine = redrawn.hotspot == k
-        events.append(Event(times[n_appear + n_disappear + k], USERS, scenario.ids[i],
-                            None, redrawn.xy[mine], redrawn.demand_mbit[mine]))
+    events += active_events(scenario, old, times[n_appear:], n_disappear, redrawn)
     if n_fresh:
         r = p.user_radius_m
         centres = np.column_stack([rng.uniform(r, p.width_m - r, n_fresh),
@@ -332,6 +322,35 @@ def generate_events(scenario: Scenario, hmap: HotspotMap, rng: np.random.Generat
     sched = EventSchedule(tuple(events))
     sched.check(scenario.ids)
     return sched
+
+
+def check_event_counts(counts: Iterable[tuple[str, Any, int | None, str]]) -> None:
+    """Each ``(name, k, limit, pool)``: ``k`` an integer >= 0 and, with a ``limit``, at most it (one
+    :class:`ScenarioError` naming ``name`` and ``pool`` otherwise)."""
+    for name, k, limit, pool in counts:
+        check_int(f"{name}:", k, error=ScenarioError, numpy=True)
+        if limit is not None and k > limit:
+            raise ScenarioError(f"{name}: {k} events asked for but only {limit} {pool}")
+
+
+def event_window(scenario: Scenario, window_s: tuple[float, float] | None) -> tuple[float, float]:
+    """``window_s`` (default :func:`default_window_s`), checked: finite, 0 <= start <= end."""
+    lo, hi = window_s if window_s is not None else default_window_s(scenario)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+        raise ScenarioError(f"event window: expected 0 <= start <= end, got ({lo!r}, {hi!r})")
+    return lo, hi
+
+
+def active_events(scenario: Scenario, old: np.ndarray, times: np.ndarray, n_disappear: int,
+                  redrawn: Users) -> list[Event]:
+    """The events of active hotspots (indices ``old``): the first ``n_disappear`` disappear, the rest
+    get ``redrawn``'s users (its hotspot k is ``old[n_disappear + k]``), at ``times`` in that order."""
+    events = [Event(times[k], DISAPPEAR, scenario.ids[i]) for k, i in enumerate(old[:n_disappear])]
+    for k, i in enumerate(old[n_disappear:]):
+        mine = redrawn.hotspot == k
+        events.append(Event(times[n_disappear + k], USERS, scenario.ids[i], None, redrawn.xy[mine],
+                            redrawn.demand_mbit[mine]))
+    return events
 
 
 def generate_events_for(scenario: Scenario, seed: int, *, n_appear: int = 0, n_disappear: int = 0,
@@ -390,5 +409,6 @@ def events_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(2)[1])
 
 
-__all__ = ["APPEAR", "DISAPPEAR", "KINDS", "MAX_FRESH", "USERS", "Event", "EventSchedule", "busy_events",
-           "default_window_s", "events_rng", "fresh_ids", "generate_events", "generate_events_for"]
+__all__ = ["APPEAR", "DISAPPEAR", "KINDS", "MAX_FRESH", "USERS", "Event", "EventSchedule", "active_events",
+           "busy_events", "check_event_counts", "default_window_s", "event_window", "events_rng", "fresh_ids",
+           "generate_events", "generate_events_for"]
