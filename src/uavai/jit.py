@@ -322,10 +322,9 @@ def _say_compiling() -> None:
 def _compile_in_children(cold: Sequence[WarmUp], procs: int) -> list[str]:
     """Run ``cold`` in up to ``procs`` child processes forked from this one, each taking the next
     warm-up whose ``after`` are done (the longest chain first, :func:`_ranks`) when it is free; the
-    names of those
-    that ended well. The children are forked once numba's compiler is initialised here (each would
-    initialise it again) and keep what they compiled for their next warm-ups. On any exception here
-    (a Ctrl-C) the children are killed and reaped before it propagates."""
+    names of those that ended well. The children are forked once numba's compiler is initialised here
+    (each would initialise it again) and keep what they compiled for their next warm-ups. On any
+    exception here (a Ctrl-C) the children are killed and reaped before it propagates."""
     import multiprocessing
     import threading
     from multiprocessing.connection import wait
