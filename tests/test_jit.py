@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import uavai.jit
@@ -281,3 +282,60 @@ def test_a_kernel_is_written_to_the_cache_under_the_lock(tmp_path, monkeypatch) 
     spec.loader.exec_module(module)
     assert module.double(4) == 8
     assert folders and (Path(folders[0]) / "uavai-cache.lock").exists()
+
+
+def test_borrow_is_the_array_itself_outside_kernels() -> None:
+    a = np.arange(3)
+    assert uavai.jit.borrow(a) is a and uavai.jit.borrow(5) == 5
+
+
+@pytest.mark.skipif(uavai.jit.interpreting(), reason="kernels interpreted")
+def test_a_borrowed_array_is_the_same_memory() -> None:
+    """Writes through a borrowed view, also in the kernels it is passed to, reach the caller's array:
+    the same results as without it (what it saves, the atomic reference counts, is measured in
+    docs/optimizer.md, "Reference counts", not here)."""
+    @uavai.jit.njit(cache=False)
+    def put(a, i, v):
+        if i < len(a):
+            a[i] = v
+
+    @uavai.jit.njit(cache=False)
+    def fill(a, borrowed):
+        b = uavai.jit.borrow(a) if borrowed else a
+        for i in range(len(b)):
+            put(b, i, 2 * i)
+        return b.sum()
+
+    for borrowed in (True, False):
+        a = np.zeros(5, dtype=np.int64)
+        assert fill(a, borrowed) == 20 and a.tolist() == [0, 2, 4, 6, 8]
+
+    @uavai.jit.njit(cache=False)
+    def log(tour, p, v, jr, jn):                 # a write with a journal entry, as the tour moves do
+        tour[p] = v
+        k = jn[0]
+        if k < len(jr):
+            jr[k] = p
+        jn[0] = k + 1
+
+    @uavai.jit.njit(cache=False)
+    def swap_all(tour, jr, jn):
+        for i in range(len(tour) // 2):
+            a, b = tour[i], tour[len(tour) - 1 - i]
+            log(tour, i, b, jr, jn)
+            log(tour, len(tour) - 1 - i, a, jr, jn)
+
+    @uavai.jit.njit(cache=False)
+    def loop(tour, jr, jn):
+        tour, jr, jn = uavai.jit.borrow(tour), uavai.jit.borrow(jr), uavai.jit.borrow(jn)
+        for i in range(len(tour) // 2):
+            a, b = tour[i], tour[len(tour) - 1 - i]
+            log(tour, i, b, jr, jn)
+            log(tour, len(tour) - 1 - i, a, jr, jn)
+
+    results = []
+    for kernel in (loop, swap_all):
+        tour, jr, jn = np.arange(6), np.zeros(4, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        kernel(tour, jr, jn)
+        results.append((tour.tolist(), jr.tolist(), jn.tolist()))
+    assert results[0] == results[1] == ([5, 4, 3, 2, 1, 0], [0, 5, 1, 4], [6])

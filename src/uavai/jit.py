@@ -79,6 +79,7 @@ MODE_VARIABLE = "UAVAI_KERNELS"
 
 _compiled = 0                   # kernels made by numba so far in this process
 _sources: set[str] = set()      # the source files of the kernels and overloads made so far
+_borrow_registered = False      # the compiled ``borrow`` (:func:`_register_borrow`)
 
 #: numba's ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING`` (a documented setting), set before numba is
 #: imported unless the user set it: numba's typing raises and catches errors by the thousand while it
@@ -457,11 +458,14 @@ def njit(*args: Any, **options: Any) -> Any:
     """``numba.njit`` (same arguments); with ``cache=True`` the kernel loads from the cache as the
     module docstring says; while :func:`interpreting`, the function itself."""
     def decorate(fn: Callable) -> Any:
-        global _compiled
+        global _compiled, _borrow_registered
         if _interpreting:
             return fn
         import numba
 
+        if not _borrow_registered:
+            _register_borrow()
+            _borrow_registered = True
         kernel = numba.njit(**options)(fn)
         _compiled += 1
         _sources.add(fn.__code__.co_filename)
@@ -478,6 +482,45 @@ def njit(*args: Any, **options: Any) -> Any:
     if args:
         raise TypeError("uavai.jit.njit: explicit signatures are not used here (kernels compile lazily)")
     return decorate
+
+
+def borrow(a: Any) -> Any:
+    """``a`` itself. In a kernel, for an array: a view of ``a`` without numba's reference count (its
+    meminfo pointer null), so that passing it to other kernels and using it in their loops costs no
+    atomic increments and decrements (numba's ``NRT_incref`` / ``NRT_decref``, which its reference
+    pruning leaves in loops that call functions or branch around an array write: about 60 % of the CPU
+    of the TSP search at 100 nodes, measured with ``perf``, docs/optimizer.md, "Reference counts").
+
+    The view must not outlive ``a``: borrow only arrays that a caller holds for the whole call (a
+    kernel's own arguments, rebound at its top), never return the view or store it in a container.
+    The same loads and stores run: the same results."""
+    return a
+
+
+def _register_borrow() -> None:
+    """The compiled ``borrow``: an intrinsic that copies the array's struct with a null meminfo (and
+    parent), registered for kernels (numba's documented ``intrinsic`` and ``overload``)."""
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+    from numba.extending import overload as numba_overload
+
+    @intrinsic
+    def _no_refcount(typingctx: Any, a: Any) -> Any:
+        if not isinstance(a, types.Array):
+            return None
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+            ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+            ary.parent = cgutils.get_null_value(ary.parent.type)
+            return ary._getvalue()
+        return a(a), codegen
+
+    @numba_overload(borrow, inline="always")
+    def _borrow(a):                      # no annotations: numba compares them with the implementation's
+        if isinstance(a, types.Array):
+            return lambda a: _no_refcount(a)
+        return lambda a: a
 
 
 def kernel_sources() -> list[str]:

@@ -42,7 +42,7 @@ import time
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.jit import njit
+from uavai.jit import borrow, njit
 from uavai.routing.kernels.candidates import ALPHA_K, POOL, alpha_candidates
 from uavai.routing.kernels.lk import _lk3opt
 from uavai.routing.kernels.tour_arrays import (
@@ -245,10 +245,22 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
 def _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
                   added) -> float:
     """Run until the queue of active nodes is empty; return the total gain."""
-    n = len(tour)
     seg = np.empty(3, dtype=np.int64)
     stk = np.empty((3 * max(lko[0], 1), 4), dtype=np.int64)
     touched = np.empty(1 + 4 * max(lko[0], 1), dtype=np.int64)
+    return _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
+                             added, seg, stk, touched)
+
+
+@njit(cache=True)
+def _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
+                      added, seg, stk, touched) -> float:
+    """:func:`_local_search` on its arrays and scratch, every array borrowed (:func:`uavai.jit.borrow`)."""
+    cost, xy, neigh, dn = borrow(cost), borrow(xy), borrow(neigh), borrow(dn)
+    tour, pos, lko, queue, inq = borrow(tour), borrow(pos), borrow(lko), borrow(queue), borrow(inq)
+    ht, jr, jn, added = borrow(ht), borrow(jr), borrow(jn), borrow(added)
+    seg, stk, touched = borrow(seg), borrow(stk), borrow(touched)
+    n = len(tour)
     total = 0.0
     while ht[0] < ht[1]:
         a = queue[ht[0] % n]
