@@ -14,6 +14,11 @@ Kicks: a double bridge of three adjacent blocks (A B C D E -> A D C B E, blocks 
 nodes after a random node) or the random-walk double bridge (cut after a random node and the ends of
 three random walks of ``WALK_STEPS`` steps from it on the candidate lists; Applegate, Cook & Rohe
 2003), each as four 2-opt moves. Acceptance, greedy tail and stall rule as in ``local_search._kicks``.
+
+The loops (``_descend_run``, ``_kicks_run``, ``_local_search_run``) borrow their arrays
+(:func:`uavai.jit.borrow`), which their callers allocate and hold: the same tours, without numba's
+atomic reference counts in every call they make (about 60 % of the CPU of the kicks at 5000 nodes
+before, measured with ``perf``; docs/lab/2026-12-25-large-4.md).
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import time
 
 import numpy as np
 
-from uavai.jit import njit
+from uavai.jit import borrow, njit
 from uavai.routing.kernels import two_level as tl
 from uavai.routing.kernels.lk import _forbidden, _mark_added
 from uavai.routing.kernels.tour_arrays import _EPS, _c, _is_fixed, _push, _randint, _tour_length
@@ -285,9 +290,23 @@ def _improve_node(cost, xy, neigh, dn, nd, sg, flag, a, fa, fb, lko, queue, inq,
 @njit(cache=True)
 def _local_search(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko, queue, inq, ht, lg, ln, added) -> float:
     """Run until the queue of active nodes is empty; return the total gain."""
-    n = len(nd)
     touched = np.empty(1 + 4 * max(lko[0], 1), dtype=np.int64)
     stk = np.empty((3 * max(lko[0], 1), 4), dtype=np.int64)
+    return _local_search_run(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko, queue, inq, ht, lg, ln, added,
+                             stk, touched)
+
+
+@njit(cache=True)
+def _local_search_run(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko, queue, inq, ht, lg, ln, added, stk,
+                      touched) -> float:
+    """:func:`_local_search` on its arrays and scratch (allocated by the caller, which holds them for
+    the call), every array borrowed (:func:`uavai.jit.borrow`: no atomic reference counts in the loop
+    and the kernels it calls)."""
+    cost, xy, neigh, dn = borrow(cost), borrow(xy), borrow(neigh), borrow(dn)
+    nd, sg, flag, lko = borrow(nd), borrow(sg), borrow(flag), borrow(lko)
+    queue, inq, ht, lg, ln = borrow(queue), borrow(inq), borrow(ht), borrow(lg), borrow(ln)
+    added, stk, touched = borrow(added), borrow(stk), borrow(touched)
+    n = len(nd)
     total = 0.0
     while ht[0] < ht[1]:
         a = queue[ht[0] % n]
@@ -377,6 +396,19 @@ def _descend(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko) -> None:
     ln = np.zeros(1, dtype=np.int64)
     added = np.zeros((n + 1, 3), dtype=np.int64)
     order = np.empty(n, dtype=np.int64)
+    _descend_run(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko, queue, inq, ht, lg, ln, added, order)
+
+
+@njit(cache=True)
+def _descend_run(cost, xy, neigh, dn, nd, sg, flag, fa, fb, lko, queue, inq, ht, lg, ln, added,
+                 order) -> None:
+    """:func:`_descend`'s sweeps on its arrays and scratch (allocated by the caller), every array
+    borrowed (:func:`uavai.jit.borrow`)."""
+    cost, xy, neigh, dn = borrow(cost), borrow(xy), borrow(neigh), borrow(dn)
+    nd, sg, flag, lko = borrow(nd), borrow(sg), borrow(flag), borrow(lko)
+    queue, inq, ht, lg, ln = borrow(queue), borrow(inq), borrow(ht), borrow(lg), borrow(ln)
+    added, order = borrow(added), borrow(order)
+    n = len(nd)
     while True:
         tl.to_array(nd, sg, 0, order)
         for i in range(n):
@@ -409,6 +441,21 @@ def _kicks(cost, xy, neigh, dn, nd, sg, flag, best, fa, fb, lko, n_kicks, stall_
     lg = np.empty((_log_rows(n, lko[0]), 4), dtype=np.int64)
     ln = np.zeros(1, dtype=np.int64)
     added = np.zeros((n + 1, 3), dtype=np.int64)
+    _kicks_run(cost, xy, neigh, dn, nd, sg, flag, best, fa, fb, lko, n_kicks, stall_kicks, state, accept,
+               stats, block, kick, accept_kicks, queue, inq, ht, lg, ln, added)
+
+
+@njit(cache=True)
+def _kicks_run(cost, xy, neigh, dn, nd, sg, flag, best, fa, fb, lko, n_kicks, stall_kicks, state, accept,
+               stats, block, kick, accept_kicks, queue, inq, ht, lg, ln, added) -> None:
+    """:func:`_kicks` on its arrays and scratch (allocated by the caller), every array borrowed
+    (:func:`uavai.jit.borrow`)."""
+    cost, xy, neigh, dn = borrow(cost), borrow(xy), borrow(neigh), borrow(dn)
+    nd, sg, flag, best, lko = borrow(nd), borrow(sg), borrow(flag), borrow(best), borrow(lko)
+    state, stats = borrow(state), borrow(stats)
+    queue, inq, ht, lg, ln = borrow(queue), borrow(inq), borrow(ht), borrow(lg), borrow(ln)
+    added = borrow(added)
+    n = len(nd)
     cur_len = stats[2]
     best_len = stats[3]
     for _ in range(n_kicks):
