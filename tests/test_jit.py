@@ -339,3 +339,30 @@ def test_a_borrowed_array_is_the_same_memory() -> None:
         kernel(tour, jr, jn)
         results.append((tour.tolist(), jr.tolist(), jn.tolist()))
     assert results[0] == results[1] == ([5, 4, 3, 2, 1, 0], [0, 5, 1, 4], [6])
+
+
+@pytest.mark.skipif(uavai.jit.interpreting(), reason="kernels interpreted")
+def test_the_last_write_to_a_borrowed_array_stays() -> None:
+    """numba's dead-code removal drops a write to an array that is not used afterwards and, for all it
+    knows, no argument's alias (a call's result): the last writes to a borrowed array before the kernel
+    returns were lost, whether the array was rebound alone or with four others through a tuple."""
+    @uavai.jit.njit(cache=False)
+    def one(c, tt, a, b):
+        tt = uavai.jit.borrow(tt)
+        tt[a] = c[0]
+        tt[b] = c[1]
+
+    @uavai.jit.njit(cache=False)
+    def five(c, deps, rt, ln, tt, a, b):
+        c, deps, rt, ln, tt = (uavai.jit.borrow(c), uavai.jit.borrow(deps), uavai.jit.borrow(rt),
+                               uavai.jit.borrow(ln), uavai.jit.borrow(tt))
+        tt[a] = c[0] + deps[0] + rt[0] + ln[0]
+        tt[b] = c[1] + deps[1] + rt[1] + ln[1]
+
+    c = np.array([1.0, 2.0])
+    tt = np.zeros(2)
+    one(c, tt, 0, 1)
+    assert tt.tolist() == [1.0, 2.0]
+    tt = np.zeros(2)
+    five(c, c, c, c, tt, 0, 1)
+    assert tt.tolist() == [4.0, 8.0]

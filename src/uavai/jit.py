@@ -44,15 +44,15 @@ What this depends on in numba. Documented: ``numba.njit``, ``cache=True``, ``num
 is imported unless the user set it: numba's typing raises and catches errors by the thousand while it
 compiles, and colouring each message wrapped the process's streams every time). Not documented:
 ``numba.core.caching.FunctionCache`` (its ``_load_overload`` and ``_guard_against_spurious_io_errors``),
-``numba.core.runtime.rtsys``, the dispatcher's ``get_call_template(args, kws)``, and that numba's
-cache writes a function's index and object code as files in one folder (``Cache.cache_path``) and
-looks the cache up before it compiles (``load_overload`` returning None on a miss: :func:`load_all`'s
-probe); for the shipped kernels, the cache's index format and classes (:mod:`uavai.shipped`), used
-only on the exact numba release they were built with. On a numba release not in
-:data:`TESTED_NUMBA` (or one without those names) neither the fast loading, the shipped kernels, the
-literal-free calls nor the parallel compiling are used: kernels compile (serially) and load as numba
-does by default, slower on a fresh install (every kernel compiled, more specialisations, one process)
-and by about 0.5 s per process when loading, with the same results.
+``numba.core.runtime.rtsys``, the alias hooks of ``numba.core.ir_utils`` (for :func:`borrow`), the
+dispatcher's ``get_call_template(args, kws)``, and that numba's cache writes a function's index and
+object code as files in one folder (``Cache.cache_path``) and looks the cache up before it compiles
+(``load_overload`` returning None on a miss: :func:`load_all`'s probe); for the shipped kernels, the
+cache's index format and classes (:mod:`uavai.shipped`), used only on the exact numba release they were
+built with. On a numba release not in :data:`TESTED_NUMBA` (or one without those names) neither the fast
+loading, the shipped kernels, the literal-free calls nor the parallel compiling are used: kernels
+compile (serially) and load as numba does by default, slower on a fresh install (every kernel compiled,
+more specialisations, one process) and by about 0.5 s per process when loading, with the same results.
 
 Interpreted kernels. Importing numba and loading kernels costs about 0.4 s per process, compiling them
 on a fresh install 10-15 s; a one-off solve of a few dozen hotspots needs tens of milliseconds of the
@@ -516,11 +516,65 @@ def _register_borrow() -> None:
             return ary._getvalue()
         return a(a), codegen
 
+    aliased = _register_borrow_alias()
+
     @numba_overload(borrow, inline="always")
     def _borrow(a):                      # no annotations: numba compares them with the implementation's
-        if isinstance(a, types.Array):
+        if isinstance(a, types.Array) and aliased:
             return lambda a: _no_refcount(a)
         return lambda a: a
+
+
+def _register_borrow_alias() -> bool:
+    """Tell numba's dead-code removal that ``borrow(a)`` (and the intrinsic it inlines to) is ``a``:
+    it removes a write ``b[i] = x`` to an array ``b`` that is neither used later nor an alias of an
+    argument, and a call's result is no alias unless registered (``numba.core.ir_utils``'
+    ``alias_func_extensions``, the hook numba's own parallel passes use). Without it, the last write
+    to a borrowed array before a kernel returns (``tt = borrow(tt); ...; tt[k] = x``) was dropped.
+    Rebinding four or more at once (``a, b, c, d = borrow(a), ...``) goes through a tuple, whose items
+    numba does not alias with it either: a tuple of borrowed arrays is made an alias of each.
+    Returns False (``borrow`` then returns the array itself, reference counted) where numba lacks
+    these hooks."""
+    from numba.core import ir, ir_utils
+
+    if not all(hasattr(ir_utils, name) for name in ("alias_func_extensions", "alias_analysis_extensions",
+                                                    "_add_alias", "find_callname", "get_definition")):
+        return False
+
+    names = {("borrow", __name__), ("_no_refcount", __name__)}
+
+    def alias(lhs: Any, args: Any, alias_map: Any, arg_aliases: Any) -> None:
+        if args:
+            ir_utils._add_alias(lhs, args[0].name, alias_map, arg_aliases)
+
+    for name in names:
+        ir_utils.alias_func_extensions[name] = alias
+
+    def borrowed(func_ir: Any, var: Any) -> bool:
+        value = ir_utils.guard(ir_utils.get_definition, func_ir, var)
+        return (isinstance(value, ir.Expr) and value.op == "call"
+                and ir_utils.guard(ir_utils.find_callname, func_ir, value) in names)
+
+    previous = ir_utils.alias_analysis_extensions.get(ir.Assign)
+
+    def tuple_alias(instr: Any, args: Any, typemap: Any, func_ir: Any, alias_map: Any,
+                    arg_aliases: Any) -> None:
+        if previous is not None:
+            previous(instr, args, typemap, func_ir, alias_map, arg_aliases)
+        expr = instr.value
+        if not isinstance(expr, ir.Expr):
+            return
+        if expr.op == "exhaust_iter":              # the unpacking of such a tuple: an alias of it
+            expr = ir_utils.guard(ir_utils.get_definition, func_ir, expr.value)
+            if not (isinstance(expr, ir.Expr) and expr.op == "build_tuple"):
+                return
+        if expr.op == "build_tuple":
+            for item in expr.items:
+                if borrowed(func_ir, item):
+                    ir_utils._add_alias(instr.target.name, item.name, alias_map, arg_aliases)
+
+    ir_utils.alias_analysis_extensions[ir.Assign] = tuple_alias
+    return True
 
 
 def kernel_sources() -> list[str]:
