@@ -163,10 +163,10 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert rules.LK_FROM == 500
     assert not rules.default_lk(499) and rules.default_lk(500)
     assert rules.default_kicks(498) == rules.KICKS_PER_NODE * 498
-    assert rules.default_kicks(499) == 6 * 499          # random-walk kicks from 500 to 1500 nodes
-    assert rules.default_kicks(1000) == 4500            # no LK window up to 1100 nodes: 4.5 kicks per node
-    assert rules.default_kicks(1200) == 7200
-    assert rules.default_kicks(1499) == round(rules.lk_kicks_per_node(1499) * 1499) > 5 * 1499
+    assert rules.default_kicks(499) == 12 * 499         # random-walk kicks from 500 to 1500 nodes
+    assert rules.default_kicks(1000) == 9000            # no LK window up to 1100 nodes: 9 kicks per node
+    assert rules.default_kicks(1200) == 14_400
+    assert rules.default_kicks(1499) == round(rules.lk_kicks_per_node(1499) * 1499) > 10 * 1499
     assert rules.default_kicks(10_000) == 63_000        # the two-level list from 2000 nodes (test_two_level)
     assert rules.default_kicks(100, lk=True) == 500
     assert rules._lk_options(None, 499) == {}
@@ -182,12 +182,13 @@ def test_walk_kicks_from_lk_from_to_walk_to_nodes() -> None:
     assert rules._lk_options(None, 1001)["kick"] == "walk"
     assert rules._lk_options(None, 1999)["kick"] == "bridge"
     assert rules._lk_options(None, 2001)["kick"] == "walk"           # on the two-level list (test_two_level)
-    assert rules.lk_kicks_per_node(99) == 5.0 and rules.lk_kicks_per_node(1998) > 5.6
+    assert rules.lk_kicks_per_node(99) == 5.0 and rules.lk_kicks_per_node(1998) > 11.2   # twice, > WALK_TO
+    assert rules.lk_kicks_per_node(1998) == rules.BRIDGE_FACTOR_BEYOND_WALK * 5.0 * (1998 / 1000) ** 0.18
     assert rules.lk_kicks_per_node(10_000) == 6.3
-    assert rules.lk_kicks_per_node(499) == rules.WALK_KICKS_PER_NODE == 6.0
-    assert rules.lk_kicks_per_node(750) == 5.25 and rules.lk_kicks_per_node(1000) == 4.5
-    assert rules.lk_kicks_per_node(1099) == rules.WHOLE_TOUR_KICKS_PER_NODE == 4.5
-    assert rules.lk_kicks_per_node(1100) == rules.lk_kicks_per_node(1499) == 6.0
+    assert rules.lk_kicks_per_node(499) == rules.WALK_KICKS_PER_NODE == 12.0
+    assert rules.lk_kicks_per_node(750) == 10.5 and rules.lk_kicks_per_node(1000) == 9.0
+    assert rules.lk_kicks_per_node(1099) == rules.WHOLE_TOUR_KICKS_PER_NODE == 9.0
+    assert rules.lk_kicks_per_node(1100) == rules.lk_kicks_per_node(1499) == 12.0
 
 
 def test_no_lk_window_with_walk_kicks_up_to_whole_tour_to_nodes() -> None:

@@ -42,7 +42,8 @@ def lk_kicks_per_node(n: int) -> float:
         return WALK_KICKS_PER_NODE
     if TWO_LEVEL_FROM is not None and n + 1 >= TWO_LEVEL_FROM:
         return two_level_kicks_per_node(n)
-    return min(7.5, max(5.0, 5.0 * (n / 1000.0) ** 0.18))
+    per_node = min(7.5, max(5.0, 5.0 * (n / 1000.0) ** 0.18))
+    return BRIDGE_FACTOR_BEYOND_WALK * per_node if n + 1 > WALK_TO else per_node
 
 
 def two_level_kicks_per_node(n: int) -> float:
@@ -136,16 +137,25 @@ TWO_LEVEL_FROM: int | None = 2000
 (``optimise_points(tour_list="two-level", kick="walk")``, :mod:`uavai.routing.kernels.lk_two_level`):
 no window on the LK step, so the walk's new edges, which join parts of the tour far apart in it, are
 repaired by deep chains (docs/optimizer.md, "The two-level list"). None: never."""
-WALK_KICKS_PER_NODE = 6.0
+WALK_KICKS_PER_NODE = 12.0
 """Kicks per node with random-walk kicks: a walk kick costs less to repair than a double bridge of
-blocks of up to 50 nodes, and 6 per node took about the CPU of 5 per node of those (N = 1000)."""
+blocks of up to 50 nodes, and 6 per node took about the CPU of 5 per node of those (N = 1000); 12
+since the kernels borrow their arrays (:func:`uavai.jit.borrow`: a kick costs about half of what it
+did, 1.8-2.2 times less CPU at 500-1500 nodes, the same tours; docs/optimizer.md, "Reference
+counts")."""
+BRIDGE_FACTOR_BEYOND_WALK = 2.0
+"""Beyond :data:`WALK_TO` nodes (up to :data:`TWO_LEVEL_FROM`) the array tour's double-bridge kicks per
+node are twice 5 (n / 1000)^0.18: the formula was tuned when a kick cost twice what it costs with
+borrowed arrays (docs/optimizer.md, "Reference counts"). Below :data:`LK_FROM` (the first tour of
+``ils``, where the stall rule stops first) the formula as it is."""
 WHOLE_TOUR_TO = 1100
 """Up to this many nodes the LK step with random-walk kicks has no window (:func:`lk_window`): measured
 better at 1001 nodes, worse at 1201 and 1501."""
-WHOLE_TOUR_KICKS_PER_NODE = 4.5
+WHOLE_TOUR_KICKS_PER_NODE = 9.0
 """Kicks per node with random-walk kicks and no window at 1000 nodes and beyond (to
-:data:`WHOLE_TOUR_TO`): a kick costs about 1.4 times the windowed one there, so 4.5 per node take
-about the CPU of 6 (1.01-1.07 times on seeds 20-59)."""
+:data:`WHOLE_TOUR_TO`): a kick costs about 1.4 times the windowed one there, so 4.5 per node took
+about the CPU of 6 (1.01-1.07 times on seeds 20-59); 9 since the kernels borrow their arrays (twice
+as many kicks in about the CPU that 4.5 took, :data:`WALK_KICKS_PER_NODE`)."""
 LK_DEPTH = 25
 """Most 3-opt basis moves in one LK chain."""
 GREEDY_TAIL = 0.3
