@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavai.errors import SolverError
-from uavai.jit import njit
+from uavai.jit import borrow, njit
 from uavai.routing.kernels.local_search import descend_from_order, improve_tour, nearest_neighbour_tour
 from uavai.routing.kernels.tour_arrays import _keep_three
 
@@ -114,6 +114,7 @@ def _split(c, dep, tour, kk):
 @njit(cache=True)
 def _insert_greedy(c, deps, rt, ln, tt, nodes):
     """Insert each of ``nodes`` where the resulting makespan is least (ties: least added time)."""
+    c, deps, rt, ln, tt, nodes = borrow(c), borrow(deps), borrow(rt), borrow(ln), borrow(tt), borrow(nodes)
     kk = len(deps)
     for v in nodes:
         ms = 0.0
@@ -204,6 +205,17 @@ def _pair_best(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out):
     2-opt*): its gain on the makespan, the first of the largest in the scan order below, when it
     exceeds ``_EPS`` max(1, tt[a]). ``out`` = (gain, kind, i, j, mo); kind -1: none. Depends only on
     the two routes' nodes (and ``c``, ``deps``)."""
+    bb = np.empty(rt.shape[1], dtype=np.int64)
+    _pair_best_run(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out, bb)
+
+
+@njit(cache=True)
+def _pair_best_run(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out, bb):
+    """:func:`_pair_best` with its scratch ``bb`` (a route, reversed or not), every array borrowed
+    (:func:`uavai.jit.borrow`: no atomic reference counts in the loops and the kernels they call)."""
+    c, deps, rt, ln, tt = borrow(c), borrow(deps), borrow(rt), borrow(ln), borrow(tt)
+    ws, out, bb = borrow(ws), borrow(out), borrow(bb)
+    c3a, c3b, e3a, e3b = borrow(c3a), borrow(c3b), borrow(e3a), borrow(e3b)
     nmax = rt.shape[1]
     pre_a = ws[0]
     inn_a = ws[1]
@@ -221,7 +233,6 @@ def _pair_best(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out):
     tb = tt[b]
     mb = ln[b]
     db = deps[b]
-    bb = np.empty(nmax, dtype=np.int64)
     # relocate: node i of a into edge j of b
     for i in range(ma):
         v = rt[a, i]
@@ -297,6 +308,7 @@ def _pair_best(c, deps, rt, ln, tt, a, b, ws, c3a, c3b, e3a, e3b, out):
 @njit(cache=True)
 def _apply_move(c, deps, rt, ln, tt, a, b, kind, mi, mj, mo):
     """Apply the move ``(kind, mi, mj, mo)`` of :func:`_pair_best` between routes ``a`` and ``b``."""
+    c, deps, rt, ln, tt = borrow(c), borrow(deps), borrow(rt), borrow(ln), borrow(tt)
     nmax = rt.shape[1]
     ma = ln[a]
     mb = ln[b]
@@ -401,7 +413,6 @@ def _inter(c, deps, rt, ln, tt, dirty, scratch: _Scratch | None = None) -> bool:
 @njit(cache=True)
 def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
     """Remove ``seed_node`` and its q - 1 nearest hotspots (``rank``: hotspots by time from each)."""
-    kk = len(deps)
     out = np.empty(q, dtype=np.int64)
     out[0] = seed_node
     cnt = 1
@@ -413,6 +424,16 @@ def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
             out[cnt] = v
             cnt += 1
     out = out[:cnt]
+    _remove_nodes(c, deps, rt, ln, tt, out)
+    return out
+
+
+@njit(cache=True)
+def _remove_nodes(c, deps, rt, ln, tt, out):
+    """Remove the nodes ``out`` from every route (order kept) and update the routes' times; every array
+    borrowed (:func:`uavai.jit.borrow`)."""
+    c, deps, rt, ln, tt, out = borrow(c), borrow(deps), borrow(rt), borrow(ln), borrow(tt), borrow(out)
+    kk = len(deps)
     for k in range(kk):
         m = 0
         for t in range(ln[k]):
@@ -427,7 +448,6 @@ def _ruin(c, deps, rt, ln, tt, seed_node, q, rank):
                 m += 1
         ln[k] = m
         tt[k] = _cost(c, deps[k], rt[k], m)
-    return out
 
 
 # ---------------------------------------------------------------------------------------- driver
