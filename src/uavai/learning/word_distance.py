@@ -18,7 +18,7 @@ from rapidfuzz import process
 from rapidfuzz.distance import Levenshtein
 
 from uavai.errors import ParameterError
-from uavai.jit import interpreting, njit
+from uavai.jit import borrow, interpreting, njit
 from uavai.learning.dictionary import CHAR_BASE, letters_to_string
 from uavai.learning.world_model import WorldModel
 
@@ -146,14 +146,27 @@ def _least_distances_pruned(dictionary: tuple[np.ndarray, np.ndarray, np.ndarray
     the least distance so far: a match pairs equal letters and a word's letters are distinct, so an
     alignment has at most that many matches and costs at least the longer length minus them. The
     scan stops once the least distance is ||c| - |w|| for the word lengths of the dictionary, which
-    no word can beat. The minimum is exact; most words are never compared."""
+    no word can beat. The minimum is exact; most words are never compared. The work is
+    :func:`_least_distances_run`'s, on the arrays allocated here."""
     words, wlen, bits = dictionary
     cands, clen = candidates
-    chunks = bits.shape[1]
-    lo_len, hi_len = wlen.min(), wlen.max()
     out = np.empty(len(clen), dtype=np.int64)
     peq = np.zeros(n_symbols, dtype=np.uint64)
-    mask = np.zeros(chunks, dtype=np.uint64)
+    mask = np.zeros(bits.shape[1], dtype=np.uint64)
+    _least_distances_run(words, wlen, bits, cands, clen, out, peq, mask)
+    return out
+
+
+@njit(cache=True)
+def _least_distances_run(words: np.ndarray, wlen: np.ndarray, bits: np.ndarray, cands: np.ndarray,
+                         clen: np.ndarray, out: np.ndarray, peq: np.ndarray, mask: np.ndarray) -> None:
+    """:func:`_least_distances_pruned` into ``out`` with its scratch ``peq`` (zero) and ``mask`` (zero),
+    every array borrowed (:func:`uavai.jit.borrow`: the caller holds them for the whole call), so that
+    the views ``words[w]`` and the calls of :func:`_levenshtein_bits` count no references."""
+    words, wlen, bits, cands, clen = borrow(words), borrow(wlen), borrow(bits), borrow(cands), borrow(clen)
+    out, peq, mask = borrow(out), borrow(peq), borrow(mask)
+    chunks = bits.shape[1]
+    lo_len, hi_len = wlen.min(), wlen.max()
     for s in range(len(clen)):
         m = clen[s]
         for t in range(m):
@@ -178,7 +191,6 @@ def _least_distances_pruned(dictionary: tuple[np.ndarray, np.ndarray, np.ndarray
         for t in range(m):
             peq[cands[s, t]] = np.uint64(0)
         mask[:] = np.uint64(0)
-    return out
 
 
 def warm_up() -> None:
