@@ -174,7 +174,7 @@ def _top3(c, dep, nodes, m, others, mo, cost3, edge3):
             prev = nxt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _insert_without(cost3, edge3, u, i, merged):
     """Least added time of node u (row of the top-3 tables) in a route whose position i is removed (the
     edges i and i + 1 disappear, ``merged`` is the insertion cost on the new edge) and its position."""
