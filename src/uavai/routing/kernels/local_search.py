@@ -242,20 +242,19 @@ def _improve_node(cost, xy, neigh, dn, tour, pos, a, fa, fb, or_opt, or3, lko, q
 
 
 @njit(cache=True)
-def _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
-                  added) -> float:
-    """Run until the queue of active nodes is empty; return the total gain."""
-    seg = np.empty(3, dtype=np.int64)
-    stk = np.empty((3 * max(lko[0], 1), 4), dtype=np.int64)
-    touched = np.empty(1 + 4 * max(lko[0], 1), dtype=np.int64)
-    return _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
-                             added, seg, stk, touched)
+def _scratch(lko):
+    """The scratch arrays of :func:`_local_search_run` (a segment, the LK step's undo stack and its
+    touched nodes), allocated once per descent or chunk of kicks."""
+    return (np.empty(3, dtype=np.int64), np.empty((3 * max(lko[0], 1), 4), dtype=np.int64),
+            np.empty(1 + 4 * max(lko[0], 1), dtype=np.int64))
 
 
 @njit(cache=True)
 def _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht, jr, jn,
                       added, seg, stk, touched) -> float:
-    """:func:`_local_search` on its arrays and scratch, every array borrowed (:func:`uavai.jit.borrow`)."""
+    """Run until the queue of active nodes is empty; return the total gain. Every array is borrowed
+    (:func:`uavai.jit.borrow`: the kernels it calls count no references); ``seg``, ``stk``, ``touched``
+    from :func:`_scratch`."""
     cost, xy, neigh, dn = borrow(cost), borrow(xy), borrow(neigh), borrow(dn)
     tour, pos, lko, queue, inq = borrow(tour), borrow(pos), borrow(lko), borrow(queue), borrow(inq)
     ht, jr, jn, added = borrow(ht), borrow(jr), borrow(jn), borrow(added)
@@ -413,11 +412,12 @@ def _descend(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko) -> None:
     jr = np.empty(0, dtype=np.int64)
     jn = np.zeros(1, dtype=np.int64)
     added = np.zeros((n + 1 if lko[0] > 0 else 1, 3), dtype=np.int64)
+    seg, stk, touched = _scratch(lko)
     while True:
         for i in range(n):
             _push(queue, inq, ht, tour[i])
-        if _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
-                         jr, jn, added) <= 0.0:
+        if _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+                             jr, jn, added, seg, stk, touched) <= 0.0:
             break
 
 
@@ -445,6 +445,7 @@ def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, 
     jn = np.zeros(1, dtype=np.int64)
     buf = np.empty(3 * max_block, dtype=np.int64)
     added = np.zeros((n + 1 if lko[0] > 0 else 1, 3), dtype=np.int64)
+    seg, stk, touched = _scratch(lko)
     cur_len = stats[2]
     best_len = stats[3]
     for _ in range(n_kicks):
@@ -461,8 +462,8 @@ def _kicks(cost, xy, neigh, dn, tour, pos, cur, best, fa, fb, or_opt, or3, lko, 
                                     queue, inq, ht, jr, jn, buf)
         if delta == np.inf:
             continue
-        delta -= _local_search(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
-                               jr, jn, added)
+        delta -= _local_search_run(cost, xy, neigh, dn, tour, pos, fa, fb, or_opt, or3, lko, queue, inq, ht,
+                                   jr, jn, added, seg, stk, touched)
         full = jn[0] > len(jr)
         if delta <= 0.0 or (stats[0] <= accept_kicks and delta <= accept * best_len / n):
             if full:
