@@ -807,18 +807,30 @@ def improve_tour(cost: np.ndarray, tour: np.ndarray, *, max_kicks: int = 0, seed
 @njit(cache=True)
 def _descend_small(cost, k):
     """:func:`descend_from_order` of a table of at most :data:`FULL_SORT_TO` nodes in one compiled call:
-    the candidate lists by one stable sort per row (those of :func:`neighbour_lists`), the descent of
-    :func:`_search` without kicks, the rotation to node 0."""
+    the candidate lists (those of :func:`neighbour_lists`: the ``k`` nearest of each row, ties to the
+    lower index, as a stable sort orders them; kept by insertion in one pass over the row, a sort of
+    every row cost 11 % of the fleet's CPU at 100 hotspots and 4 UAVs), the descent of :func:`_search`
+    without kicks, the rotation to node 0."""
     n = len(cost)
     neigh = np.empty((n, k), dtype=np.int64)
-    row = np.empty(n)
+    near = np.empty(k)
     for i in range(n):
+        m = 0
         for qq in range(n):
-            row[qq] = cost[i, qq]
-        row[i] = np.inf
-        order = np.argsort(row, kind="mergesort")
-        for qq in range(k):
-            neigh[i, qq] = order[qq]
+            if qq == i:
+                continue
+            d = cost[i, qq]
+            if m == k and not d < near[k - 1]:
+                continue
+            p = m if m < k else k - 1                  # insert after every entry <= d (ties: earlier first)
+            while p > 0 and near[p - 1] > d:
+                near[p] = near[p - 1]
+                neigh[i, p] = neigh[i, p - 1]
+                p -= 1
+            near[p] = d
+            neigh[i, p] = qq
+            if m < k:
+                m += 1
     tour = np.arange(n)
     pos = np.arange(n)
     _descend(cost, np.zeros((0, 2)), neigh, np.zeros((0, 0)), tour, pos, -1, -1, True, False,
