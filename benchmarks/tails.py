@@ -92,11 +92,11 @@ def run_ils_table(dist: np.ndarray, seed: int) -> tuple[np.ndarray, float]:
     neigh = ls.neighbour_lists(cost, 10)
     tour = ls._greedy(cost, ls._NO_POINTS, neigh, -1, -1)
     opts = _lk_options(True, m)
+    window = ls.LK_WINDOW if opts.get("lk_window") is None else opts["lk_window"]   # None: the default
     order = ls._search(cost, ls._NO_POINTS, neigh, tour, -1, -1, or_opt=True, or3=m >= OR3OPT_FROM,
                        max_kicks=default_kicks(m - 1, True), stall_kicks=default_stall(m - 1, True),
                        seed=seed, accept=ACCEPT,
-                       lko=np.array([opts["lk_depth"], ls.LK_BREADTH, opts.get("lk_window", ls.LK_WINDOW)],
-                                    dtype=np.int64),
+                       lko=np.array([opts["lk_depth"], ls.LK_BREADTH, window], dtype=np.int64),
                        kick=ls.KICKS.index(opts["kick"]), block=opts["kick_block"],
                        greedy_tail=opts["greedy_tail"])
     cpu = time.process_time() - t
