@@ -167,7 +167,7 @@ def test_ils_switches_to_lk_from_lk_from_nodes() -> None:
     assert rules.default_kicks(1000) == 9000            # no LK window up to 1100 nodes: 9 kicks per node
     assert rules.default_kicks(1200) == 14_400
     assert rules.default_kicks(1499) == round(rules.lk_kicks_per_node(1499) * 1499) > 10 * 1499
-    assert rules.default_kicks(10_000) == 63_000        # the two-level list from 2000 nodes (test_two_level)
+    assert rules.default_kicks(10_000) == 80_000        # the two-level list from 2000 nodes (test_two_level)
     assert rules.default_kicks(100, lk=True) == 500
     assert rules._lk_options(None, 499) == {}
     assert rules._lk_options(None, 500)["greedy_tail"] == rules.GREEDY_TAIL == 0.3
@@ -184,7 +184,7 @@ def test_walk_kicks_from_lk_from_to_walk_to_nodes() -> None:
     assert rules._lk_options(None, 2001)["kick"] == "walk"           # on the two-level list (test_two_level)
     assert rules.lk_kicks_per_node(99) == 5.0 and rules.lk_kicks_per_node(1998) > 11.2   # twice, > WALK_TO
     assert rules.lk_kicks_per_node(1998) == rules.BRIDGE_FACTOR_BEYOND_WALK * 5.0 * (1998 / 1000) ** 0.18
-    assert rules.lk_kicks_per_node(10_000) == 6.3
+    assert rules.lk_kicks_per_node(10_000) == 8.0
     assert rules.lk_kicks_per_node(499) == rules.WALK_KICKS_PER_NODE == 12.0
     assert rules.lk_kicks_per_node(750) == 10.5 and rules.lk_kicks_per_node(1000) == 9.0
     assert rules.lk_kicks_per_node(1099) == rules.WHOLE_TOUR_KICKS_PER_NODE == 9.0

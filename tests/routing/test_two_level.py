@@ -226,5 +226,5 @@ def test_the_switch_by_size() -> None:
     for n in (499, 999, 1499, 1998):
         assert rules.default_kicks(n, True) == round(rules.lk_kicks_per_node(n) * n)
     assert rules.default_kicks(1998, True) == round(2 * min(7.5, max(5.0, 5.0 * 1.998 ** 0.18)) * 1998)
-    assert rules.default_kicks(1999, True) == 4 * 1999
-    assert rules.default_kicks(10_000, True) == 63_000
+    assert rules.default_kicks(1999, True) == 7 * 1999
+    assert rules.default_kicks(10_000, True) == 80_000

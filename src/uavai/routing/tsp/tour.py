@@ -47,12 +47,13 @@ def lk_kicks_per_node(n: int) -> float:
 
 
 def two_level_kicks_per_node(n: int) -> float:
-    """Kicks per node of the ILS on the two-level list (from :data:`TWO_LEVEL_FROM` nodes): 4 at 2000
-    nodes, rising linearly to 6.3 at 10,000 and constant beyond, about the CPU of the array tour's
-    :func:`lk_kicks_per_node` at 2000, 5000 and 10,000 nodes (a walk kick repaired without a window
-    costs 1.2-1.45 times a block double bridge on the array; docs/optimizer.md, "The two-level
+    """Kicks per node of the ILS on the two-level list (from :data:`TWO_LEVEL_FROM` nodes): 7 at 2000
+    nodes, rising linearly to 8 at 10,000 and constant beyond. The list's search without numba's
+    reference counts (``uavai.jit.borrow``) costs 37-42 % less CPU per kick; 7 and 7.4 per node take
+    about the CPU that 4 and 4.9 took before at 2000 and 5000 nodes, 8 at 10,000 about 27 s on the
+    loaded machine, under the 30 s of the target (4 and 6.3 before: docs/optimizer.md, "The two-level
     list")."""
-    return 4.0 + 2.3 * min(1.0, max(0.0, (n - 2000) / 8000.0))
+    return 7.0 + 1.0 * min(1.0, max(0.0, (n - 2000) / 8000.0))
 
 
 def lk_window(m: int) -> int | None:
