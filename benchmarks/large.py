@@ -40,7 +40,7 @@ With ``elkai`` among the solvers the gaps are to its (LKH-3) tour, else to the b
 "cpu_s", "peak_mb"}}``, as this script's elkai rows print them; a pair it lacks is run and written
 back to the file, atomically): LKH-3 takes 6-25 s per instance at N = 1000 and 7-9 minutes at
 10,000, and its tours are deterministic (up to its time limit). ``benchmarks/large_lkh.json``: the
-rows of N = 10,000, seeds 0-2 (2026-12-25).
+rows of N = 10,000, seeds 0-5 (2026-12-25).
 """
 
 from __future__ import annotations
