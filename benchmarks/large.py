@@ -24,6 +24,8 @@ included: a reference's distance matrix counts) and the process's peak resident 
   with random-walk kicks: from ``tsp.tour.TWO_LEVEL_FROM`` nodes ``ils-array`` with ``kick="walk"``
   is the array tour's walk kick, so the array row of today's ``ils`` before the switch is
   ``--before`` with an older tree (or ``ils-array`` below that size);
+- ``NAME@K`` (e.g. ``ils-alpha@12``): that row with K kicks per node on the two-level list (from
+  ``tsp.tour.TWO_LEVEL_FROM`` nodes, in place of ``tsp.tour.two_level_kicks_per_node``);
 - ``before``: the same call on another source tree (``--before DIR``, e.g. a checkout of the previous
   version's ``src``), for before/after figures;
 - ``elkai``: LKH-3 through elkai's core on the coordinates in millimetres (TSPLIB's EUC_2D rounds
@@ -40,7 +42,7 @@ With ``elkai`` among the solvers the gaps are to its (LKH-3) tour, else to the b
 "cpu_s", "peak_mb"}}``, as this script's elkai rows print them; a pair it lacks is run and written
 back to the file, atomically): LKH-3 takes 6-25 s per instance at N = 1000 and 7-9 minutes at
 10,000, and its tours are deterministic (up to its time limit). ``benchmarks/large_lkh.json``: the
-rows of N = 10,000, seeds 0-5 (2026-12-25).
+rows of N = 10,000, seeds 0-8 (2026-12-25).
 """
 
 from __future__ import annotations
@@ -67,8 +69,12 @@ def length(order):
     return float(np.hypot(*np.diff(p, axis=0).T).sum())
 STAGE = {"ils-array": {"tour_list": "array"}, "ils-two-level": {"tour_list": "two-level"},
          "ils-two-level-walk": {"tour_list": "two-level", "kick": "walk"}}
+solver, _, kpn = solver.partition("@")       # "NAME@K": K kicks per node on the two-level list
 if solver in ("ils", "before", "ils-alpha", "ils-nearest") or solver in STAGE:
     opts = {"candidates": solver[4:]} if solver in ("ils-alpha", "ils-nearest") else {}
+    if kpn:
+        from uavai.routing.tsp import tour as rules
+        rules.two_level_kicks_per_node = lambda n: float(kpn)
     from uavai.params import MAX_ROUTED_HOTSPOTS
     from uavai.routing import solve
     from uavai.routing import Problem
