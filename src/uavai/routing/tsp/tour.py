@@ -11,7 +11,12 @@ import time
 
 import numpy as np
 
-from uavai.routing.kernels.local_search import improve_path, improve_tour, optimise_points
+from uavai.routing.kernels.local_search import (
+    improve_path,
+    improve_tour,
+    neighbour_lists_xy,
+    optimise_points,
+)
 from uavai.routing.problem import take_nodes
 
 
@@ -166,6 +171,84 @@ walk, at ``ACCEPT`` until then, ends in a descent from its current tour: measure
 ALPHA_FROM: int | None = None
 """``candidates=None`` takes the alpha-nearness lists from this many nodes on (None: never; measured
 not to pay in the present ILS, docs/optimizer.md)."""
+
+
+CROSSOVER_FROM: int | None = 1000
+"""From this many nodes up to :data:`CROSSOVER_TO` the first tour of ``ils`` may be the crossover of
+three runs (:func:`crossover_search`; measured at 1001 nodes only). None: never."""
+CROSSOVER_TO = 1100
+"""Largest tour of :func:`default_crossover` (the LK step without window ends there,
+:data:`WHOLE_TOUR_TO`)."""
+CROSSOVER_STARTS = ("greedy", "hilbert", "nearest")
+"""The start tours of :func:`crossover_search`'s parents: the greedy-edge tour, a Hilbert-curve order
+(:func:`uavai.routing.kernels.crossover.hilbert_order`) and the nearest-neighbour tour from node 0:
+three starts whose runs fall into different traps (two greedy starts fall into the same ones)."""
+CROSSOVER_SHARE = 0.2
+"""Each parent's share of the kick cap; the child gets the rest (0.4 with three parents)."""
+CROSSOVER_SEED_STEP = 7919
+"""Parent i searches with seed + i * this, the child with seed + (number of parents) * this."""
+
+
+def default_crossover(m: int) -> bool:
+    """Whether the first tour of ``ils`` over ``m`` nodes is :func:`crossover_search`: from
+    :data:`CROSSOVER_FROM` to :data:`CROSSOVER_TO` nodes (the array tour)."""
+    return CROSSOVER_FROM is not None and CROSSOVER_FROM <= m <= CROSSOVER_TO
+
+
+def _start_tour(xy: np.ndarray, start: str, fixed_edge: tuple[int, int] | None) -> np.ndarray | None:
+    """A start tour of :func:`crossover_search` (None: the greedy-edge tour of ``optimise_points``)."""
+    from uavai.routing.kernels.crossover import hilbert_order
+    from uavai.routing.kernels.local_search import nearest_neighbour_tour
+
+    if start == "greedy":
+        return None
+    if start == "hilbert":
+        return hilbert_order(xy, fixed_edge)
+    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))        # m <= CROSSOVER_TO: 10 MB
+    tour = nearest_neighbour_tour(d, 0)
+    if fixed_edge is not None:
+        a, b = int(fixed_edge[0]), int(fixed_edge[1])
+        tour = tour[tour != b]
+        i = int(np.flatnonzero(tour == a)[0])
+        tour = np.concatenate([tour[:i + 1], [b], tour[i + 1:]])
+    return tour
+
+
+def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int, seed: int,
+                     fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
+                     **options) -> np.ndarray:
+    """``optimise_points(xy, None, max_kicks=..., seed=..., **options)`` in another form (a start
+    ``tour`` given: ``optimise_points`` itself, one run): one ILS run
+    per start of :data:`CROSSOVER_STARTS` with :data:`CROSSOVER_SHARE` of the kicks each, crossed
+    (:func:`uavai.routing.kernels.crossover.crossover`: per region where they differ the shorter
+    parent's route, taken together so that the child is one tour), then an ILS run from the child
+    with the rest of the kicks (0.4 of them). Runs from different starts fall into different traps
+    (at N = 1000 one region of about 180 nodes with about 100 edges unlike LKH-3's, lab notes
+    2026-12-25-routing-4); the child takes each region from the parent that escaped it
+    (docs/optimizer.md, "Crossover of two runs": at N = 1000 and the CPU of one run with 8 % more
+    kicks, 160 held-out runs 0.019 / 0.106 / 0.169 % above the best known (median / p95 / max)
+    against 0.024 / 0.185 / 0.253 %). ``xy`` points (not a table of flights) and no time limit; else
+    one run."""
+    from uavai.routing.kernels.crossover import crossover
+
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    if (tour is not None or options.get("time_limit_s") is not None or xy.ndim != 2 or xy.shape[1] != 2
+            or len(xy) < 8):
+        return optimise_points(xy, tour, max_kicks=max_kicks, seed=seed, fixed_edge=fixed_edge,
+                               neighbours=neighbours, **options)
+    share = round(CROSSOVER_SHARE * max_kicks)
+    parents = []
+    for i, start in enumerate(CROSSOVER_STARTS):
+        tour = _start_tour(xy, start, fixed_edge)
+        parents.append(optimise_points(xy, tour, max_kicks=share, seed=seed + i * CROSSOVER_SEED_STEP,
+                                       fixed_edge=fixed_edge, neighbours=neighbours, **options))
+    neigh = neighbour_lists_xy(xy, neighbours)
+    child = parents[0]
+    for other in parents[1:]:
+        child, _ = crossover(xy, child, other, neigh, fixed_edge=fixed_edge)
+    return optimise_points(xy, child, max_kicks=max_kicks - len(parents) * share,
+                           seed=seed + len(parents) * CROSSOVER_SEED_STEP, fixed_edge=fixed_edge,
+                           neighbours=neighbours, **options)
 
 
 def default_candidates(m: int) -> str:
