@@ -127,9 +127,13 @@ def run_lkh(coords: np.ndarray) -> tuple[np.ndarray, float]:
     return order, time.process_time() - t
 
 
-def warm_up(refs: list[str]) -> None:
+def warm_up(refs: list[str], largest: int = 30) -> None:
+    """Compile or load every kernel the runs call, outside the clock: ``ils`` at 30 hotspots, and at
+    1000 when a size from 500 is asked for (the LK step and the crossover of 1000-1100 nodes)."""
     pts = instance(30, 0)
     run_ils(pts, 0)
+    if largest >= 500:
+        run_ils(instance(1000, 10**6), 0)
     import scipy.spatial  # noqa: F401  (the k-d tree beyond 400 points: its import outside the clock)
     if "fast-tsp" in refs:
         run_fast_tsp(scaled_int(pts), 0.01)
@@ -150,7 +154,7 @@ def main() -> None:
     have = available_solvers()
     refs = [r for r, key, off in (("fast-tsp", "fast-tsp", args.no_fast_tsp), ("lkh-3", "elkai", args.no_lkh))
             if key in have and not off]
-    warm_up(refs)
+    warm_up(refs, max(int(spec.split(":")[0]) for spec in args.sizes.split(",")))
     print(f"# TSP tails, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
           f"{os.cpu_count()} cores (shared), python {platform.python_version()}, "
           f"load {os.getloadavg()[0]:.2f}", flush=True)

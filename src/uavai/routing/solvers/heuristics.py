@@ -21,7 +21,9 @@ from uavai.routing.problem import Problem, not_in, take_nodes, validate_route
 from uavai.routing.tsp.tour import (
     OR3OPT_FROM,
     _lk_options,
+    crossover_search,
     default_candidates,
+    default_crossover,
     default_kicks,
     default_lk,
     default_stall,
@@ -64,7 +66,8 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
                                accept=accept, deadline=deadline, candidates=candidates, lk=lk)
     else:
         t_kicks, t_stall, t_lk = (kicks, stall, lk) if tour_search is None else tour_search
-        tour = optimise_points(take_nodes(pts, np.arange(m)), None, max_kicks=t_kicks, stall_kicks=t_stall,
+        search = crossover_search if t_lk and default_crossover(m) else optimise_points
+        tour = search(take_nodes(pts, np.arange(m)), None, max_kicks=t_kicks, stall_kicks=t_stall,
                                seed=seed,
                                fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
                                accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,

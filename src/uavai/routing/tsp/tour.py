@@ -225,7 +225,7 @@ def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kick
     with the rest of the kicks (0.4 of them). Runs from different starts fall into different traps
     (at N = 1000 one region of about 180 nodes with about 100 edges unlike LKH-3's, lab notes
     2026-12-25-routing-4); the child takes each region from the parent that escaped it
-    (docs/optimizer.md, "Crossover of two runs": at N = 1000 and the CPU of one run with 8 % more
+    (docs/optimizer.md, "Crossover of three runs": at N = 1000 and the CPU of one run with 8 % more
     kicks, 160 held-out runs 0.019 / 0.106 / 0.169 % above the best known (median / p95 / max)
     against 0.024 / 0.185 / 0.253 %). ``xy`` points (not a table of flights) and no time limit; else
     one run."""
