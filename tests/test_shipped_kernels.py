@@ -75,11 +75,12 @@ def test_the_shipped_kernels_are_fresh() -> None:
 
 
 def test_the_shipped_kernels_are_small() -> None:
-    """They are committed: a rebuild costs the repository about their compressed size."""
+    """They are committed: a rebuild costs the repository about their compressed size (12.5 MB with
+    the crossover of ils at 1000-1100 hotspots, 1.4 MB of them; the cap was 12 MB before it)."""
     manifest = shipped.read_manifest(shipped.FOLDER / shipped.tag())
     if manifest is None:
         pytest.skip(f"no kernels shipped for this platform ({shipped.tag()})")
-    assert manifest["bytes"] < 12e6 and manifest["signatures"] >= 60
+    assert manifest["bytes"] < 13e6 and manifest["signatures"] >= 60
 
 
 def test_shipped_kernels_load_without_compiling_and_give_what_compiled_kernels_give(tmp_path) -> None:

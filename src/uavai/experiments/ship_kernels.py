@@ -37,8 +37,8 @@ def warm_ups() -> list[Any]:
     quick run's), the Q-learning's training (a model trained: ``uavai train``, a reproduction without
     a cached model), the prize search from :data:`uavai.routing.prize.step.LARGE_FROM` hotspots on
     (a solve under a budget that binds), the two-opt solver's and ils's alpha-nearness candidates,
-    and ils's tour search on the two-level list (from :data:`uavai.routing.tsp.tour.TWO_LEVEL_FROM`
-    nodes)."""
+    ils's tour search on the two-level list (from :data:`uavai.routing.tsp.tour.TWO_LEVEL_FROM`
+    nodes) and its crossover of three runs (:func:`uavai.routing.tsp.tour.default_crossover`)."""
     from uavai.experiments.reproduce import ReproduceConfig, kernel_warm_ups
     from uavai.jit import WarmUp
     from uavai.routing import warm_up
@@ -48,7 +48,25 @@ def warm_ups() -> list[Any]:
             WarmUp("large prize", _warm_large_prize, 12.0, ("ils",)),
             WarmUp("two-opt", lambda: warm_up("two-opt"), 1.0),
             WarmUp("alpha", lambda: warm_up("ils", candidates="alpha"), 2.0, ("ils",)),
-            WarmUp("two-level", _warm_two_level, 12.0, ("ils",))]
+            WarmUp("two-level", _warm_two_level, 12.0, ("ils",)),
+            WarmUp("crossover", _warm_crossover, 6.0, ("ils",))]
+
+
+def _warm_crossover() -> None:
+    """ils's first tour from :data:`~uavai.routing.tsp.tour.CROSSOVER_FROM` points
+    (:func:`~uavai.routing.tsp.tour.crossover_search`: the crossover's kernels, the Hilbert-curve and
+    nearest-neighbour starts; a closed tour and a path with a fixed edge, as ``ils`` passes them),
+    five kicks a run."""
+    import numpy as np
+
+    from uavai.routing.solvers.heuristics import ACCEPT
+    from uavai.routing.tsp.tour import CROSSOVER_FROM, OR3OPT_FROM, _lk_options, crossover_search
+
+    m = CROSSOVER_FROM + 1
+    pts = np.random.default_rng(0).uniform(0.0, 1000.0, (m, 2))
+    for fixed_edge in (None, (m - 1, 0)):
+        crossover_search(pts, None, max_kicks=5, stall_kicks=5, seed=0, fixed_edge=fixed_edge, accept=ACCEPT,
+                         or3opt=m >= OR3OPT_FROM, candidates="nearest", **_lk_options(True, m))
 
 
 def _warm_two_level() -> None:
