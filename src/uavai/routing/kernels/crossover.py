@@ -538,10 +538,15 @@ def hilbert_order(xy: np.ndarray, fixed_edge: tuple[int, int] | None = None, bit
         yr = np.where(flip & rx, s - 1 - y, y)
         x, y = np.where(flip, yr, xr), np.where(flip, xr, yr)
         s >>= 1
-    order = np.argsort(d, kind="stable").astype(np.int64)
-    if fixed_edge is not None:
-        a, b = int(fixed_edge[0]), int(fixed_edge[1])
-        order = order[order != b]
-        i = int(np.flatnonzero(order == a)[0])
-        order = np.concatenate([order[:i + 1], [b], order[i + 1:]])
-    return order
+    return with_fixed_edge(np.argsort(d, kind="stable").astype(np.int64), fixed_edge)
+
+
+def with_fixed_edge(order: np.ndarray, fixed_edge: tuple[int, int] | None) -> np.ndarray:
+    """``order`` with node ``b`` of ``fixed_edge = (a, b)`` moved to just after ``a`` (the tour then
+    holds the edge); ``order`` itself without one."""
+    if fixed_edge is None:
+        return order
+    a, b = int(fixed_edge[0]), int(fixed_edge[1])
+    order = order[order != b]
+    i = int(np.flatnonzero(order == a)[0])
+    return np.concatenate([order[:i + 1], [b], order[i + 1:]])

@@ -197,7 +197,7 @@ def default_crossover(m: int) -> bool:
 
 def _start_tour(xy: np.ndarray, start: str, fixed_edge: tuple[int, int] | None) -> np.ndarray | None:
     """A start tour of :func:`crossover_search` (None: the greedy-edge tour of ``optimise_points``)."""
-    from uavai.routing.kernels.crossover import hilbert_order
+    from uavai.routing.kernels.crossover import hilbert_order, with_fixed_edge
     from uavai.routing.kernels.local_search import nearest_neighbour_tour
 
     if start == "greedy":
@@ -205,13 +205,7 @@ def _start_tour(xy: np.ndarray, start: str, fixed_edge: tuple[int, int] | None) 
     if start == "hilbert":
         return hilbert_order(xy, fixed_edge)
     d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))        # m <= CROSSOVER_TO: 10 MB
-    tour = nearest_neighbour_tour(d, 0)
-    if fixed_edge is not None:
-        a, b = int(fixed_edge[0]), int(fixed_edge[1])
-        tour = tour[tour != b]
-        i = int(np.flatnonzero(tour == a)[0])
-        tour = np.concatenate([tour[:i + 1], [b], tour[i + 1:]])
-    return tour
+    return with_fixed_edge(nearest_neighbour_tour(d, 0), fixed_edge)
 
 
 def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int, seed: int,
