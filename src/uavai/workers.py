@@ -82,6 +82,12 @@ def _kill(pool: ProcessPoolExecutor) -> None:
             p.join(timeout=5)
         except (OSError, AssertionError, ValueError):
             pass
+    # the pool's manager thread closes its wake-up pipe as it ends; Python 3.11's exit hook writes to
+    # that pipe unlocked and, racing the close, printed "OSError: [Errno 9] Bad file descriptor" after
+    # a Ctrl-C: let the thread end (the pipe closed and marked so) before this process exits
+    thread = getattr(pool, "_executor_manager_thread", None)
+    if thread is not None and thread is not threading.current_thread():
+        thread.join(timeout=5)
 
 
 @contextmanager
