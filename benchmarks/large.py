@@ -12,10 +12,9 @@ included: a reference's distance matrix counts) and the process's peak resident 
   loaded and, above ``kernels.local_search.KD_TREE_FROM`` points, ``scipy.spatial`` imported before the
   clock, as the references' packages are); above the
   routing limit (``uavai.params.MAX_ROUTED_HOTSPOTS``, docs/limits.md) a ``Problem`` cannot be built,
-  and the figure is that of ils' tour stage, ``optimise_points`` with the options ``ils`` passes
-  (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, Or-3opt or, from
-  ``LK_FROM`` nodes, the LK step and double-bridge kicks): with prizes this
-  large the prize step after it keeps every hotspot;
+  and the figure is that of ils' tour stage, ``tsp.tour.first_tour`` with the options ``ils`` passes
+  (greedy-edge start, ``default_kicks``, ``default_stall``, ``ACCEPT``, the LK step and its kicks):
+  with prizes this large the prize step after it keeps every hotspot;
 - ``ils-alpha`` / ``ils-nearest``: ``ils`` with ``candidates="alpha"`` / ``"nearest"`` (the
   alpha-nearness lists of :mod:`uavai.routing.kernels.candidates`, or the k-d tree's nearest points);
 - ``ils-array`` / ``ils-two-level`` / ``ils-two-level-walk``: ils' tour stage (as beyond the routing
@@ -95,12 +94,10 @@ if solver in ("ils", "before", "ils-alpha", "ils-nearest") or solver in STAGE:
         order = np.r_[0, sol.route + 1]
     else:                                   # beyond the routing limit: ils' tour stage on the points
         from uavai.routing.solvers.heuristics import ACCEPT
-        from uavai.routing.tsp.tour import OR3OPT_FROM, _lk_options, default_kicks, default_stall
-        from uavai.routing import optimise_points
-        opts = {**_lk_options(None, len(pts)), **opts, **STAGE.get(solver, {})}
+        from uavai.routing.tsp.tour import default_kicks, default_stall, first_tour
         t = time.process_time()
-        order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n),
-                                seed=seed, accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **opts)
+        order = first_tour(pts, kicks=default_kicks(n, True), stall=default_stall(n, True), seed=seed,
+                           accept=ACCEPT, lk=True, **opts, **STAGE.get(solver, {}))
         cpu = time.process_time() - t
 elif solver == "elkai":
     from elkai import _elkai

@@ -68,12 +68,11 @@ def run_ils(pts: np.ndarray, seed: int) -> tuple[np.ndarray, float]:
         t = time.process_time()
         sol = solve(problem, "ils", seed=seed)
         return np.r_[0, sol.route + 1], time.process_time() - t
-    from uavai.routing import optimise_points
     from uavai.routing.solvers.heuristics import ACCEPT
-    from uavai.routing.tsp.tour import OR3OPT_FROM, _lk_options, default_kicks, default_stall
+    from uavai.routing.tsp.tour import default_kicks, default_stall, first_tour
     t = time.process_time()
-    order = optimise_points(pts, None, max_kicks=default_kicks(n), stall_kicks=default_stall(n), seed=seed,
-                            accept=ACCEPT, or3opt=len(pts) >= OR3OPT_FROM, **_lk_options(None, len(pts)))
+    order = first_tour(pts, kicks=default_kicks(n, True), stall=default_stall(n, True), seed=seed,
+                       accept=ACCEPT, lk=True)
     cpu = time.process_time() - t
     return np.roll(order, -int(np.flatnonzero(order == 0)[0])), cpu
 

@@ -60,13 +60,12 @@ def _warm_crossover() -> None:
     import numpy as np
 
     from uavai.routing.solvers.heuristics import ACCEPT
-    from uavai.routing.tsp.tour import CROSSOVER_FROM, OR3OPT_FROM, _lk_options, crossover_search
+    from uavai.routing.tsp.tour import CROSSOVER_FROM, first_tour
 
     m = CROSSOVER_FROM + 1
     pts = np.random.default_rng(0).uniform(0.0, 1000.0, (m, 2))
     for fixed_edge in (None, (m - 1, 0)):
-        crossover_search(pts, None, max_kicks=5, stall_kicks=5, seed=0, fixed_edge=fixed_edge, accept=ACCEPT,
-                         or3opt=m >= OR3OPT_FROM, candidates="nearest", **_lk_options(True, m))
+        first_tour(pts, kicks=5, stall=5, seed=0, accept=ACCEPT, lk=True, fixed_edge=fixed_edge)
 
 
 def _warm_two_level() -> None:

@@ -15,18 +15,14 @@ import time
 import numpy as np
 
 from uavai.errors import RouteError, SolverError
-from uavai.routing.kernels.local_search import CANDIDATES, nearest_neighbour_tour, optimise_points
+from uavai.routing.kernels.local_search import CANDIDATES, nearest_neighbour_tour
 from uavai.routing.prize.step import extended_dist_m, extended_points, prize_collect, prize_rounds
 from uavai.routing.problem import Problem, not_in, take_nodes, validate_route
 from uavai.routing.tsp.tour import (
-    OR3OPT_FROM,
-    _lk_options,
-    crossover_search,
-    default_candidates,
-    default_crossover,
     default_kicks,
     default_lk,
     default_stall,
+    first_tour,
     reorder,
     reorder_points,
 )
@@ -66,12 +62,9 @@ def _solve_points(problem: Problem, *, kicks: int, stall: int, seed: int, neighb
                                accept=accept, deadline=deadline, candidates=candidates, lk=lk)
     else:
         t_kicks, t_stall, t_lk = (kicks, stall, lk) if tour_search is None else tour_search
-        search = crossover_search if t_lk and default_crossover(m) else optimise_points
-        tour = search(take_nodes(pts, np.arange(m)), None, max_kicks=t_kicks, stall_kicks=t_stall,
-                               seed=seed,
-                               fixed_edge=(n + 1, 0) if has_start else None, neighbours=neighbours,
-                               accept=accept, or3opt=m >= OR3OPT_FROM, time_limit_s=time_limit_s,
-                               candidates=candidates or default_candidates(m), **_lk_options(t_lk, m))
+        tour = first_tour(take_nodes(pts, np.arange(m)), kicks=t_kicks, stall=t_stall, seed=seed,
+                          accept=accept, lk=t_lk, fixed_edge=(n + 1, 0) if has_start else None,
+                          neighbours=neighbours, time_limit_s=time_limit_s, candidates=candidates)
         tour = np.roll(tour, -int(np.flatnonzero(tour == 0)[0]))
         if has_start:
             if tour[1] != n + 1:

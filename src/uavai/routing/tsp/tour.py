@@ -321,3 +321,21 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
     return nodes[out[1:]] - 1
 
 
+
+
+def first_tour(xy: np.ndarray, *, kicks: int, stall: int, seed: int, accept: float, lk: bool | None,
+               fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
+               time_limit_s: float | None = None, candidates: str | None = None, **options) -> np.ndarray:
+    """The first tour of ``ils`` over all the ``m = len(xy)`` points, from the greedy-edge start: with
+    the LK step (``lk`` true) from :data:`CROSSOVER_FROM` to :data:`CROSSOVER_TO` nodes
+    :func:`crossover_search`, else one run of ``optimise_points``; Or-3opt from :data:`OR3OPT_FROM`
+    nodes, the candidate lists ``candidates`` (None: :func:`default_candidates`) and the LK step's
+    options of the size (:func:`_lk_options` of ``lk``; None: :func:`default_lk` of ``m``, one run).
+    ``options`` override those options (the benchmarks' variants). ``kicks``, ``stall``: the kick cap
+    and the stall rule."""
+    m = len(xy)
+    opts = {"or3opt": m >= OR3OPT_FROM, "candidates": candidates or default_candidates(m),
+            **_lk_options(lk, m), **options}
+    search = crossover_search if lk and default_crossover(m) else optimise_points
+    return search(xy, None, max_kicks=kicks, stall_kicks=stall, seed=seed, fixed_edge=fixed_edge,
+                  neighbours=neighbours, accept=accept, time_limit_s=time_limit_s, **opts)
