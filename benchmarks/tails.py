@@ -19,7 +19,7 @@ Solvers, each run timed in CPU seconds (``time.process_time``) in this process, 
 packages imported before the clock:
 
 - ``ils``: ``solve(problem, "ils", seed=run)`` with its defaults (beyond the routing limit its tour
-  stage, ``optimise_points`` with the options ``ils`` passes, as in benchmarks/large.py);
+  stage, ``tsp.tour.first_tour`` with the options ``ils`` passes, as in benchmarks/large.py);
 - ``fast-tsp``: fast-tsp 0.2 on 16-bit integer distances (random instances: scaled; TSPLIB: its own
   rounded distances), given the CPU seconds of the ``ils`` run of the same instance and run number as
   its wall-clock budget (equal CPU; not deterministic);
