@@ -191,3 +191,28 @@ def test_default_crossover_sizes_and_the_nearest_neighbour_start() -> None:
     t0 = np.random.default_rng(0).permutation(200)
     assert np.array_equal(rules.crossover_search(xy, t0, max_kicks=20, seed=1),
                           optimise_points(xy, t0, max_kicks=20, seed=1))
+
+
+def test_nearest_neighbour_order_is_the_tour_of_the_distance_table() -> None:
+    from uavai.routing.kernels.local_search import nearest_neighbour_tour
+
+    for seed in range(4):
+        xy = points(250, seed)
+        xy[7] = xy[3]                                   # a duplicate point: ties to the lower index
+        d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
+        assert np.array_equal(cx.nearest_neighbour_order(xy), nearest_neighbour_tour(d, 0))
+        t = cx.nearest_neighbour_order(xy, (249, 0))
+        assert np.array_equal(t, cx.with_fixed_edge(nearest_neighbour_tour(d, 0), (249, 0)))
+        assert is_tour(t, 250) and (0, 249) in edges(t)
+
+
+def test_crossover_search_final_crossover_never_lengthens(monkeypatch: pytest.MonkeyPatch) -> None:
+    from uavai.routing.tsp import tour as rules
+
+    xy = points(400, 5)
+    opts = dict(max_kicks=200, stall_kicks=0, seed=2, accept=0.3, or3opt=True, **rules._lk_options(True, 400))
+    with_final = rules.crossover_search(xy, **opts)
+    monkeypatch.setattr(rules, "CROSSOVER_FINAL", False)
+    without = rules.crossover_search(xy, **opts)
+    assert is_tour(with_final, 400) and is_tour(without, 400)
+    assert tour_length_xy(xy, with_final) <= tour_length_xy(xy, without) + 1e-7

@@ -187,6 +187,11 @@ CROSSOVER_SHARE = 0.2
 """Each parent's share of the kick cap; the child gets the rest (0.4 with three parents)."""
 CROSSOVER_SEED_STEP = 7919
 """Parent i searches with seed + i * this, the child with seed + (number of parents) * this."""
+CROSSOVER_FINAL = True
+"""The finished tour (the run from the child) crossed with each parent in turn: a region where a parent
+still has the shorter route is taken from it, so never a longer tour (about 2 ms for the three at
+N = 1000; shorter on 23 of 80 tuning runs and on 37 of 160 held-out ones, docs/optimizer.md, "Crossover
+of three runs"). False: the tour of the run from the child."""
 
 
 def default_crossover(m: int) -> bool:
@@ -197,15 +202,13 @@ def default_crossover(m: int) -> bool:
 
 def _start_tour(xy: np.ndarray, start: str, fixed_edge: tuple[int, int] | None) -> np.ndarray | None:
     """A start tour of :func:`crossover_search` (None: the greedy-edge tour of ``optimise_points``)."""
-    from uavai.routing.kernels.crossover import hilbert_order, with_fixed_edge
-    from uavai.routing.kernels.local_search import nearest_neighbour_tour
+    from uavai.routing.kernels.crossover import hilbert_order, nearest_neighbour_order
 
     if start == "greedy":
         return None
     if start == "hilbert":
         return hilbert_order(xy, fixed_edge)
-    d = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))        # m <= CROSSOVER_TO: 10 MB
-    return with_fixed_edge(nearest_neighbour_tour(d, 0), fixed_edge)
+    return nearest_neighbour_order(xy, fixed_edge)
 
 
 def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kicks: int, seed: int,
@@ -216,7 +219,8 @@ def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kick
     per start of :data:`CROSSOVER_STARTS` with :data:`CROSSOVER_SHARE` of the kicks each, crossed
     (:func:`uavai.routing.kernels.crossover.crossover`: per region where they differ the shorter
     parent's route, taken together so that the child is one tour), then an ILS run from the child
-    with the rest of the kicks (0.4 of them). Runs from different starts fall into different traps
+    with the rest of the kicks (0.4 of them), its tour crossed with each parent again
+    (:data:`CROSSOVER_FINAL`). Runs from different starts fall into different traps
     (at N = 1000 one region of about 180 nodes with about 100 edges unlike LKH-3's, lab notes
     2026-12-25-routing-4); the child takes each region from the parent that escaped it
     (docs/optimizer.md, "Crossover of three runs": at N = 1000 and the CPU of one run with 8 % more
@@ -240,9 +244,13 @@ def crossover_search(xy: np.ndarray, tour: np.ndarray | None = None, *, max_kick
     child = parents[0]
     for other in parents[1:]:
         child, _ = crossover(xy, child, other, neigh, fixed_edge=fixed_edge)
-    return optimise_points(xy, child, max_kicks=max_kicks - len(parents) * share,
+    tour = optimise_points(xy, child, max_kicks=max_kicks - len(parents) * share,
                            seed=seed + len(parents) * CROSSOVER_SEED_STEP, fixed_edge=fixed_edge,
                            neighbours=neighbours, **options)
+    if CROSSOVER_FINAL:
+        for other in parents:
+            tour, _ = crossover(xy, tour, other, neigh, fixed_edge=fixed_edge)
+    return tour
 
 
 def default_candidates(m: int) -> str:
