@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from uavai.jit import njit
+from uavai.routing.kernels.candidates import _d
 
 #: Most changes of one :func:`_repair_pass`.
 REPAIR_MOVES = 50
@@ -30,13 +31,6 @@ MAX_ENUM = 12
 #: Rounds of :func:`_repair_pass` against each parent.
 REPAIR_ROUNDS = 3
 
-
-
-@njit(cache=True)
-def _d(xy, i, j):
-    dx = xy[i, 0] - xy[j, 0]
-    dy = xy[i, 1] - xy[j, 1]
-    return np.sqrt(dx * dx + dy * dy)
 
 
 @njit(cache=True)
