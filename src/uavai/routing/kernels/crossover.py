@@ -23,6 +23,7 @@ import numpy as np
 
 from uavai.jit import njit
 from uavai.routing.kernels.candidates import _d
+from uavai.routing.kernels.local_search import _NO_COST, _nearest_neighbour
 
 #: Most changes of one :func:`_repair_pass`.
 REPAIR_MOVES = 50
@@ -510,35 +511,13 @@ def crossover(xy: np.ndarray, tour_a: np.ndarray, tour_b: np.ndarray, neigh: np.
                       int(repair_rounds), bool(ab_cycles), fa, fb)
 
 
-@njit(cache=True)
-def _nearest_neighbour_xy(xy, first):
-    """:func:`uavai.routing.kernels.local_search.nearest_neighbour_tour` on the distances of the points
-    computed as the table's (the same numbers, so the same tour), without the n x n table."""
-    n = len(xy)
-    tour = np.empty(n, dtype=np.int64)
-    used = np.zeros(n, dtype=np.bool_)
-    tour[0] = first
-    used[first] = True
-    for i in range(1, n):
-        cur = tour[i - 1]
-        best, best_d = -1, np.inf
-        for j in range(n):
-            if not used[j]:
-                d = _d(xy, cur, j)
-                if d < best_d:
-                    best, best_d = j, d
-        tour[i] = best
-        used[best] = True
-    return tour
-
-
 def nearest_neighbour_order(xy: np.ndarray, fixed_edge: tuple[int, int] | None = None,
                             first: int = 0) -> np.ndarray:
     """The nearest-neighbour tour of the points ``xy`` from node ``first`` (ties to the lower index;
     the tour of ``local_search.nearest_neighbour_tour`` on their distance table, without the table:
     about 3 ms instead of 45 at 1000 points); ``fixed_edge`` as :func:`hilbert_order`."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
-    return with_fixed_edge(_nearest_neighbour_xy(xy, int(first)), fixed_edge)
+    return with_fixed_edge(_nearest_neighbour(_NO_COST, xy, int(first)), fixed_edge)
 
 
 def hilbert_order(xy: np.ndarray, fixed_edge: tuple[int, int] | None = None, bits: int = 10) -> np.ndarray:

@@ -576,8 +576,10 @@ def _greedy(cost, xy, neigh, fa, fb) -> np.ndarray:
 
 
 @njit(cache=True)
-def _nearest_neighbour(cost: np.ndarray, first: int) -> np.ndarray:
-    n = len(cost)
+def _nearest_neighbour(cost: np.ndarray, xy: np.ndarray, first: int) -> np.ndarray:
+    """Nearest-neighbour tour from ``first`` on the costs ``_c(cost, xy, i, j)``: the points ``xy``
+    when they have rows (no n x n table), else the table ``cost``; ties to the lower index."""
+    n = xy.shape[0] if xy.shape[0] > 0 else len(cost)
     tour = np.empty(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.bool_)
     tour[0] = first
@@ -586,8 +588,10 @@ def _nearest_neighbour(cost: np.ndarray, first: int) -> np.ndarray:
         cur = tour[i - 1]
         best, best_d = -1, np.inf
         for j in range(n):
-            if not used[j] and cost[cur, j] < best_d:
-                best, best_d = j, cost[cur, j]
+            if not used[j]:
+                d = _c(cost, xy, cur, j)
+                if d < best_d:
+                    best, best_d = j, d
         tour[i] = best
         used[best] = True
     return tour
@@ -664,7 +668,7 @@ def tour_length_xy(xy: np.ndarray, tour: np.ndarray) -> float:
 def nearest_neighbour_tour(cost: np.ndarray, first: int = 0) -> np.ndarray:
     """Nearest-neighbour tour from node ``first`` (ties to the lower index)."""
     cost = _check_cost(cost)
-    return _nearest_neighbour(cost, int(first))
+    return _nearest_neighbour(cost, _NO_POINTS, int(first))
 
 
 def _check_cost(cost: np.ndarray) -> np.ndarray:

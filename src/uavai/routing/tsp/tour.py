@@ -329,8 +329,6 @@ def reorder_points(pts: np.ndarray, route: np.ndarray, n: int, *, kicks: int, st
     return nodes[out[1:]] - 1
 
 
-
-
 def first_tour(xy: np.ndarray, *, kicks: int, stall: int, seed: int, accept: float, lk: bool | None,
                fixed_edge: tuple[int, int] | None = None, neighbours: int = 10,
                time_limit_s: float | None = None, candidates: str | None = None, **options) -> np.ndarray:
